@@ -1,0 +1,1 @@
+"""Controllers of the swimmer: gaits, the motor PD loop, identification and path following."""

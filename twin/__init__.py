@@ -1,0 +1,1 @@
+"""purcell-twin: MuJoCo digital twin and analytic model of a motor-driven Purcell three-link swimmer."""

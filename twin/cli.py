@@ -1,0 +1,126 @@
+"""The ``purcell-twin`` command: subcommands ``params`` and ``gait``; bad input is a one-line error."""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+import tomllib
+from pathlib import Path
+
+from twin import config
+from twin.errors import ConfigError, SimulationDiverged
+
+
+def _parse_setting(text: str) -> tuple[str, object]:
+    key, sep, raw = text.partition("=")
+    if not sep or not key:
+        raise ConfigError(f"--set {text!r}: expected KEY=VALUE, e.g. hydro.C_D=1.2")
+    try:
+        value = tomllib.loads(f"v = {raw}")["v"]
+    except tomllib.TOMLDecodeError:
+        value = raw
+    return key.strip(), value
+
+
+def _add_param_args(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument("--preset", default=config.DEFAULT_PRESET,
+                        help=f"named parameter preset (default {config.DEFAULT_PRESET})")
+    parser.add_argument("--params", action="append", default=[], metavar="FILE.toml",
+                        help="TOML file of parameter overrides (repeatable, applied in order)")
+    parser.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
+                        help="override one parameter by its dotted path, e.g. --set hydro.C_D=1.2")
+
+
+def _resolve(args, extra: dict | None = None):
+    dotted = dict(_parse_setting(s) for s in args.set)
+    dotted.update({k: v for k, v in (extra or {}).items() if v is not None})
+    return config.load(args.preset, args.params, dotted)
+
+
+def cmd_params(args) -> int:
+    params = _resolve(args)
+    if args.format == "table":
+        print(config.describe(params))
+    else:
+        print(config.dumps(params, args.format), end="" if args.format == "toml" else "\n")
+    return 0
+
+
+def cmd_gait(args) -> int:
+    from controllers.gaits import gait_from_params, parse_corners
+    from twin.runs import run_gait
+
+    extra = {"gait.kind": args.gait, "gait.direction": args.direction, "gait.amplitude_rad": args.amplitude,
+             "gait.period_s": args.period, "gait.cycles": args.cycles, "sim.regime": args.regime,
+             "hydro.model": args.hydro}
+    if args.corners is not None:
+        extra["gait.corners"] = parse_corners(args.corners)
+    if args.current is not None:
+        extra["fluid.current_x_mps"], extra["fluid.current_y_mps"] = args.current
+    params = _resolve(args, extra)
+    gait_from_params(params)
+    summary = run_gait(params, args.plant)
+    _emit(summary, args.json)
+    pc = summary["per_cycle"]
+    mean_dx = sum(c["dx_m"] for c in pc) / len(pc)
+    print(f"{args.plant}: {len(pc)} cycles of {params.gait.kind} ({params.gait.direction}), "
+          f"mean dx per cycle {mean_dx * 1000:.2f} mm, total ({summary['total']['dx_m']:.4f} m, "
+          f"{summary['total']['dy_m']:.4f} m, {summary['total']['dtheta_rad']:.4f} rad), "
+          f"wall {summary['wall_time_s']:.2f} s for {summary['sim_time_s']:.1f} s simulated", file=sys.stderr)
+    return 0
+
+
+def _emit(summary: dict, path: str | None) -> None:
+    text = json.dumps(summary, indent=2)
+    if path == "-":
+        print(text)
+    elif path:
+        Path(path).parent.mkdir(parents=True, exist_ok=True)
+        Path(path).write_text(text + "\n")
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(prog="purcell-twin", description=__doc__.split(":")[0])
+    sub = parser.add_subparsers(dest="command", required=True)
+
+    p = sub.add_parser("params", help="print the fully resolved parameter set")
+    _add_param_args(p)
+    p.add_argument("--format", choices=("toml", "json", "table"), default="toml",
+                   help="toml or json (loadable with --params), or a table with units and provenance")
+    p.set_defaults(func=cmd_params)
+
+    g = sub.add_parser("gait", help="run whole cycles of a gait, open loop, on either plant")
+    _add_param_args(g)
+    g.add_argument("--plant", choices=("analytic", "twin"), default="analytic")
+    g.add_argument("--regime", choices=("inertial", "stokes"), help="analytic model regime")
+    g.add_argument("--hydro", choices=("morison", "native_complete", "native"), help="twin fluid model")
+    g.add_argument("--gait", choices=("square", "bisquare", "circle", "polygon"))
+    g.add_argument("--corners", help="polygon corners 'a1,a2;a1,a2;...' in rad")
+    g.add_argument("--direction", choices=("cw", "ccw"))
+    g.add_argument("--amplitude", type=float, metavar="RAD")
+    g.add_argument("--period", type=float, metavar="S")
+    g.add_argument("--cycles", type=int, metavar="N")
+    g.add_argument("--current", type=float, nargs=2, metavar=("VX", "VY"), help="uniform current, m/s")
+    g.add_argument("--json", metavar="PATH", help="write the run's JSON summary here ('-' for stdout)")
+    g.set_defaults(func=cmd_gait)
+    return parser
+
+
+def main(argv: list[str] | None = None) -> int:
+    args = build_parser().parse_args(argv)
+    try:
+        return args.func(args)
+    except ConfigError as exc:
+        print(f"purcell-twin: error: {exc}", file=sys.stderr)
+        return 2
+    except SimulationDiverged as exc:
+        print(f"purcell-twin: simulation diverged: {exc}", file=sys.stderr)
+        return 3
+    except KeyboardInterrupt:
+        print("purcell-twin: interrupted", file=sys.stderr)
+        return 130
+
+
+if __name__ == "__main__":
+    sys.exit(main())

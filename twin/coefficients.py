@@ -1,0 +1,98 @@
+"""Per-element hydrodynamic coefficients (DESIGN section 2), derived once from the parameters.
+
+Elements, in this order: the central link, the rear link, the front link (each centred on its body),
+and the float's immersed part (on the central body). Link-frame axes: t along the link, n across it.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+from dataclasses import dataclass
+from functools import lru_cache
+
+import numpy as np
+
+from twin.params import Params
+
+ELEMENTS = ("central", "rear", "front", "float")
+ELEMENT_BODY = np.array([0, 1, 2, 0])  # body index: 0 central, 1 rear, 2 front
+COEFFICIENTS = ("c_t", "c_n", "c_t_lin", "c_n_lin", "mu_t", "mu_n", "lambda1", "lambda2", "lambda3")
+
+
+@dataclass(frozen=True)
+class ElementCoefficients:
+    """Arrays of shape (4,), one entry per element; units as in twin.params.LinkCoefficients."""
+
+    c_t: np.ndarray
+    c_n: np.ndarray
+    c_t_lin: np.ndarray
+    c_n_lin: np.ndarray
+    mu_t: np.ndarray
+    mu_n: np.ndarray
+    lambda1: np.ndarray
+    lambda2: np.ndarray
+    lambda3: np.ndarray
+
+    def as_dict(self) -> dict:
+        return {name: {c: float(getattr(self, c)[i]) for c in COEFFICIENTS} for i, name in enumerate(ELEMENTS)}
+
+
+def rft_xi_parallel(viscosity: float, length: float, height: float, thickness: float) -> float:
+    """Slender-body tangential resistance per unit length, 2 pi mu / ln(L / r), N s/m^2, with r the radius
+    of the circle of equal cross-section area (Cox); the logarithm is floored at 1 for stubby bodies."""
+    r_eq = math.sqrt(height * thickness / math.pi)
+    return 2 * math.pi * viscosity / max(math.log(length / r_eq), 1.0)
+
+
+def link_coefficients(p: Params, length: float, height: float, thickness: float) -> dict:
+    """Coefficients of a rectangular link of immersed height ``height`` (2a) and thickness (2b)."""
+    h = p.hydro
+    rho = p.fluid.density_kg_m3
+    a, b, half = height / 2, thickness / 2, length / 2
+    xi = rft_xi_parallel(p.fluid.viscosity_pa_s, length, height, thickness)
+    mu_n = rho * math.pi * h.C_A * a ** 2 * length
+    return dict(
+        c_t=0.5 * rho * math.pi * h.C_f * (a + b) / 2 * length,
+        c_n=0.5 * rho * h.C_D * 2 * a * length,
+        c_t_lin=xi * length,
+        c_n_lin=2 * xi * length,  # xi_perp = 2 xi_par (slender body)
+        mu_t=0.0,
+        mu_n=mu_n,
+        lambda1=(mu_n * length ** 2 / 12 if h.added_inertia == "strip"
+                 else rho * math.pi * h.C_M * (a ** 2 - b ** 2) ** 2 * half ** 3 / 12),
+        lambda2=2 * xi * length ** 3 / 12,
+        lambda3=(rho * h.C_D * height * length ** 4 / 64 if h.rotational_drag == "pressure"
+                 else rho * math.pi * h.C_f * (a + b) * half ** 4 / 8),
+    )
+
+
+def float_coefficients(p: Params) -> dict:
+    """Quadratic drag of the float's immersed part (a bluff block of depth ``draft``); no added mass."""
+    f, rho = p.float, p.fluid.density_kg_m3
+    return dict(c_t=0.5 * rho * f.C_D * f.draft_m * f.width_m, c_n=0.5 * rho * f.C_D * f.draft_m * f.length_m,
+                c_t_lin=0.0, c_n_lin=0.0, mu_t=0.0, mu_n=0.0, lambda1=0.0, lambda2=0.0,
+                lambda3=rho * f.C_D * f.draft_m * f.length_m ** 4 / 64)
+
+
+_SWITCHES = {"linear_drag": ("c_t_lin", "c_n_lin", "lambda2"), "quadratic_drag": ("c_t", "c_n", "lambda3"),
+             "added_mass": ("mu_t", "mu_n", "lambda1")}
+
+
+@lru_cache(maxsize=64)
+def element_coefficients(p: Params) -> ElementCoefficients:
+    """Derived coefficients, then the per-link values given directly, then the on/off switches."""
+    g, h = p.geometry, p.hydro
+    rows = [link_coefficients(p, g.central_length_m, g.central_height_m, g.central_width_m),
+            link_coefficients(p, g.rear_length_m, g.link_height_m, g.link_thickness_m),
+            link_coefficients(p, g.front_length_m, g.link_height_m, g.link_thickness_m),
+            float_coefficients(p)]
+    for row, given in zip(rows, (h.central, h.rear, h.front)):
+        row.update({k: v for k, v in dataclasses.asdict(given).items() if v is not None})
+    if not h.float_drag:
+        rows[3] = dict.fromkeys(COEFFICIENTS, 0.0)
+    for switch, names in _SWITCHES.items():
+        if not getattr(h, switch):
+            for row in rows:
+                row.update(dict.fromkeys(names, 0.0))
+    return ElementCoefficients(**{c: np.array([row[c] for row in rows]) for c in COEFFICIENTS})

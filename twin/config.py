@@ -1,0 +1,197 @@
+"""Resolve a parameter set from presets, TOML files and dotted overrides; validate; print it back."""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+import math
+import tomllib
+from importlib import resources
+from pathlib import Path
+from typing import Any, Mapping
+
+import tomli_w
+
+from twin.errors import ConfigError
+from twin.params import Params
+
+DEFAULT_PRESET = "prototype"
+
+
+def preset_names() -> list[str]:
+    """Names of the bundled presets."""
+    return sorted(p.name.removesuffix(".toml") for p in resources.files("twin.presets").iterdir()
+                  if p.name.endswith(".toml"))
+
+
+def _read_toml(text: str, origin: str) -> dict:
+    try:
+        return tomllib.loads(text)
+    except tomllib.TOMLDecodeError as exc:
+        raise ConfigError(f"{origin}: not valid TOML ({exc})") from None
+
+
+def _preset_table(name: str) -> dict:
+    if name not in preset_names():
+        raise ConfigError(f"unknown preset {name!r} (valid: {', '.join(preset_names())})")
+    text = resources.files("twin.presets").joinpath(f"{name}.toml").read_text()
+    return _read_toml(text, f"preset {name}")
+
+
+def _check_value(path: str, meta: dict, value: Any) -> Any:
+    kind = meta["kind"]
+    if kind in ("num", "optnum"):
+        if isinstance(value, bool) or not isinstance(value, (int, float)):
+            raise ConfigError(f"{path} = {value!r}: expected a number in {meta['unit']}")
+        value = float(value)
+        lo, hi = meta["lo"], meta["hi"]
+        bad = (not math.isfinite(value) or (lo is not None and (value <= lo if meta["lo_open"] else value < lo))
+               or (hi is not None and value > hi))
+        if bad:
+            left = "(" if meta["lo_open"] else "["
+            rng = f"{left}{'-inf' if lo is None else f'{lo:g}'}, {'inf' if hi is None else f'{hi:g}'}]"
+            raise ConfigError(f"{path} = {value!r} is out of range: valid {rng} {meta['unit']}")
+        return value
+    if kind == "int":
+        if isinstance(value, bool) or not isinstance(value, int):
+            raise ConfigError(f"{path} = {value!r}: expected an integer")
+        if (meta["lo"] is not None and value < meta["lo"]) or (meta["hi"] is not None and value > meta["hi"]):
+            raise ConfigError(f"{path} = {value!r} is out of range: valid [{meta['lo']}, {meta['hi']}]")
+        return value
+    if kind == "bool":
+        if not isinstance(value, bool):
+            raise ConfigError(f"{path} = {value!r}: expected true or false")
+        return value
+    if kind == "choice":
+        if value not in meta["options"]:
+            raise ConfigError(f"{path} = {value!r}: valid choices are {', '.join(meta['options'])}")
+        return value
+    if kind == "corners":
+        try:
+            corners = tuple((float(a), float(b)) for a, b in value)
+        except (TypeError, ValueError):
+            raise ConfigError(f"{path} = {value!r}: expected a list of [alpha1, alpha2] pairs in rad") from None
+        if not all(math.isfinite(c) for pair in corners for c in pair):
+            raise ConfigError(f"{path}: corners must be finite numbers in rad")
+        return corners
+    raise AssertionError(kind)
+
+
+def _merge(obj: Any, table: Mapping, prefix: str) -> Any:
+    """Return a copy of the dataclass ``obj`` with ``table``'s entries applied (validated)."""
+    by_name = {f.name: f for f in dataclasses.fields(obj)}
+    changes = {}
+    for key, value in table.items():
+        path = f"{prefix}{key}"
+        if key not in by_name:
+            raise ConfigError(f"unknown key {path!r} (valid in this section: {', '.join(by_name)})")
+        meta = by_name[key].metadata
+        if meta["kind"] == "section":
+            if not isinstance(value, Mapping):
+                raise ConfigError(f"{path} must be a table of settings, got {value!r}")
+            changes[key] = _merge(getattr(obj, key), value, f"{path}.")
+        else:
+            if isinstance(value, Mapping):
+                raise ConfigError(f"{path} is a setting, not a table")
+            changes[key] = _check_value(path, meta, value)
+    return dataclasses.replace(obj, **changes)
+
+
+def _nest(dotted: Mapping[str, Any]) -> dict:
+    table: dict = {}
+    for path, value in dotted.items():
+        node = table
+        *parents, leaf = path.split(".")
+        for part in parents:
+            node = node.setdefault(part, {})
+            if not isinstance(node, dict):
+                raise ConfigError(f"{path!r}: {part} is a setting, not a section")
+        node[leaf] = value
+    return table
+
+
+def apply(params: Params, table: Mapping | None = None, dotted: Mapping[str, Any] | None = None) -> Params:
+    """Apply a nested table and/or dotted-path overrides (``{"hydro.C_D": 1.2}``), validated."""
+    if table:
+        params = _merge(params, table, "")
+    if dotted:
+        params = _merge(params, _nest(dotted), "")
+    validate(params)
+    return params
+
+
+def load(preset: str = DEFAULT_PRESET, files: list[str | Path] = (), dotted: Mapping[str, Any] | None = None
+         ) -> Params:
+    """Resolve a parameter set: defaults, then the preset, then each TOML file, then dotted overrides."""
+    params = _merge(Params(), _preset_table(preset), "")
+    for f in files:
+        path = Path(f)
+        if not path.is_file():
+            raise ConfigError(f"--params {path}: no such file")
+        params = _merge(params, _read_toml(path.read_text(), str(path)), "")
+    return apply(params, dotted=dotted)
+
+
+def validate(params: Params) -> None:
+    """Cross-field checks that no single range can express."""
+    from controllers.gaits import gait_from_params  # local: gaits depend on params, not the reverse
+
+    period = 1.0 / params.pd.rate_hz
+    ratio = period / params.sim.timestep_s
+    if abs(ratio - round(ratio)) > 1e-9 * ratio or round(ratio) < 1:
+        raise ConfigError(f"sim.timestep_s = {params.sim.timestep_s:g} s must divide the PD period "
+                          f"1/pd.rate_hz = {period:g} s into a whole number of steps")
+    gait_from_params(params)  # rejects amplitudes and corners beyond the joint range
+
+
+def get(params: Params, path: str) -> Any:
+    """The value at a dotted path, e.g. ``get(p, "hydro.C_D")``."""
+    node: Any = params
+    for part in path.split("."):
+        if not dataclasses.is_dataclass(node) or part not in {f.name for f in dataclasses.fields(node)}:
+            raise ConfigError(f"unknown parameter {path!r}")
+        node = getattr(node, part)
+    return node
+
+
+def to_dict(obj: Any) -> dict:
+    """Nested plain dict of a parameter set; unset optional values are left out."""
+    out = {}
+    for f in dataclasses.fields(obj):
+        value = getattr(obj, f.name)
+        if dataclasses.is_dataclass(value):
+            out[f.name] = to_dict(value)
+        elif value is None:
+            continue
+        elif isinstance(value, tuple):
+            out[f.name] = [list(v) for v in value]
+        else:
+            out[f.name] = value
+    return out
+
+
+def dumps(params: Params, fmt: str = "toml") -> str:
+    """The resolved parameter set as TOML or JSON text (loadable back with ``load(files=...)``)."""
+    data = to_dict(params)
+    if fmt == "json":
+        return json.dumps(data, indent=2)
+    return tomli_w.dumps(data)
+
+
+def describe(params: Params) -> str:
+    """A table of every parameter: dotted path, value, unit, provenance and meaning."""
+    rows = []
+
+    def walk(obj, prefix):
+        for f in dataclasses.fields(obj):
+            value = getattr(obj, f.name)
+            if dataclasses.is_dataclass(value):
+                walk(value, f"{prefix}{f.name}.")
+            else:
+                m = f.metadata
+                shown = "(derived)" if value is None else f"{value:.6g}" if isinstance(value, float) else repr(value)
+                rows.append((prefix + f.name, shown, m["unit"], m["prov"], m["doc"]))
+
+    walk(params, "")
+    widths = [max(len(r[i]) for r in rows) for i in range(4)]
+    return "\n".join("  ".join(c.ljust(w) for c, w in zip(r[:4], widths)) + "  " + r[4] for r in rows)

@@ -1,0 +1,16 @@
+"""Domain exceptions: bad configuration and diverged simulations."""
+
+from __future__ import annotations
+
+
+class ConfigError(ValueError):
+    """A parameter, path or option is invalid; the message is one line naming the field and valid range."""
+
+
+class SimulationDiverged(RuntimeError):
+    """The simulation produced a non-finite state or a MuJoCo warning; carries time and state."""
+
+    def __init__(self, message: str, time_s: float, state: object = None):
+        super().__init__(f"{message} at t = {time_s:.4f} s")
+        self.time_s = time_s
+        self.state = state

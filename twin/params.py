@@ -1,0 +1,241 @@
+"""The one source of truth: frozen parameter dataclasses with unit, provenance and valid range per field.
+
+Provenance is one of ``paper`` (stated in the seed paper), ``datasheet`` (Pololu, material data),
+``derived`` (computed from other fields; the formula is given), ``standard`` (textbook constant) or
+``estimate`` (our reasoned guess; the reason is given). Every field is addressable by a dotted path,
+e.g. ``hydro.C_D`` or ``gait.period_s``.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+PI_2 = math.pi / 2
+
+
+def num(default, unit, prov, doc, lo=None, hi=None, lo_open=False):
+    """A real-valued field in [lo, hi] (or (lo, hi] with lo_open)."""
+    return field(default=default, metadata=dict(kind="num", unit=unit, prov=prov, doc=doc,
+                                                 lo=lo, hi=hi, lo_open=lo_open))
+
+
+def integer(default, prov, doc, lo=None, hi=None):
+    """An integer field in [lo, hi]."""
+    return field(default=default, metadata=dict(kind="int", unit="-", prov=prov, doc=doc, lo=lo, hi=hi,
+                                                 lo_open=False))
+
+
+def flag(default, doc):
+    """A boolean switch."""
+    return field(default=default, metadata=dict(kind="bool", unit="-", prov="option", doc=doc))
+
+
+def choice(default, options, doc):
+    """A string chosen from a fixed set of options."""
+    return field(default=default, metadata=dict(kind="choice", unit="-", prov="option", doc=doc,
+                                                options=tuple(options)))
+
+
+def corner_list(doc):
+    """A list of (alpha1, alpha2) shape-space corners in radians."""
+    return field(default=(), metadata=dict(kind="corners", unit="rad", prov="option", doc=doc))
+
+
+def optional_num(unit, doc):
+    """A real value that, when left unset, is derived from the other parameters."""
+    return field(default=None, metadata=dict(kind="optnum", unit=unit, prov="derived unless given", doc=doc,
+                                             lo=0.0, hi=None, lo_open=False))
+
+
+def section(cls):
+    """A nested section with its own defaults."""
+    return field(default_factory=cls, metadata=dict(kind="section"))
+
+
+@dataclass(frozen=True)
+class Geometry:
+    """Link lengths and cross-sections. Joint angles: positive folds an arm toward the central link's +y."""
+
+    central_length_m: float = num(0.0405, "m", "paper", "length of the central link", 0.005, 0.5)
+    front_length_m: float = num(0.14764, "m", "paper", "length of the front lateral link", 0.01, 1.0)
+    rear_length_m: float = num(0.14764, "m", "paper", "length of the rear lateral link", 0.01, 1.0)
+    link_height_m: float = num(0.020, "m", "estimate", "immersed height of a lateral link (paper gives "
+                               "a rectangular section; value lost)", 0.001, 0.2)
+    link_thickness_m: float = num(0.005, "m", "estimate", "thickness of a lateral link", 0.0005, 0.05)
+    central_height_m: float = num(0.020, "m", "estimate", "immersed height of the central link", 0.001, 0.2)
+    central_width_m: float = num(0.030, "m", "estimate", "width of the central link (houses both gearmotors)",
+                                 0.001, 0.2)
+    joint_limit_rad: float = num(PI_2, "rad", "paper", "symmetric joint range of the mechanism, about +-pi/2",
+                                 0.05, PI_2)
+
+
+@dataclass(frozen=True)
+class Materials:
+    """Densities of the solids."""
+
+    pla_density_kg_m3: float = num(1240.0, "kg/m^3", "datasheet", "PLA (links, housing shell)", 100.0, 5000.0)
+    float_density_kg_m3: float = num(35.0, "kg/m^3", "estimate", "closed-cell XPS foam of the float",
+                                     5.0, 900.0)
+
+
+@dataclass(frozen=True)
+class Float:
+    """The buoyant float at the surface, rigidly fixed above the central link."""
+
+    length_m: float = num(0.12, "m", "estimate", "float length along the central link", 0.01, 1.0)
+    width_m: float = num(0.08, "m", "estimate", "float width", 0.01, 1.0)
+    height_m: float = num(0.03, "m", "estimate", "float height", 0.005, 0.5)
+    draft_m: float = num(0.022, "m", "estimate", "immersed depth of the float; buoyancy balances the "
+                         "swimmer's weight near this value (checked in the tests)", 0.0, 0.5)
+    C_D: float = num(1.0, "-", "estimate", "drag coefficient of the float's immersed part (bluff block)",
+                     0.0, 5.0)
+
+
+@dataclass(frozen=True)
+class Housing:
+    """The sealed electronics housing on the float: a PLA shell with its contents."""
+
+    length_m: float = num(0.09, "m", "estimate", "outer length", 0.01, 0.5)
+    width_m: float = num(0.06, "m", "estimate", "outer width", 0.01, 0.5)
+    height_m: float = num(0.035, "m", "estimate", "outer height", 0.005, 0.5)
+    wall_m: float = num(0.002, "m", "estimate", "shell wall thickness", 0.0005, 0.02)
+    contents_mass_kg: float = num(0.075, "kg", "estimate", "two 3.7 V cells, Arduino Nano 33 IoT, "
+                                  "TB6612FNG, LEDs, buttons, wiring", 0.0, 2.0)
+    contents_offset_x_m: float = num(0.003, "m", "estimate", "imperfection: contents' centre of mass "
+                                     "ahead of the housing centre", -0.05, 0.05)
+    contents_offset_y_m: float = num(0.002, "m", "estimate", "imperfection: contents' centre of mass "
+                                     "to the +y side", -0.05, 0.05)
+
+
+@dataclass(frozen=True)
+class Motor:
+    """Pololu 6 V micro metal gearmotor, low-power 100:1 version, with magnetic encoder."""
+
+    voltage_v: float = num(6.0, "V", "datasheet", "rated and supply voltage (+-) of the driver", 0.5, 24.0)
+    stall_torque_nm: float = num(7.4e-3 * 9.80665, "N*m", "datasheet", "output stall torque at the rated "
+                                 "voltage, 7.4 kg*mm", 1e-4, 10.0)
+    no_load_speed_rad_s: float = num(130 * 2 * math.pi / 60, "rad/s", "datasheet", "output no-load speed "
+                                     "at the rated voltage, 130 rpm", 0.1, 1000.0)
+    stall_current_a: float = num(0.36, "A", "datasheet", "stall current (reported only)", 0.001, 20.0)
+    gear_ratio: float = num(100.37, "-", "datasheet", "gearbox ratio", 1.0, 1000.0)
+    rotor_inertia_kgm2: float = num(1.0e-9, "kg*m^2", "estimate", "rotor inertia of a 10 mm micro motor "
+                                    "(not on the datasheet); reflected by the gear ratio squared", 0.0, 1e-5)
+    mass_kg: float = num(0.0095, "kg", "datasheet", "gearmotor mass", 0.0, 0.2)
+    encoder_cpr: int = integer(12, "datasheet", "encoder counts per motor revolution (both edges, both "
+                               "channels)", 1, 100000)
+    front_motorconst_scale: float = num(1.03, "-", "estimate", "imperfection: front motor constant relative "
+                                        "to nominal (a few % manufacturing spread)", 0.5, 2.0)
+    rear_motorconst_scale: float = num(0.97, "-", "estimate", "imperfection: rear motor constant relative "
+                                       "to nominal", 0.5, 2.0)
+
+
+@dataclass(frozen=True)
+class Fluid:
+    """The water and its uniform current."""
+
+    density_kg_m3: float = num(1000.0, "kg/m^3", "standard", "water density", 0.0, 2000.0)
+    viscosity_pa_s: float = num(1.0e-3, "Pa*s", "standard", "dynamic viscosity of water", 0.0, 10.0)
+    current_x_mps: float = num(0.0, "m/s", "option", "uniform current, world x", -2.0, 2.0)
+    current_y_mps: float = num(0.0, "m/s", "option", "uniform current, world y", -2.0, 2.0)
+
+
+@dataclass(frozen=True)
+class LinkCoefficients:
+    """Per-link hydrodynamic coefficients given directly; an unset field is derived (see twin.coefficients)."""
+
+    c_t: float | None = optional_num("N*s^2/m^2", "quadratic tangential drag")
+    c_n: float | None = optional_num("N*s^2/m^2", "quadratic normal drag")
+    c_t_lin: float | None = optional_num("N*s/m", "linear tangential drag")
+    c_n_lin: float | None = optional_num("N*s/m", "linear normal drag")
+    mu_t: float | None = optional_num("kg", "tangential added mass")
+    mu_n: float | None = optional_num("kg", "normal added mass")
+    lambda1: float | None = optional_num("kg*m^2", "added moment of inertia")
+    lambda2: float | None = optional_num("N*m*s", "linear rotational drag")
+    lambda3: float | None = optional_num("N*m*s^2", "quadratic rotational drag")
+
+
+@dataclass(frozen=True)
+class Hydro:
+    """Hydrodynamic model and coefficients (Morison/Kelasidi style, DESIGN section 2)."""
+
+    model: str = choice("morison", ("morison", "native_complete", "native"),
+                        "twin fluid model: per-link Morison forces, MuJoCo ellipsoid plus the missing added "
+                        "mass, or MuJoCo ellipsoid alone")
+    added_mass_form: str = choice("kirchhoff", ("kirchhoff", "inertial", "kelasidi"),
+                                  "velocity terms of the added mass (DESIGN section 2)")
+    C_f: float = num(0.03, "-", "estimate", "skin-friction coefficient (ref [45] value)", 0.0, 1.0)
+    C_D: float = num(2.0, "-", "estimate", "normal drag coefficient (2-D flat plate)", 0.0, 5.0)
+    C_A: float = num(1.0, "-", "estimate", "normal added-mass coefficient (slender plate)", 0.0, 5.0)
+    C_M: float = num(1.0, "-", "estimate", "added-inertia coefficient (ref [45] form only)", 0.0, 5.0)
+    linear_drag: bool = flag(True, "resistive-force (viscous) drag")
+    quadratic_drag: bool = flag(True, "quadratic (pressure and skin) drag")
+    added_mass: bool = flag(True, "added mass and its velocity terms")
+    rotational_drag: str = choice("pressure", ("pressure", "skin"),
+                                  "quadratic rotational drag of a link: flat-paddle pressure drag, or ref [45] "
+                                  "skin friction")
+    added_inertia: str = choice("strip", ("strip", "kelasidi"),
+                                "added moment of inertia: strip theory mu_n L^2/12, or the ref [45] formula")
+    float_drag: bool = flag(True, "drag of the float's immersed part (the paper suspects it is unmodelled)")
+    central: LinkCoefficients = section(LinkCoefficients)
+    front: LinkCoefficients = section(LinkCoefficients)
+    rear: LinkCoefficients = section(LinkCoefficients)
+
+
+@dataclass(frozen=True)
+class Gait:
+    """The default motion primitive."""
+
+    kind: str = choice("square", ("square", "bisquare", "circle", "polygon"), "gait in shape space")
+    direction: str = choice("ccw", ("ccw", "cw"), "sense of traversal in the (alpha1, alpha2) plane")
+    amplitude_rad: float = num(math.pi / 4, "rad", "estimate", "gait amplitude A (paper value lost)",
+                               0.0, PI_2, lo_open=True)
+    period_s: float = num(4.0, "s", "estimate", "gait period T (paper value lost)", 0.05, 600.0)
+    cycles: int = integer(10, "option", "whole cycles per run", 1, 100000)
+    profile: str = choice("linear", ("linear", "smooth"),
+                          "edge profile: piecewise linear (paper) or (1 - cos)/2 with finite acceleration")
+    ellipse_ratio: float = num(1.0, "-", "option", "circle gait: alpha2 amplitude over alpha1 amplitude",
+                               0.0, 10.0, lo_open=True)
+    corners: tuple = corner_list("polygon gait corners ((alpha1, alpha2), ...) in traversal order")
+
+
+@dataclass(frozen=True)
+class PD:
+    """The joint PD on the microcontroller (gains designed in controllers.pd_design)."""
+
+    rate_hz: float = num(200.0, "Hz", "estimate", "PD update rate of the Arduino loop", 1.0, 10000.0)
+    kp_v_per_rad: float = num(3.3, "V/rad", "estimate", "proportional gain", 0.0, 1000.0)
+    kd_v_s_per_rad: float = num(0.32, "V*s/rad", "estimate", "derivative gain", 0.0, 100.0)
+    derivative_filter_s: float = num(0.01, "s", "estimate", "time constant of the derivative filter",
+                                     0.0, 1.0)
+
+
+@dataclass(frozen=True)
+class Sim:
+    """Integration settings of the twin and the analytic model."""
+
+    timestep_s: float = num(0.001, "s", "option", "MuJoCo physics step; must divide the PD period",
+                            1e-5, 0.05)
+    integrator: str = choice("implicitfast", ("implicitfast", "implicit", "euler"), "MuJoCo integrator")
+    regime: str = choice("inertial", ("inertial", "stokes"),
+                         "analytic model: full inertial model, or the classic low-Reynolds kinematic limit")
+    rtol: float = num(1e-6, "-", "option", "solve_ivp relative tolerance of the analytic model", 1e-13, 1e-2)
+    atol: float = num(1e-9, "-", "option", "solve_ivp absolute tolerance (m, rad, m/s, rad/s)",
+                      1e-15, 1e-2)
+    sample_rate_hz: float = num(100.0, "Hz", "option", "rate of recorded samples", 1.0, 10000.0)
+
+
+@dataclass(frozen=True)
+class Params:
+    """The complete, resolved parameter set of one run."""
+
+    geometry: Geometry = section(Geometry)
+    materials: Materials = section(Materials)
+    float: Float = section(Float)
+    housing: Housing = section(Housing)
+    motor: Motor = section(Motor)
+    fluid: Fluid = section(Fluid)
+    hydro: Hydro = section(Hydro)
+    gait: Gait = section(Gait)
+    pd: PD = section(PD)
+    sim: Sim = section(Sim)

@@ -1,0 +1,1 @@
+"""Bundled parameter presets (TOML overrides applied on top of the dataclass defaults)."""

@@ -1,0 +1,40 @@
+"""A run is a pure function of a resolved parameter set: build the plant, run it, summarise."""
+
+from __future__ import annotations
+
+from controllers.gaits import gait_from_params
+from twin import config
+from twin.params import Params
+from twin.trajectory import Trajectory, gait_summary
+
+
+def swimmer_length(params: Params) -> float:
+    """Tip-to-tip length of the straightened swimmer, m."""
+    g = params.geometry
+    return g.central_length_m + g.front_length_m + g.rear_length_m
+
+
+def simulate_gait(params: Params, plant: str) -> Trajectory:
+    """Whole cycles of ``params.gait`` on the analytic model or the twin."""
+    gait = gait_from_params(params)
+    if plant == "analytic":
+        from twin.analytic import AnalyticModel
+
+        return AnalyticModel(params).simulate(gait, params.gait.cycles)
+    from twin.twin_plant import TwinPlant
+
+    return TwinPlant(params).run_gait(gait, params.gait.cycles)
+
+
+def run_gait(params: Params, plant: str) -> dict:
+    """The gait JSON of one run: per-cycle metrics, totals, plant statistics and the resolved parameters."""
+    traj = simulate_gait(params, plant)
+    summary = {"plant": plant}
+    if plant == "analytic":
+        summary["regime"] = params.sim.regime
+    else:
+        summary["hydro_model"] = params.hydro.model
+    summary.update(gait_summary(traj, swimmer_length(params)))
+    summary.update(traj.extra.get("statistics", {}))
+    summary["params"] = config.to_dict(params)
+    return summary

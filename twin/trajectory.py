@@ -1,0 +1,59 @@
+"""A sampled run of either plant, and the per-cycle gait metrics of the common JSON schema."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+
+@dataclass
+class Trajectory:
+    """Samples of the central link's pose (x, y, theta) and the joint angles (alpha1, alpha2)."""
+
+    t: np.ndarray  # (N,) s
+    pose: np.ndarray  # (N, 3) m, m, rad (world frame; theta unwrapped)
+    velocity: np.ndarray  # (N, 3) m/s, m/s, rad/s
+    alpha: np.ndarray  # (N, 2) rad, true joint angles
+    alpha_ref: np.ndarray  # (N, 2) rad, references
+    cycle_period_s: float
+    cycles: int
+    wall_time_s: float
+    extra: dict = field(default_factory=dict)  # plant-specific series, e.g. motor voltage and current
+
+
+def _in_frame(pose0: np.ndarray, xy: np.ndarray) -> np.ndarray:
+    """World points expressed in the frame of pose0 = (x, y, theta)."""
+    c, s = np.cos(pose0[2]), np.sin(pose0[2])
+    d = xy - pose0[:2]
+    return np.stack([c * d[..., 0] + s * d[..., 1], -s * d[..., 0] + c * d[..., 1]], axis=-1)
+
+
+def per_cycle(traj: Trajectory) -> list[dict]:
+    """Displacement and rotation of each cycle in the central-link frame at the cycle's start, and the
+    peak-to-peak of the lateral coordinate within the cycle in that frame."""
+    rows = []
+    for k in range(traj.cycles):
+        t0, t1 = k * traj.cycle_period_s, (k + 1) * traj.cycle_period_s
+        i0 = int(np.argmin(np.abs(traj.t - t0)))
+        i1 = int(np.argmin(np.abs(traj.t - t1)))
+        start = traj.pose[i0]
+        local = _in_frame(start, traj.pose[i0:i1 + 1, :2])
+        dx, dy = local[-1]
+        rows.append({"dx_m": float(dx), "dy_m": float(dy),
+                     "dtheta_rad": float(traj.pose[i1, 2] - start[2]),
+                     "y_peak_to_peak_m": float(np.ptp(local[:, 1]))})
+    return rows
+
+
+def gait_summary(traj: Trajectory, swimmer_length_m: float) -> dict:
+    """The common gait JSON of both plants (per_cycle, total, swimmer length, times)."""
+    start, end = traj.pose[0], traj.pose[-1]
+    return {
+        "per_cycle": per_cycle(traj),
+        "total": {"dx_m": float(end[0] - start[0]), "dy_m": float(end[1] - start[1]),
+                  "dtheta_rad": float(end[2] - start[2])},
+        "swimmer_length_m": swimmer_length_m,
+        "sim_time_s": float(traj.t[-1] - traj.t[0]),
+        "wall_time_s": traj.wall_time_s,
+    }
