@@ -93,8 +93,8 @@ class AnalyticModel:
         out = np.empty((len(t_grid), len(state)))
         start = time.perf_counter()
         for i, (a, b) in enumerate(zip(edges[:-1], edges[1:])):
-            if regime == "inertial" and i > 0:
-                state = self._corner_impulse(gait, a, state)
+            if regime == "inertial":  # at t = 0 the joints start from rest: that jump is an impulse too
+                state = self._corner_impulse(gait, a, state, at_rest_before=i == 0)
             last = i == len(edges) - 2
             mask = (t_grid >= a) & ((t_grid <= b) if last else (t_grid < b))
             sol = solve_ivp(self._rhs_stokes if regime == "stokes" else self._rhs_inertial, (a, b), state,
@@ -111,9 +111,11 @@ class AnalyticModel:
         return Trajectory(t=t_grid, pose=pose, velocity=vel, alpha=alpha, alpha_ref=alpha,
                           cycle_period_s=period, cycles=cycles, wall_time_s=wall)
 
-    def _corner_impulse(self, gait, t, state):
+    def _corner_impulse(self, gait, t, state, at_rest_before=False):
         eps = 1e-9 * gait.period_s
         (_, before, _), (alpha, after, _) = gait(t - eps), gait(t + eps)
+        if at_rest_before:
+            before = np.zeros(2)
         jump = after - before
         if not np.any(jump):
             return state

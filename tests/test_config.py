@@ -1,0 +1,96 @@
+"""Parameter resolution: presets, TOML files, dotted overrides, and every rejection path."""
+
+from __future__ import annotations
+
+import subprocess
+import sys
+
+import pytest
+
+from twin import config, cli
+from twin.errors import ConfigError
+from twin.params import Params
+
+
+def test_defaults_are_the_prototype_preset():
+    assert config.load() == config.load("prototype")
+    assert "symmetric" in config.preset_names() and "kelasidi" in config.preset_names()
+
+
+def test_resolved_toml_round_trips(tmp_path):
+    params = config.load("kelasidi", dotted={"hydro.C_D": 1.3, "gait.corners": [[0.1, 0.2], [0.3, -0.1],
+                                                                               [-0.2, 0.0]]})
+    path = tmp_path / "resolved.toml"
+    path.write_text(config.dumps(params))
+    assert config.load(files=[path]) == params
+
+
+def test_dotted_access_and_overrides():
+    params = config.load(dotted={"hydro.C_D": 1.2, "hydro.front.mu_n": 0.05})
+    assert config.get(params, "hydro.C_D") == 1.2
+    assert config.get(params, "hydro.front.mu_n") == 0.05
+    assert config.get(params, "hydro.rear.mu_n") is None
+
+
+def test_every_field_has_unit_provenance_and_doc():
+    text = config.describe(Params())
+    lines = text.splitlines()
+    assert len(lines) > 60
+    for line in lines:
+        assert len(line.split()) >= 5, line
+
+
+REJECTIONS = [
+    ({"hydro.CD": 1.0}, "unknown key 'hydro.CD'"),
+    ({"geometry.front_length_m": -0.1}, "geometry.front_length_m = -0.1 is out of range"),
+    ({"geometry.joint_limit_rad": 2.0}, "geometry.joint_limit_rad = 2.0 is out of range: valid [0.05, 1.5708]"),
+    ({"hydro.C_D": "big"}, "hydro.C_D = 'big': expected a number"),
+    ({"hydro.linear_drag": 1}, "hydro.linear_drag = 1: expected true or false"),
+    ({"gait.cycles": 2.5}, "gait.cycles = 2.5: expected an integer"),
+    ({"hydro.model": "cfd"}, "hydro.model = 'cfd': valid choices are morison, native_complete, native"),
+    ({"sim.timestep_s": 0.003}, "sim.timestep_s = 0.003 s must divide the PD period"),
+    ({"gait.kind": "polygon", "gait.corners": [[0.1, 0.2]]}, "gait.corners: a polygon gait needs at least 3"),
+    ({"gait.kind": "polygon", "gait.corners": [[0.1, 0.2], [2.0, 0.0], [0, 1]]},
+     "gait.corners: the gait reaches |alpha| = 2.0000 rad, beyond the joint range"),
+    ({"gait.corners": "0.1,0.2"}, "gait.corners = '0.1,0.2': expected a list of [alpha1, alpha2] pairs"),
+    ({"geometry.joint_limit_rad": 0.5}, "gait.amplitude_rad: the gait reaches |alpha| = 0.7854 rad"),
+    ({"fluid.current_x_mps": float("nan")}, "fluid.current_x_mps = nan is out of range"),
+    ({"hydro.C_D.x": 1}, "hydro.C_D is a setting, not a table"),
+    ({"hydro": 3}, "hydro must be a table of settings"),
+]
+
+
+@pytest.mark.parametrize("dotted, message", REJECTIONS)
+def test_rejections_name_the_field_and_range(dotted, message):
+    with pytest.raises(ConfigError) as info:
+        config.load(dotted=dotted)
+    text = str(info.value)
+    assert message in text
+    assert "\n" not in text
+
+
+def test_file_errors(tmp_path):
+    with pytest.raises(ConfigError, match="no such file"):
+        config.load(files=[tmp_path / "missing.toml"])
+    bad = tmp_path / "bad.toml"
+    bad.write_text("[hydro\nC_D = 1")
+    with pytest.raises(ConfigError, match="not valid TOML"):
+        config.load(files=[bad])
+    with pytest.raises(ConfigError, match="unknown preset 'pool'"):
+        config.load("pool")
+
+
+def test_cli_reports_one_line_without_traceback():
+    out = subprocess.run([sys.executable, "-m", "twin.cli", "gait", "--set", "hydro.C_D=-1"],
+                         capture_output=True, text=True)
+    assert out.returncode == 2
+    assert out.stderr.strip().splitlines() == [
+        "purcell-twin: error: hydro.C_D = -1.0 is out of range: valid [0, 5] -"]
+    assert "Traceback" not in out.stderr
+
+
+def test_cli_params_prints_loadable_toml(tmp_path, capsys):
+    assert cli.main(["params", "--preset", "symmetric", "--set", "gait.period_s=3"]) == 0
+    path = tmp_path / "p.toml"
+    path.write_text(capsys.readouterr().out)
+    assert config.load(files=[path]) == config.load("symmetric", dotted={"gait.period_s": 3.0})
