@@ -204,7 +204,7 @@ class PD:
     """The joint PD on the microcontroller (gains designed in controllers.pd_design)."""
 
     rate_hz: float = num(200.0, "Hz", "estimate", "PD update rate of the Arduino loop", 1.0, 10000.0)
-    kp_v_per_rad: float = num(3.3, "V/rad", "estimate", "proportional gain", 0.0, 1000.0)
+    kp_v_per_rad: float = num(3.5, "V/rad", "estimate", "proportional gain", 0.0, 1000.0)
     kd_v_s_per_rad: float = num(0.32, "V*s/rad", "estimate", "derivative gain", 0.0, 100.0)
     derivative_filter_s: float = num(0.01, "s", "estimate", "time constant of the derivative filter",
                                      0.0, 1.0)

@@ -1,0 +1,102 @@
+"""The twin's hydrodynamics: MuJoCo's native ellipsoid model, optionally completed, or Morison forces.
+
+``native``: MuJoCo's fluid model alone (it applies no added-mass inertia). ``native_complete``: native
+plus Kirchhoff's missing part, with MuJoCo's own virtual masses: -M_A a into the mass matrix and the
+rotating-frame term omega (-mu_t u_n, mu_n u_t). ``morison``: MuJoCo's fluid off; the analytic model's
+per-element forces (twin.planar, the same code and coefficients) with the added mass in the mass matrix.
+Each step: mj_step1 -> add J^T M_A J into data.M (CSR) -> mj_factorM -> loads into qfrc_applied -> mj_step2.
+"""
+
+from __future__ import annotations
+
+import mujoco
+import numpy as np
+
+from twin.coefficients import COEFFICIENTS, ELEMENT_BODY, ELEMENTS, element_coefficients
+from twin.params import Params
+from numba import njit
+
+from twin.planar import FORMS, LAMBDA1, MU_N, MU_T, planar_terms
+
+# MuJoCo dof order is (root_x, root_y, root_yaw, front_joint, rear_joint); q is (x, y, theta, rear, front)
+Q_TO_DOF = np.array([0, 1, 2, 4, 3])
+FLUID_GEOMS = ("central_link", "rear_link", "front_link", "float_wetted")
+
+
+def native_added_mass(model: mujoco.MjModel, density: float) -> np.ndarray:
+    """(9, 4) coefficient table holding MuJoCo's virtual masses of the fluid geoms (geom x along the
+    element, y across it in the plane, z vertical), zero elsewhere."""
+    table = np.zeros((len(COEFFICIENTS), len(ELEMENTS)))
+    for e, name in enumerate(FLUID_GEOMS):
+        fluid = model.geom_fluid[model.geom(name).id]
+        if fluid[0] > 0:
+            table[MU_T, e], table[MU_N, e], table[LAMBDA1, e] = density * fluid[6], density * fluid[7], \
+                density * fluid[11]
+    return table
+
+
+class AddedMassHook:
+    """The per-step added mass and fluid loads of ``morison`` and ``native_complete``."""
+
+    def __init__(self, model: mujoco.MjModel, params: Params):
+        g = params.geometry
+        self.half = np.array([g.central_length_m, g.rear_length_m, g.front_length_m]) / 2
+        self.body = ELEMENT_BODY.astype(np.int64)
+        self.offset = np.zeros((len(ELEMENTS), 2))
+        if params.hydro.model == "morison":
+            co = element_coefficients(params)
+            self.table = np.array([getattr(co, c) for c in COEFFICIENTS])
+            self.form = FORMS[params.hydro.added_mass_form]
+        else:
+            self.table = native_added_mass(model, params.fluid.density_kg_m3)
+            self.form = FORMS["completion"]
+        self.inertia = self.table[[MU_T, MU_N, LAMBDA1]]
+        self.loaded = np.ones(len(ELEMENTS), dtype=bool)
+        self.current = np.array([params.fluid.current_x_mps, params.fluid.current_y_mps])
+        # CSR lower-triangle entries of data.M, as (row, col) indices of the 5x5 matrix in q order
+        dof_to_q = np.argsort(Q_TO_DOF)
+        rows = np.repeat(np.arange(model.nv), model.M_rownnz)
+        cols = model.M_colind[np.concatenate([np.arange(a, a + n) for a, n in zip(model.M_rowadr,
+                                                                                     model.M_rownnz)])]
+        self.m_rows, self.m_cols = dof_to_q[rows], dof_to_q[cols]
+
+    def bind(self, data: mujoco.MjData) -> None:
+        """Keep views of the arrays the hook reads and writes (they live as long as ``data``)."""
+        self._views = (data.qpos, data.qvel, data.M, data.qfrc_applied)
+
+    def terms(self, data: mujoco.MjData):
+        """Added mass (5x5, q order) and generalised fluid load minus its velocity-product part (5,)."""
+        q, qd = data.qpos[Q_TO_DOF], data.qvel[Q_TO_DOF]
+        mass, bias, load = planar_terms(q, qd, self.half, self.body, self.offset, self.inertia, self.table,
+                                        self.loaded, self.current, self.form)
+        return mass, load - bias
+
+    def step(self, model: mujoco.MjModel, data: mujoco.MjData) -> None:
+        """One physics step with the added mass inside the mass matrix."""
+        mujoco.mj_step1(model, data)
+        _augment(*self._views, self.m_rows, self.m_cols, self.half, self.body, self.offset, self.inertia,
+                 self.table, self.loaded, self.current, self.form)
+        mujoco.mj_factorM(model, data)
+        mujoco.mj_step2(model, data)
+
+
+@njit(cache=True)
+def _augment(qpos, qvel, csr, qfrc, m_rows, m_cols, half, body, offset, inertia, table, loaded, current, form):
+    """In place: data.M += added mass (CSR entries), data.qfrc_applied = fluid load - velocity products."""
+    q, qd = np.empty(5), np.empty(5)
+    for i in range(5):
+        q[i], qd[i] = qpos[Q_TO_DOF[i]], qvel[Q_TO_DOF[i]]
+    mass, bias, load = planar_terms(q, qd, half, body, offset, inertia, table, loaded, current, form)
+    for k in range(csr.shape[0]):
+        csr[k] += mass[m_rows[k], m_cols[k]]
+    for i in range(5):
+        qfrc[Q_TO_DOF[i]] = load[i] - bias[i]
+
+
+def configure(model: mujoco.MjModel, params: Params) -> AddedMassHook | None:
+    """Set MuJoCo's own fluid for the chosen model; return the per-step hook, or None for ``native``."""
+    if params.hydro.model == "morison":
+        model.opt.density = model.opt.viscosity = 0.0  # MuJoCo's fluid off: every force is ours
+    if params.hydro.model == "native":
+        return None
+    return AddedMassHook(model, params)
