@@ -63,8 +63,10 @@ class PolygonGait:
     def __call__(self, t):
         """alpha, alpha_dot, alpha_ddot, each of shape t.shape + (2,), in rad, rad/s, rad/s^2."""
         t = np.asarray(t, dtype=float)
-        out = _polygon(t.reshape(-1), self._t_edge, self.corners, self._edges, self.profile == "smooth")
-        return tuple(a.reshape(t.shape + (2,)) for a in out)
+        alpha, alpha_dot, alpha_ddot = _polygon(t.reshape(-1), self._t_edge, self.corners, self._edges,
+                                                self.profile == "smooth")
+        shape = t.shape + (2,)
+        return alpha.reshape(shape), alpha_dot.reshape(shape), alpha_ddot.reshape(shape)
 
 
 @dataclass(frozen=True)

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import numpy as np
+from numba import njit
 
 from twin.params import PD
 
@@ -20,12 +21,22 @@ class JointPD:
         """Start from rest, holding the measured angles."""
         self.hold = np.array(measured, dtype=float)
         self._last_error = None
-        self._d = np.zeros_like(self.hold)
+        self._d = np.zeros(len(self.hold))
 
     def update(self, reference, measured) -> np.ndarray:
         """Voltages (V) for the next period from the references and the encoder readings (rad)."""
-        error = np.asarray(reference, dtype=float) - measured
-        if self._last_error is not None:
-            self._d = (self.tf * self._d + self.kd * (error - self._last_error)) / (self.tf + self.h)
-        self._last_error = error
-        return np.clip(self.kp * error + self._d, -self.v_max, self.v_max)
+        error = reference - measured
+        if self._last_error is None:
+            self._last_error = error
+        return _pd_law(error, self._last_error, self._d, self.kp, self.kd, self.tf, self.h, self.v_max)
+
+
+@njit(cache=True)
+def _pd_law(error, last_error, d_state, kp, kd, tf, h, v_max):
+    """One update of the filtered-derivative PD, in place on the derivative state and last error."""
+    out = np.empty(error.shape[0])
+    for j in range(error.shape[0]):
+        d_state[j] = (tf * d_state[j] + kd * (error[j] - last_error[j])) / (tf + h)
+        last_error[j] = error[j]
+        out[j] = min(max(kp * error[j] + d_state[j], -v_max), v_max)
+    return out

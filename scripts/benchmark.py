@@ -33,14 +33,42 @@ def analytic_rows(repeats: int) -> list[tuple[str, float, float]]:
     return rows
 
 
+def twin_rows(repeats: int) -> list[tuple[str, float, float]]:
+    """(name, simulated s, wall s) of the twin (1 ms step, PD at 200 Hz) and of a bare mj_step loop."""
+    import mujoco
+
+    from twin.twin_plant import TwinPlant
+
+    params = config.load()
+    gait = gait_from_params(params)
+    duration = 2 * gait.period_s
+    rows = []
+    bare = TwinPlant(config.apply(params, dotted={"hydro.model": "native"}))
+    n_steps = round(duration / bare.model.opt.timestep)
+
+    def bare_loop():
+        for _ in range(n_steps):
+            mujoco.mj_step(bare.model, bare.data)
+
+    rows.append(("bare mj_step loop (native model)", duration, best_of(bare_loop, repeats)))
+    for model in ("native", "native_complete", "morison"):
+        plant = TwinPlant(config.apply(params, dotted={"hydro.model": model}))
+        plant.run_gait(gait, 1)  # compile and warm up
+        rows.append((f"twin {model} + Python PD", duration, best_of(lambda: plant.run_gait(gait, 2), repeats)))
+    return rows
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__)
     parser.add_argument("--repeats", type=int, default=3)
     args = parser.parse_args()
-    print("| run | simulated (s) | wall (s) | x real time |")
-    print("|---|---|---|---|")
-    for name, sim, wall in analytic_rows(args.repeats):
-        print(f"| {name} | {sim:.0f} | {wall:.3f} | {sim / wall:.0f} |")
+    rows = analytic_rows(args.repeats) + twin_rows(args.repeats)
+    bare = next(wall / sim for name, sim, wall in rows if name.startswith("bare"))
+    print("| run | simulated (s) | wall (s) | x real time | throughput vs bare mj_step |")
+    print("|---|---|---|---|---|")
+    for name, sim, wall in rows:
+        ratio = f"{bare / (wall / sim):.2f}" if not name.startswith("analytic") else "(other model)"
+        print(f"| {name} | {sim:.0f} | {wall:.3f} | {sim / wall:.0f} | {ratio} |")
 
 
 if __name__ == "__main__":

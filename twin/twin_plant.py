@@ -18,6 +18,7 @@ from controllers.pd import JointPD
 JOINTS = ("rear", "front")  # alpha1, alpha2
 
 
+
 class TwinPlant:
     """MuJoCo model of the prototype with its hydrodynamics, dcmotors, encoders and joint PD loops."""
 
@@ -117,16 +118,17 @@ class TwinPlant:
             voltage = self.voltage_override
         else:
             ref = self.reference(np.array(d.time - self.time_offset))[0] if self.reference else self.pd.hold
-            voltage = self.pd.update(ref, self.encoder.read(self.joint_angles()))
+            voltage = self.pd.update(ref, self.encoder.read(d.qpos[self.qpos_adr]))
         d.ctrl[self.act] = voltage
-        step = mujoco.mj_step if self.hook is None else (lambda m, dd: self.hook.step(m, dd))
+        t_start = d.time
+        step = mujoco.mj_step if self.hook is None else self.hook.step
         for _ in range(self.steps_per_control):
             step(self.model, d)
-        if not (np.all(np.isfinite(d.qpos)) and np.all(np.isfinite(d.qvel))) or \
-                d.warning[mujoco.mjtWarning.mjWARN_BADQACC].number > 0:
-            self._record()
-            raise SimulationDiverged("twin diverged (non-finite state or bad qacc)", float(d.time),
-                                     {"qpos": d.qpos.copy(), "qvel": d.qvel.copy()})
+        # MuJoCo resets the state (time back to 0) on a bad position, velocity or acceleration
+        if d.time < t_start + 0.5 * self.control_period_s or not np.isfinite(d.qacc).all():
+            state = {"qpos": d.qpos.copy(), "qvel": d.qvel.copy()}
+            raise SimulationDiverged("twin diverged (non-finite or huge position, velocity or acceleration)",
+                                     t_start + self.control_period_s, state)
 
     def _record(self, reference=None) -> None:
         d = self.data
@@ -135,9 +137,9 @@ class TwinPlant:
         log["pose"].append(d.qpos[:3].copy())
         log["velocity"].append(d.qvel[:3].copy())
         log["alpha"].append(self.joint_angles())
-        if reference is None:
-            reference = (self.reference(np.array(d.time - self.time_offset))[0] if self.reference
-                         else self.joint_angles())
+        if reference is None:  # the reference at the sample's own time (not the last PD update's)
+            reference = (self.reference(np.array(d.time - self.time_offset))[0]
+                         if self.reference is not None and self.voltage_override is None else self.joint_angles())
         log["alpha_ref"].append(np.asarray(reference, dtype=float))
         voltage = d.ctrl[self.act].copy()
         log["voltage"].append(voltage)

@@ -1,0 +1,129 @@
+"""Physics of the MuJoCo twin: added mass, energy, momentum, currents, timestep convergence, divergence."""
+
+from __future__ import annotations
+
+import mujoco
+import numpy as np
+import pytest
+
+from controllers.gaits import make_gait
+from twin import config
+from twin.errors import ConfigError, SimulationDiverged
+from twin.hydro import Q_TO_DOF
+from twin.mass_properties import planar_bodies
+from twin.trajectory import per_cycle
+from twin.twin_plant import TwinPlant
+
+NO_DRAG = {"hydro.linear_drag": False, "hydro.quadratic_drag": False, "hydro.float_drag": False}
+
+
+def _lateral_push(params, accel=0.5):
+    """Straight swimmer at rest, each body pushed sideways by accel x (its mass + its added mass):
+    returns the resulting qacc (MuJoCo dof order)."""
+    plant = TwinPlant(params)
+    m, d = plant.model, plant.data
+    m.opt.disableflags |= mujoco.mjtDisableBit.mjDSBL_ACTUATION
+    bodies = planar_bodies(params)
+    mu = plant.hook.table[5] if plant.hook is not None else np.zeros(4)  # mu_n per element
+    added = {"central_link": mu[0] + mu[3], "rear_link": mu[1], "front_link": mu[2], "float": 0.0}
+    for name in added:
+        body = m.body(name).id
+        d.xfrc_applied[body, 1] = accel * (m.body_mass[body] + added[name])
+    (plant.hook.step if plant.hook else mujoco.mj_step)(m, d)
+    return d.qacc.copy(), bodies
+
+
+@pytest.mark.parametrize("model", ["morison", "native_complete"])
+def test_sideways_push_accelerates_as_mass_plus_added_mass(symmetric, model):
+    qacc, _ = _lateral_push(config.apply(symmetric, dotted={"hydro.model": model}))
+    np.testing.assert_allclose(qacc, [0, 0.5, 0, 0, 0], atol=1e-9)
+
+
+def test_native_model_has_no_added_inertia(symmetric):
+    """The same push on MuJoCo's native model accelerates faster: only the body mass resists."""
+    qacc, bodies = _lateral_push(config.apply(symmetric, dotted={"hydro.model": "native"}))
+    assert qacc[1] == pytest.approx(0.5, rel=1e-9)  # pushed by 0.5 x body mass alone (no hook)
+
+
+def _kinetic_energy(plant):
+    m, d = plant.model, plant.data
+    mujoco.mj_forward(m, d)
+    full = np.zeros((m.nv, m.nv))
+    mujoco.mj_fullM(m, d, full)
+    added, _ = plant.hook.terms(d)
+    full[np.ix_(Q_TO_DOF, Q_TO_DOF)] += added
+    return 0.5 * d.qvel @ full @ d.qvel
+
+
+def test_kirchhoff_added_mass_conserves_energy_of_body_and_fluid(symmetric):
+    """All drag off, motors off (joints free), 2 s of free motion: body + fluid energy within 0.1 %."""
+    plant = TwinPlant(config.apply(symmetric, dotted={**NO_DRAG, "hydro.added_mass_form": "kirchhoff"}))
+    plant.model.opt.disableflags |= mujoco.mjtDisableBit.mjDSBL_ACTUATION
+    plant.reset(shape=(0.3, -0.2), velocity=(0.02, -0.015, 0.3))
+    plant.data.qvel[3:] = [0.15, -0.1]
+    start = _kinetic_energy(plant)
+    for _ in range(2000):
+        plant.hook.step(plant.model, plant.data)
+    assert abs(_kinetic_energy(plant) - start) / start < 1e-3
+
+
+def _com_drift(params):
+    plant = TwinPlant(params)
+    gait = make_gait("square", 0.6, 2.0)
+    plant.reset(shape=gait.start)
+    plant.set_reference(gait)
+    centre = plant.model.body("central_link").id
+    coms = []
+    for _ in range(8):
+        plant.advance(0.5)
+        coms.append(plant.data.subtree_com[centre][:2].copy())
+    return np.max(np.abs(np.array(coms) - coms[0])), np.ptp(plant.trajectory().pose[:, 0])
+
+
+def test_no_fluid_no_drift(symmetric):
+    """Fluid off, motors running a gait: internal forces only, so the centre of mass stays put. The
+    semi-implicit integrator conserves momentum only to O(dt): the drift must shrink with the step."""
+    dry = {"fluid.density_kg_m3": 0.0, "fluid.viscosity_pa_s": 0.0}
+    drift, motion = _com_drift(config.apply(symmetric, dotted=dry))
+    finer, _ = _com_drift(config.apply(symmetric, dotted={**dry, "sim.timestep_s": 0.00025}))
+    assert motion > 1e-4  # the central link does move (by ~1 mm)
+    assert drift < 5e-5 and finer < drift / 2
+
+
+@pytest.mark.parametrize("model", ["morison", "native_complete", "native"])
+def test_passive_swimmer_drifts_with_the_current(symmetric, model):
+    """Motors holding a straight shape in a 0.1 m/s current: the swimmer accelerates toward the water's
+    velocity (quadratic drag, so it approaches V as t / (t + tau)) and never overtakes it."""
+    params = config.apply(symmetric, dotted={"hydro.model": model, "fluid.current_x_mps": 0.1})
+    plant = TwinPlant(params)
+    plant.reset()
+    plant.advance(40.0)
+    vx = plant.trajectory().velocity[:, 0]
+    assert np.all(np.diff(vx) > -1e-6) and vx.max() < 0.1 * 1.001
+    assert vx[-1] > 0.08
+    assert np.max(np.abs(plant.trajectory().velocity[:, 1])) < 1e-3
+
+
+def test_results_converge_as_the_timestep_shrinks(prototype):
+    """1 ms against 0.25 ms: per-cycle displacement within 1 % (cycles 2-3, after the start transient)."""
+    gait = make_gait("square", np.pi / 4, 4.0)
+    runs = [per_cycle(TwinPlant(config.apply(prototype, dotted={"sim.timestep_s": dt})).run_gait(gait, 3))
+            for dt in (0.001, 0.00025)]
+    for coarse, fine in zip(runs[0][1:], runs[1][1:]):
+        assert coarse["dx_m"] == pytest.approx(fine["dx_m"], rel=0.01)
+
+
+def test_divergence_raises_and_keeps_the_record(prototype):
+    plant = TwinPlant(prototype)
+    plant.advance(0.1)
+    recorded = len(plant.trajectory().t)
+    plant.data.qvel[0] = np.nan
+    with pytest.raises(SimulationDiverged) as info:
+        plant.advance(0.1)
+    assert info.value.time_s > 0.1 and "at t =" in str(info.value)
+    assert len(plant.trajectory().t) == recorded  # what was recorded before is kept
+
+
+def test_advance_needs_whole_control_periods(prototype):
+    with pytest.raises(ConfigError, match="whole number of control periods"):
+        TwinPlant(prototype).advance(0.0123)
