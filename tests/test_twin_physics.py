@@ -127,3 +127,18 @@ def test_divergence_raises_and_keeps_the_record(prototype):
 def test_advance_needs_whole_control_periods(prototype):
     with pytest.raises(ConfigError, match="whole number of control periods"):
         TwinPlant(prototype).advance(0.0123)
+
+
+def test_twin_gait_json_has_the_common_schema_and_motor_statistics(tmp_path):
+    import json
+
+    from twin import cli
+
+    path = tmp_path / "twin.json"
+    assert cli.main(["gait", "--plant", "twin", "--cycles", "1", "--period", "2", "--json", str(path)]) == 0
+    out = json.loads(path.read_text())
+    assert set(out["per_cycle"][0]) == {"dx_m", "dy_m", "dtheta_rad", "y_peak_to_peak_m"}
+    assert {"total", "swimmer_length_m", "sim_time_s", "wall_time_s", "params", "joint_tracking",
+            "motors"} <= set(out)
+    assert out["sim_time_s"] == pytest.approx(2.0)
+    assert 0 < out["motors"]["max_abs_voltage_v"][0] <= 6.0
