@@ -90,19 +90,8 @@ class AnalyticModel:
         state = np.concatenate([g0, np.zeros(3) if gd0 is None else gd0]).astype(float)
         if regime == "stokes":
             state = state[:3]
-        out = np.empty((len(t_grid), len(state)))
         start = time.perf_counter()
-        for i, (a, b) in enumerate(zip(edges[:-1], edges[1:])):
-            if regime == "inertial":  # at t = 0 the joints start from rest: that jump is an impulse too
-                state = self._corner_impulse(gait, a, state, at_rest_before=i == 0)
-            last = i == len(edges) - 2
-            mask = (t_grid >= a) & ((t_grid <= b) if last else (t_grid < b))
-            sol = solve_ivp(self._rhs_stokes if regime == "stokes" else self._rhs_inertial, (a, b), state,
-                            method="RK45", dense_output=True, rtol=p.sim.rtol, atol=p.sim.atol, args=(gait,))
-            if sol.status != 0 or not np.all(np.isfinite(sol.y)):
-                raise SimulationDiverged(f"analytic model failed: {sol.message}", float(a), state)
-            out[mask] = sol.sol(t_grid[mask]).T
-            state = sol.y[:, -1]
+        out, _ = self.integrate(gait, edges, t_grid, state, regime, alpha_dot_before=np.zeros(2))
         wall = time.perf_counter() - start
         alpha, alpha_dot, _ = gait(t_grid)
         pose = out[:, :3]
@@ -111,11 +100,28 @@ class AnalyticModel:
         return Trajectory(t=t_grid, pose=pose, velocity=vel, alpha=alpha, alpha_ref=alpha,
                           cycle_period_s=period, cycles=cycles, wall_time_s=wall)
 
-    def _corner_impulse(self, gait, t, state, at_rest_before=False):
+    def integrate(self, gait, edges, t_grid, state, regime, alpha_dot_before=None):
+        """Integrate between successive ``edges`` (where the joint motion may jump), sampling at ``t_grid``;
+        ``alpha_dot_before`` is the joint velocity just before edges[0]. Returns samples and the end state."""
+        p = self.params
+        out = np.empty((len(t_grid), len(state)))
+        for i, (a, b) in enumerate(zip(edges[:-1], edges[1:])):
+            if regime == "inertial":
+                state = self._corner_impulse(gait, a, state, alpha_dot_before if i == 0 else None)
+            last = i == len(edges) - 2
+            mask = (t_grid >= a) & ((t_grid <= b) if last else (t_grid < b))
+            sol = solve_ivp(self._rhs_stokes if regime == "stokes" else self._rhs_inertial, (a, b), state,
+                            method="RK45", dense_output=True, rtol=p.sim.rtol, atol=p.sim.atol, args=(gait,))
+            if sol.status != 0 or not np.all(np.isfinite(sol.y)):
+                raise SimulationDiverged(f"analytic model failed: {sol.message}", float(a), state)
+            out[mask] = sol.sol(t_grid[mask]).T
+            state = sol.y[:, -1]
+        return out, state
+
+    def _corner_impulse(self, gait, t, state, before=None):
         eps = 1e-9 * gait.period_s
-        (_, before, _), (alpha, after, _) = gait(t - eps), gait(t + eps)
-        if at_rest_before:
-            before = np.zeros(2)
+        (_, prior, _), (alpha, after, _) = gait(t - eps), gait(t + eps)
+        before = prior if before is None else before
         jump = after - before
         if not np.any(jump):
             return state
