@@ -136,12 +136,18 @@ def validate(params: Params) -> None:
     """Cross-field checks that no single range can express."""
     from controllers.gaits import gait_from_params  # local: gaits depend on params, not the reverse
 
+    steps_per_control(params)
+    gait_from_params(params)  # rejects amplitudes and corners beyond the joint range
+
+
+def steps_per_control(params: Params) -> int:
+    """Physics steps per PD period; refused unless the timestep divides the period exactly."""
     period = 1.0 / params.pd.rate_hz
     ratio = period / params.sim.timestep_s
     if abs(ratio - round(ratio)) > 1e-9 * ratio or round(ratio) < 1:
         raise ConfigError(f"sim.timestep_s = {params.sim.timestep_s:g} s must divide the PD period "
                           f"1/pd.rate_hz = {period:g} s into a whole number of steps")
-    gait_from_params(params)  # rejects amplitudes and corners beyond the joint range
+    return round(ratio)
 
 
 def get(params: Params, path: str) -> Any:

@@ -13,6 +13,15 @@ from twin.params import Params
 from twin.trajectory import Trajectory
 
 
+def whole_periods(duration_s: float, period_s: float) -> int:
+    """The number of control periods in ``duration_s``; refused unless it is a whole number."""
+    periods = duration_s / period_s
+    n = round(periods)
+    if abs(n - periods) > 1e-6:
+        raise ConfigError(f"advance({duration_s:g} s) is not a whole number of control periods ({period_s:g} s)")
+    return n
+
+
 class Plant(Protocol):
     """What a controller may do with a swimmer: the MuJoCo twin and the analytic model both implement it."""
 
@@ -76,10 +85,7 @@ class AnalyticPlant:
 
     def advance(self, duration_s: float) -> None:
         """Integrate a whole number of control periods, the joints on the reference (or held still)."""
-        n = round(duration_s / self.control_period_s)
-        if abs(n * self.control_period_s - duration_s) > 1e-6 * self.control_period_s:
-            raise ConfigError(f"advance({duration_s:g} s) is not a whole number of control periods "
-                              f"({self.control_period_s:g} s)")
+        whole_periods(duration_s, self.control_period_s)
         a, b = self._t, self._t + duration_s
         if self.reference is None:
             raise ConfigError("set_reference() before advance() on the analytic plant")

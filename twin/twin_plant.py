@@ -7,10 +7,11 @@ import time
 import mujoco
 import numpy as np
 
-from twin import hydro
-from twin.errors import ConfigError, SimulationDiverged
+from twin import config, hydro
+from twin.errors import SimulationDiverged
 from twin.mjcf import compile_model
 from twin.params import Params
+from twin.plant import whole_periods
 from twin.sensors import Encoder
 from twin.trajectory import Trajectory
 from controllers.pd import JointPD
@@ -29,11 +30,8 @@ class TwinPlant:
         self.hook = hydro.configure(self.model, params)
         if self.hook is not None:
             self.hook.bind(self.data)
-        dt = self.model.opt.timestep
         self.control_period_s = 1.0 / params.pd.rate_hz
-        self.steps_per_control = round(self.control_period_s / dt)
-        if abs(self.steps_per_control * dt - self.control_period_s) > 1e-9 * self.control_period_s:
-            raise ConfigError(f"sim.timestep_s = {dt:g} s must divide the PD period {self.control_period_s:g} s")
+        self.steps_per_control = config.steps_per_control(params)
         self.qpos_adr = np.array([self.model.joint(f"{j}_joint").qposadr[0] for j in JOINTS])
         self.act = np.array([self.model.actuator(f"{j}_joint").id for j in JOINTS])
         self.gear = self.model.actuator_gear[self.act, 0]
@@ -71,11 +69,7 @@ class TwinPlant:
 
     def advance(self, duration_s: float, record_every: int | None = None) -> None:
         """Advance by a whole number of control periods; records a sample every ``record_every`` periods."""
-        periods = duration_s / self.control_period_s
-        n = round(periods)
-        if abs(n - periods) > 1e-6:
-            raise ConfigError(f"advance({duration_s:g} s) is not a whole number of control periods "
-                              f"({self.control_period_s:g} s)")
+        n = whole_periods(duration_s, self.control_period_s)
         every = record_every or max(1, round(self.params.pd.rate_hz / self.params.sim.sample_rate_hz))
         for k in range(n):
             self._control_period()
