@@ -16,6 +16,7 @@ class JointPD:
         self.kp, self.kd, self.tf = gains.kp_v_per_rad, gains.kd_v_s_per_rad, gains.derivative_filter_s
         self.v_max, self.h = v_max, period_s
         self.reset(np.zeros(2))
+        _pd_law(np.zeros(2), np.zeros(2), np.zeros(2), 0.0, 0.0, 0.0, 1.0, 1.0)  # compile at start-up
 
     def reset(self, measured) -> None:
         """Start from rest, holding the measured angles."""

@@ -50,6 +50,7 @@ class AnalyticModel:
         self.form = FORMS[p.hydro.added_mass_form]
         # low-Reynolds resistance of the three links: (c_t_lin, c_n_lin, lambda2) in place of inertia
         self.resistance = np.array([self.co.c_t_lin[:3], self.co.c_n_lin[:3], self.co.lambda2[:3]])
+        self.dynamics(np.zeros(5), np.zeros(5))  # compile (start-up, not run time)
 
     # -- the equations -------------------------------------------------------------------------------
     def dynamics(self, q: np.ndarray, qd: np.ndarray):
@@ -90,6 +91,7 @@ class AnalyticModel:
         state = np.concatenate([g0, np.zeros(3) if gd0 is None else gd0]).astype(float)
         if regime == "stokes":
             state = state[:3]
+        gait(0.0)  # compile the gait before the clock starts
         start = time.perf_counter()
         out, _ = self.integrate(gait, edges, t_grid, state, regime, alpha_dot_before=np.zeros(2))
         wall = time.perf_counter() - start

@@ -63,6 +63,9 @@ class AddedMassHook:
     def bind(self, data: mujoco.MjData) -> None:
         """Keep views of the arrays the hook reads and writes (they live as long as ``data``)."""
         self._views = (data.qpos, data.qvel, data.M, data.qfrc_applied)
+        scratch = tuple(np.zeros_like(a) for a in self._views)  # compile now, at start-up
+        _augment(*scratch, self.m_rows, self.m_cols, self.half, self.body, self.offset, self.inertia,
+                 self.table, self.loaded, self.current, self.form)
 
     def terms(self, data: mujoco.MjData):
         """Added mass (5x5, q order) and generalised fluid load minus its velocity-product part (5,)."""

@@ -99,6 +99,7 @@ class TwinPlant:
         """Whole cycles of a gait from rest in its start shape, the PD tracking it; with statistics."""
         self.reset(shape=gait.start)
         self.set_reference(gait)
+        gait(0.0)  # compile the gait before the clock starts
         start = time.perf_counter()
         self.advance(cycles * gait.period_s)
         traj = self.trajectory(gait.period_s, cycles, time.perf_counter() - start)
