@@ -138,7 +138,7 @@ def make_gait(kind: str, amplitude_rad: float, period_s: float, direction: str =
     if peak > joint_limit_rad + 1e-12:
         field = "gait.corners" if kind == "polygon" else "gait.amplitude_rad"
         raise ConfigError(f"{field}: the gait reaches |alpha| = {peak:.4f} rad, beyond the joint range "
-                          f"+-{joint_limit_rad:.4f} rad (geometry.joint_limit_rad)")
+                          f"+-{joint_limit_rad:.4f} rad (geometry.joint_limit_rad less the joint zero offsets)")
     return gait
 
 
@@ -148,7 +148,13 @@ def gait_from_params(params, **changes):
     spec = dict(kind=g.kind, amplitude_rad=g.amplitude_rad, period_s=g.period_s, direction=g.direction,
                 profile=g.profile, corners=g.corners, ellipse_ratio=g.ellipse_ratio)
     spec.update(changes)
-    return make_gait(joint_limit_rad=params.geometry.joint_limit_rad, **spec)
+    return make_gait(joint_limit_rad=commandable_limit(params), **spec)
+
+
+def commandable_limit(params) -> float:
+    """The largest joint command (rad) that keeps both true joint angles inside the mechanism's range."""
+    g = params.geometry
+    return g.joint_limit_rad - max(abs(g.rear_joint_zero_rad), abs(g.front_joint_zero_rad))
 
 
 def parse_corners(text: str) -> tuple:

@@ -7,7 +7,8 @@ import pytest
 
 from controllers.gaits import make_gait
 from twin.analytic import AnalyticModel
-from twin.plant import AnalyticPlant, Plant
+from twin.plant import AnalyticPlant, Plant, Shifted
+from twin.sensors import joint_zeros
 from twin.trajectory import per_cycle
 from twin.twin_plant import TwinPlant
 
@@ -22,10 +23,11 @@ def drive(plant: Plant, gait, primitives: int):
 
 
 def test_analytic_plant_matches_the_analytic_model(prototype):
-    """Advancing primitive by primitive gives the same motion as one continuous simulation."""
+    """Advancing primitive by primitive gives the same motion as one continuous simulation (of the
+    commanded gait on the links as mounted, i.e. shifted by the joints' zero offsets)."""
     gait = make_gait("square", np.pi / 4, 4.0)
     end = drive(AnalyticPlant(prototype), gait, 2)
-    whole = AnalyticModel(prototype).simulate(gait, 2)
+    whole = AnalyticModel(prototype).simulate(Shifted(gait, 0.0, joint_zeros(prototype)), 2)
     np.testing.assert_allclose(end, whole.pose[-1], atol=1e-7)
 
 

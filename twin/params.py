@@ -68,6 +68,11 @@ class Geometry:
                                  0.001, 0.2)
     joint_limit_rad: float = num(PI_2, "rad", "paper", "symmetric joint range of the mechanism, about +-pi/2",
                                  0.05, PI_2)
+    rear_joint_zero_rad: float = num(0.035, "rad", "estimate", "imperfection: true rear-joint angle when its "
+                                     "encoder reads zero (link press-fitted on the motor shaft by hand, ~2 deg)",
+                                     -0.2, 0.2)
+    front_joint_zero_rad: float = num(0.0, "rad", "estimate", "imperfection: true front-joint angle when its "
+                                      "encoder reads zero", -0.2, 0.2)
 
 
 @dataclass(frozen=True)
@@ -208,6 +213,8 @@ class PD:
     kd_v_s_per_rad: float = num(0.32, "V*s/rad", "estimate", "derivative gain", 0.0, 100.0)
     derivative_filter_s: float = num(0.01, "s", "estimate", "time constant of the derivative filter",
                                      0.0, 1.0)
+    settling_time_s: float = num(0.5, "s", "paper", "design target: 2 % settling time of a full-range step, "
+                                 "with no overshoot", 0.05, 10.0)
 
 
 @dataclass(frozen=True)

@@ -10,6 +10,7 @@ import numpy as np
 from twin.analytic import AnalyticModel
 from twin.errors import ConfigError
 from twin.params import Params
+from twin.sensors import joint_zeros
 from twin.trajectory import Trajectory
 
 
@@ -27,7 +28,9 @@ class Plant(Protocol):
 
     control_period_s: float
 
-    def reset(self, pose=(0.0, 0.0, 0.0), shape=(0.0, 0.0), velocity=(0.0, 0.0, 0.0)) -> None: ...
+    def reset(self, pose=(0.0, 0.0, 0.0), shape=(0.0, 0.0), velocity=(0.0, 0.0, 0.0)) -> None:
+        """Start at ``pose`` (central link x, y, theta) moving with ``velocity``, the joints at the commanded
+        ``shape`` (what the encoders read); clear the record."""
 
     def set_reference(self, reference, t0: float | None = None) -> None: ...
 
@@ -44,17 +47,28 @@ class Plant(Protocol):
 
 @dataclass(frozen=True)
 class Shifted:
-    """A joint reference started at time t0: reference(t - t0), with its corners shifted alike."""
+    """A joint reference started at time t0, as true joint angles: reference(t - t0) + the joints' zero
+    offsets, with its corners shifted in time alike."""
 
     reference: object
     t0: float
+    zero: np.ndarray
 
     @property
     def period_s(self) -> float:
         return self.reference.period_s
 
+    @property
+    def start(self) -> np.ndarray:
+        return self.reference.start + self.zero
+
+    @property
+    def breakpoints(self) -> np.ndarray:
+        return np.sort((self.reference.breakpoints + self.t0) % self.reference.period_s)
+
     def __call__(self, t):
-        return self.reference(np.asarray(t) - self.t0)
+        alpha, alpha_dot, alpha_ddot = self.reference(np.asarray(t) - self.t0)
+        return alpha + self.zero, alpha_dot, alpha_ddot
 
     def corners_between(self, a: float, b: float) -> np.ndarray:
         period = self.reference.period_s
@@ -69,19 +83,20 @@ class AnalyticPlant:
     def __init__(self, params: Params):
         self.params = params
         self.model = AnalyticModel(params)
+        self.zero = joint_zeros(params)
         self.control_period_s = 1.0 / params.pd.rate_hz
         self.reset()
 
     def reset(self, pose=(0.0, 0.0, 0.0), shape=(0.0, 0.0), velocity=(0.0, 0.0, 0.0)) -> None:
         self._t = 0.0
         self._state = np.concatenate([pose, velocity]).astype(float)
-        self._shape = np.asarray(shape, dtype=float)
+        self._shape = np.asarray(shape, dtype=float) + self.zero
         self._alpha_dot = np.zeros(2)
         self.reference = None
         self._log = {"t": [0.0], "state": [self._state.copy()], "alpha": [self._shape.copy()]}
 
     def set_reference(self, reference, t0: float | None = None) -> None:
-        self.reference = Shifted(reference, self._t if t0 is None else t0)
+        self.reference = Shifted(reference, self._t if t0 is None else t0, self.zero)
 
     def advance(self, duration_s: float) -> None:
         """Integrate a whole number of control periods, the joints on the reference (or held still)."""

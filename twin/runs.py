@@ -19,8 +19,10 @@ def simulate_gait(params: Params, plant: str) -> Trajectory:
     gait = gait_from_params(params)
     if plant == "analytic":
         from twin.analytic import AnalyticModel
+        from twin.plant import Shifted
+        from twin.sensors import joint_zeros
 
-        return AnalyticModel(params).simulate(gait, params.gait.cycles)
+        return AnalyticModel(params).simulate(Shifted(gait, 0.0, joint_zeros(params)), params.gait.cycles)
     from twin.twin_plant import TwinPlant
 
     return TwinPlant(params).run_gait(gait, params.gait.cycles)

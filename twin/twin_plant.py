@@ -12,7 +12,7 @@ from twin.errors import SimulationDiverged
 from twin.mjcf import compile_model
 from twin.params import Params
 from twin.plant import whole_periods
-from twin.sensors import Encoder
+from twin.sensors import Encoder, joint_zeros
 from twin.trajectory import Trajectory
 from controllers.pd import JointPD
 
@@ -36,7 +36,8 @@ class TwinPlant:
         self.act = np.array([self.model.actuator(f"{j}_joint").id for j in JOINTS])
         self.gear = self.model.actuator_gear[self.act, 0]
         self.motorconst = self.model.actuator_gainprm[self.act, 1]
-        self.encoder = Encoder(params.motor)
+        self.encoder = Encoder(params)
+        self.zero = joint_zeros(params)
         self.pd = JointPD(params.pd, params.motor.voltage_v, self.control_period_s)
         self.reference = None
         self.voltage_override: np.ndarray | None = None
@@ -44,17 +45,18 @@ class TwinPlant:
 
     # -- plant interface ----------------------------------------------------------------------------
     def reset(self, pose=(0.0, 0.0, 0.0), shape=(0.0, 0.0), velocity=(0.0, 0.0, 0.0)) -> None:
-        """Place the swimmer at rest (or moving with ``velocity``) in ``shape``; clear the record."""
+        """Place the swimmer at rest (or moving with ``velocity``) with the encoders reading ``shape``; clear
+        the record."""
         mujoco.mj_resetData(self.model, self.data)
         self.data.qpos[:3] = pose
         self.data.qvel[:3] = velocity
-        self.data.qpos[self.qpos_adr] = shape
+        self.data.qpos[self.qpos_adr] = np.asarray(shape, dtype=float) + self.zero
         mujoco.mj_forward(self.model, self.data)
         self.pd.reset(self.encoder.read(self.joint_angles()))
         self.time_offset = 0.0
         self._log: dict[str, list] = {k: [] for k in ("t", "pose", "velocity", "alpha", "alpha_ref", "voltage",
                                                     "current")}
-        self._record(np.asarray(shape, dtype=float))
+        self._record(self.joint_angles())
 
     def set_reference(self, reference, t0: float | None = None) -> None:
         """Joint references: a callable of time since ``t0`` (default: now) giving alpha, alpha_dot, ..."""
@@ -132,8 +134,8 @@ class TwinPlant:
         log["pose"].append(d.qpos[:3].copy())
         log["velocity"].append(d.qvel[:3].copy())
         log["alpha"].append(self.joint_angles())
-        if reference is None:  # the reference at the sample's own time (not the last PD update's)
-            reference = (self.reference(np.array(d.time - self.time_offset))[0]
+        if reference is None:  # the reference at the sample's own time (not the last PD update's), true angles
+            reference = (self.reference(np.array(d.time - self.time_offset))[0] + self.zero
                          if self.reference is not None and self.voltage_override is None else self.joint_angles())
         log["alpha_ref"].append(np.asarray(reference, dtype=float))
         voltage = d.ctrl[self.act].copy()
