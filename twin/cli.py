@@ -1,4 +1,4 @@
-"""The ``purcell-twin`` command: subcommands ``params`` and ``gait``; bad input is a one-line error."""
+"""The ``purcell-twin`` command: subcommands ``params``, ``gait``, ``motor`` and ``follow``; bad input is a one-line error."""
 
 from __future__ import annotations
 
@@ -71,13 +71,36 @@ def cmd_gait(args) -> int:
     return 0
 
 
+def cmd_motor(args) -> int:
+    from controllers.motor_tuning import run_motor
+    from twin import figures, outputs
+
+    params = _resolve(args)
+    out = outputs.prepare(args.out, args.force) if args.out else None
+    summary, series, tuned = run_motor(params)
+    _emit(summary, args.json)
+    if out:
+        flat = {f"{name}_{key}": values for name, s in series.items() for key, values in s.items()}
+        outputs.write_run(out, tuned, summary, flat)
+        for kind in ("step", "ramp"):
+            figures.motor_responses(series, kind, out / f"motor_{kind}.png")
+    ident, d = summary["identification"], summary["design"]
+    steps = ", ".join(f"{j} {summary['twin'][j]['step']['settling_time_s']:.3f} s / "
+                      f"{summary['twin'][j]['step']['overshoot_pct']:.2f} %" for j in ("rear", "front"))
+    print(f"identified K rear {ident['rear']['K_rad_s_per_v']:.4f}, front {ident['front']['K_rad_s_per_v']:.4f} "
+          f"rad/s/V, tau rear {ident['rear']['tau_s'] * 1000:.1f}, front {ident['front']['tau_s'] * 1000:.1f} ms; "
+          f"designed Kp {d['kp_v_per_rad']:.3f} V/rad, Kd {d['kd_v_s_per_rad']:.4f} V s/rad; "
+          f"twin step settling / overshoot: {steps}", file=sys.stderr)
+    return 0
+
+
 def _emit(summary: dict, path: str | None) -> None:
-    text = json.dumps(summary, indent=2)
+    from twin.outputs import write_json
+
     if path == "-":
-        print(text)
+        print(json.dumps(summary, indent=2))
     elif path:
-        Path(path).parent.mkdir(parents=True, exist_ok=True)
-        Path(path).write_text(text + "\n")
+        write_json(path, summary)
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -104,7 +127,18 @@ def build_parser() -> argparse.ArgumentParser:
     g.add_argument("--current", type=float, nargs=2, metavar=("VX", "VY"), help="uniform current, m/s")
     g.add_argument("--json", metavar="PATH", help="write the run's JSON summary here ('-' for stdout)")
     g.set_defaults(func=cmd_gait)
+
+    m = sub.add_parser("motor", help="identify both motors on the twin, design the PD, measure step and ramp")
+    _add_param_args(m)
+    m.add_argument("--json", metavar="PATH", help="write the JSON summary here ('-' for stdout)")
+    _add_out_args(m)
+    m.set_defaults(func=cmd_motor)
     return parser
+
+
+def _add_out_args(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument("--out", metavar="DIR", help="write params.toml, summary.json, series.npz and figures")
+    parser.add_argument("--force", action="store_true", help="overwrite an existing --out folder")
 
 
 def main(argv: list[str] | None = None) -> int:

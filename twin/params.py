@@ -206,11 +206,13 @@ class Gait:
 
 @dataclass(frozen=True)
 class PD:
-    """The joint PD on the microcontroller (gains designed in controllers.pd_design)."""
+    """The joint PD on the microcontroller (gains designed by controllers.pd_design from the identified motors)."""
 
     rate_hz: float = num(200.0, "Hz", "estimate", "PD update rate of the Arduino loop", 1.0, 10000.0)
-    kp_v_per_rad: float = num(3.5, "V/rad", "estimate", "proportional gain", 0.0, 1000.0)
-    kd_v_s_per_rad: float = num(0.32, "V*s/rad", "estimate", "derivative gain", 0.0, 100.0)
+    kp_v_per_rad: float = num(4.69, "V/rad", "derived", "proportional gain: `purcell-twin motor` on the "
+                              "prototype (identified K, tau; pole for pd.settling_time_s)", 0.0, 1000.0)
+    kd_v_s_per_rad: float = num(0.137, "V*s/rad", "derived", "derivative gain: tau * Kp, cancelling the "
+                                "motor pole (`purcell-twin motor`)", 0.0, 100.0)
     derivative_filter_s: float = num(0.01, "s", "estimate", "time constant of the derivative filter",
                                      0.0, 1.0)
     settling_time_s: float = num(0.5, "s", "paper", "design target: 2 % settling time of a full-range step, "
