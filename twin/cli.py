@@ -94,6 +94,30 @@ def cmd_motor(args) -> int:
     return 0
 
 
+def cmd_follow(args) -> int:
+    from controllers.follow_run import run_follow
+    from twin import outputs
+
+    extra = {"follow.path": args.path, "follow.threshold_m": args.threshold, "follow.eval_every": args.eval_every,
+             "follow.open_loop": True if args.open_loop else None, "mocap.rate_hz": args.mocap_rate,
+             "mocap.delay_s": args.mocap_delay, "mocap.noise_m": args.mocap_noise, "mocap.loss": args.mocap_loss,
+             "hydro.model": args.hydro}
+    params = _resolve(args, extra)
+    out = outputs.prepare(args.out, args.force) if args.out else None
+    summary, series = run_follow(params, args.plant, args.seed)
+    _emit(summary, args.json)
+    if out:
+        outputs.write_run(out, params, summary, series)
+    mode = "open loop" if params.follow.open_loop else f"threshold {params.follow.threshold_m:g} m"
+    print(f"{args.plant}: path {params.follow.path}, {mode}: "
+          f"{'reached the end' if summary['reached_end'] else 'did NOT reach the end'} in "
+          f"{summary['sim_time_s']:.0f} s; MSE {summary['mse_m2'] * 1e4:.1f} cm^2, max |e| "
+          f"{summary['max_abs_error_m'] * 100:.1f} cm; {len(summary['events'])} events, "
+          f"{summary['n_translation_primitives']} translation and {summary['n_rotation_primitives']} rotation "
+          f"primitives; wall {summary['wall_time_s']:.1f} s", file=sys.stderr)
+    return 0
+
+
 def _emit(summary: dict, path: str | None) -> None:
     from twin.outputs import write_json
 
@@ -133,6 +157,24 @@ def build_parser() -> argparse.ArgumentParser:
     m.add_argument("--json", metavar="PATH", help="write the JSON summary here ('-' for stdout)")
     _add_out_args(m)
     m.set_defaults(func=cmd_motor)
+
+    f = sub.add_parser("follow", help="follow a path with the event-triggered controller (or open loop)")
+    _add_param_args(f)
+    f.add_argument("--plant", choices=("twin", "analytic"), default="twin")
+    f.add_argument("--hydro", choices=("morison", "native_complete", "native"), help="twin fluid model")
+    f.add_argument("--path", metavar="straight|inclined|combined|FILE",
+                   help="a scenario, or a .csv/.toml file of waypoints (default: follow.path)")
+    f.add_argument("--threshold", type=float, metavar="M", help="event threshold e_th, m")
+    f.add_argument("--eval-every", type=int, metavar="N", help="evaluate the trigger every N primitives")
+    f.add_argument("--open-loop", action="store_true", help="translation only, after the initial alignment")
+    f.add_argument("--mocap-rate", type=float, metavar="HZ")
+    f.add_argument("--mocap-delay", type=float, metavar="S")
+    f.add_argument("--mocap-noise", type=float, metavar="M")
+    f.add_argument("--mocap-loss", type=float, metavar="P", help="probability that a sample is lost")
+    f.add_argument("--seed", type=int, default=0, help="seed of the motion-capture noise and losses")
+    f.add_argument("--json", metavar="PATH", help="write the JSON summary here ('-' for stdout)")
+    _add_out_args(f)
+    f.set_defaults(func=cmd_follow)
     return parser
 
 

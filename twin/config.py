@@ -74,6 +74,12 @@ def _check_value(path: str, meta: dict, value: Any) -> Any:
         if not all(math.isfinite(c) for pair in corners for c in pair):
             raise ConfigError(f"{path}: corners must be finite numbers in rad")
         return corners
+    if kind == "pathspec":
+        from controllers.path import SCENARIOS  # local: controllers depend on params, not the reverse
+
+        if not isinstance(value, str) or not (value in SCENARIOS or value.lower().endswith((".csv", ".toml"))):
+            raise ConfigError(f"{path} = {value!r}: valid are {', '.join(SCENARIOS)}, or a .csv/.toml file")
+        return value
     raise AssertionError(kind)
 
 
@@ -136,8 +142,14 @@ def validate(params: Params) -> None:
     """Cross-field checks that no single range can express."""
     from controllers.gaits import gait_from_params  # local: gaits depend on params, not the reverse
 
+    from controllers.gaits import commandable_limit
+
     steps_per_control(params)
     gait_from_params(params)  # rejects amplitudes and corners beyond the joint range
+    limit = commandable_limit(params)
+    if params.follow.amplitude_rad > limit + 1e-12:
+        raise ConfigError(f"follow.amplitude_rad = {params.follow.amplitude_rad:g} rad is beyond the joint range "
+                          f"+-{limit:.4f} rad (geometry.joint_limit_rad less the joint zero offsets)")
 
 
 def steps_per_control(params: Params) -> int:

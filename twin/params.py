@@ -48,6 +48,11 @@ def optional_num(unit, doc):
                                              lo=0.0, hi=None, lo_open=False))
 
 
+def path_spec(default, doc):
+    """A path: a built-in scenario name, or a .csv/.toml waypoint file."""
+    return field(default=default, metadata=dict(kind="pathspec", unit="-", prov="option", doc=doc))
+
+
 def section(cls):
     """A nested section with its own defaults."""
     return field(default_factory=cls, metadata=dict(kind="section"))
@@ -235,6 +240,45 @@ class Sim:
 
 
 @dataclass(frozen=True)
+class Follow:
+    """The event-triggered path follower and its primitives (DESIGN section 5)."""
+
+    path: str = path_spec("combined", "scenario straight, inclined or combined, or a .csv/.toml waypoint file")
+    path_length_m: float = num(1.5, "m", "paper", "length of the built-in scenario paths (about 1.5 m)",
+                               0.1, 100.0)
+    tolerance_m: float = num(0.01, "m", "option", "largest distance of a curve or waypoint from its straight "
+                             "segment when a path is simplified", 1e-4, 1.0)
+    threshold_m: float = num(0.10, "m", "estimate", "event threshold e_th on |e| (case 1; case 2 is 0.20; "
+                             "the paper picks 2-5x a 44 mm drift, values lost)", 0.0, 10.0, lo_open=True)
+    eval_every: int = integer(4, "paper", "the trigger is evaluated after every N translation primitives", 1, 1000)
+    amplitude_rad: float = num(1.4, "rad", "estimate", "amplitude of both primitives (square translation, "
+                               "bi-square rotation); they share the start shape (A, A). At 1.4 rad the bi-square "
+                               "turns 0.12-0.19 rad per cycle (paper: 5-6 rad per 30)", 0.0, PI_2, lo_open=True)
+    period_s: float = num(2.0, "s", "estimate", "period of one primitive (paper value lost); the distance per "
+                          "cycle hardly depends on it, so shorter is faster, until the motors lag", 0.05, 600.0)
+    intercept_rad: float = num(0.35, "rad", "estimate", "after a deviation event, turn to the segment "
+                               "heading plus this angle toward the path", 0.0, PI_2)
+    heading_tolerance_rad: float = num(0.05, "rad", "estimate", "rotation stops once the heading is within "
+                                       "this (or half a rotation primitive) of the target", 0.0, math.pi)
+    max_rotations: int = integer(80, "option", "most rotation primitives for one event", 1, 10000)
+    time_limit_s: float = num(400.0, "s", "option", "a run stops here if the path's end is not reached",
+                              1.0, 1e6)
+    open_loop: bool = flag(False, "translation only after the initial alignment, no events")
+
+
+@dataclass(frozen=True)
+class Mocap:
+    """The motion-capture system that tracks the float (the only position feedback of the follower)."""
+
+    rate_hz: float = num(10.0, "Hz", "paper", "capture rate of the float's pose", 0.1, 1000.0)
+    delay_s: float = num(0.1, "s", "estimate", "latency from capture to the controller (radio link)",
+                         0.0, 10.0)
+    noise_m: float = num(0.002, "m", "estimate", "standard deviation of the position noise", 0.0, 1.0)
+    noise_rad: float = num(0.01, "rad", "estimate", "standard deviation of the yaw noise", 0.0, 1.0)
+    loss: float = num(0.0, "-", "option", "probability that a sample never arrives", 0.0, 0.95)
+
+
+@dataclass(frozen=True)
 class Params:
     """The complete, resolved parameter set of one run."""
 
@@ -248,3 +292,5 @@ class Params:
     gait: Gait = section(Gait)
     pd: PD = section(PD)
     sim: Sim = section(Sim)
+    follow: Follow = section(Follow)
+    mocap: Mocap = section(Mocap)

@@ -40,3 +40,14 @@ def run_gait(params: Params, plant: str) -> dict:
     summary.update(traj.extra.get("statistics", {}))
     summary["params"] = config.to_dict(params)
     return summary
+
+
+def make_plant(params: Params, plant: str):
+    """The twin or the analytic model behind the plant interface."""
+    if plant == "analytic":
+        from twin.plant import AnalyticPlant
+
+        return AnalyticPlant(params)
+    from twin.twin_plant import TwinPlant
+
+    return TwinPlant(params)

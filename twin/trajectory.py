@@ -6,6 +6,8 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from twin.se2 import in_frame
+
 
 @dataclass
 class Trajectory:
@@ -22,13 +24,6 @@ class Trajectory:
     extra: dict = field(default_factory=dict)  # plant-specific series, e.g. motor voltage and current
 
 
-def _in_frame(pose0: np.ndarray, xy: np.ndarray) -> np.ndarray:
-    """World points expressed in the frame of pose0 = (x, y, theta)."""
-    c, s = np.cos(pose0[2]), np.sin(pose0[2])
-    d = xy - pose0[:2]
-    return np.stack([c * d[..., 0] + s * d[..., 1], -s * d[..., 0] + c * d[..., 1]], axis=-1)
-
-
 def per_cycle(traj: Trajectory) -> list[dict]:
     """Displacement and rotation of each cycle in the central-link frame at the cycle's start, and the
     peak-to-peak of the lateral coordinate within the cycle in that frame."""
@@ -38,7 +33,7 @@ def per_cycle(traj: Trajectory) -> list[dict]:
         i0 = int(np.argmin(np.abs(traj.t - t0)))
         i1 = int(np.argmin(np.abs(traj.t - t1)))
         start = traj.pose[i0]
-        local = _in_frame(start, traj.pose[i0:i1 + 1, :2])
+        local = in_frame(start, traj.pose[i0:i1 + 1, :2])
         dx, dy = local[-1]
         rows.append({"dx_m": float(dx), "dy_m": float(dy),
                      "dtheta_rad": float(traj.pose[i1, 2] - start[2]),

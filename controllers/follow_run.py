@@ -1,0 +1,76 @@
+"""One path-following run as a pure function of (parameters, plant, seed): JSON summary and time series."""
+
+from __future__ import annotations
+
+import time
+
+import numpy as np
+
+from controllers.follower import EventTriggeredFollower, FollowLog
+from controllers.path import Path, load_path
+from controllers.primitives import library
+from twin.mocap import MotionCapture
+from twin.params import Params
+from twin.runs import make_plant
+
+
+def true_errors(path: Path, log: FollowLog, t: np.ndarray, pose: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Cross-track error (m) of every recorded sample to the segment active when it was taken."""
+    segment = np.zeros(len(t), dtype=int)
+    for prim in log.primitives:
+        segment[(t > prim["t_start_s"] + 1e-9) & (t <= prim["t_end_s"] + 1e-9)] = prim["segment"]
+    error = np.empty(len(t))
+    for i in np.unique(segment):
+        mask = segment == i
+        error[mask] = path.cross_track(int(i), pose[mask, :2])
+    return error, segment
+
+
+def run_follow(params: Params, plant_name: str = "twin", seed: int = 0) -> tuple[dict, dict]:
+    """Characterise the primitives on the plant, follow ``params.follow.path`` from its start (heading
+    along world x, as the swimmer is put in the pool), and score the run on the true trajectory."""
+    f = params.follow
+    path = load_path(f.path, f.path_length_m, f.tolerance_m)
+    start_clock = time.perf_counter()
+    plant = make_plant(params, plant_name)
+    primitives = library(plant, f.amplitude_rad, f.period_s)
+    mocap = MotionCapture(params.mocap, seed)
+    log = EventTriggeredFollower(f, path, primitives, mocap).run(plant, (*path.points[0], 0.0))
+    traj = plant.trajectory()
+    wall = time.perf_counter() - start_clock
+    error, segment = true_errors(path, log, traj.t, traj.pose)
+    names = [p["name"] for p in log.primitives]
+    summary = {
+        "plant": plant_name,
+        **({"hydro_model": params.hydro.model} if plant_name == "twin" else {}),
+        "path": {"spec": f.path, **path.as_dict()},
+        "threshold_m": f.threshold_m,
+        "eval_every": f.eval_every,
+        "open_loop": f.open_loop,
+        "seed": seed,
+        "mse_m2": float(np.mean(error ** 2)),
+        "max_abs_error_m": float(np.max(np.abs(error))),
+        "events": [{"t_s": e["t_s"], "kind": e["kind"], "error_m": e["error_m"], "segment": e["segment"]}
+                   for e in log.events],
+        "n_translation_primitives": names.count("translate"),
+        "n_rotation_primitives": len(names) - names.count("translate"),
+        "reached_end": log.reached_end,
+        "final_pose": traj.pose[-1].tolist(),
+        "primitives": {name: p.summary() for name, p in primitives.items()},
+        "mocap": {"rate_hz": params.mocap.rate_hz, "delay_s": params.mocap.delay_s,
+                  "noise_m": params.mocap.noise_m, "noise_rad": params.mocap.noise_rad,
+                  "loss": params.mocap.loss, **mocap.statistics()},
+        "sim_time_s": float(traj.t[-1]),
+        "wall_time_s": wall,
+    }
+    series = {"t": traj.t, "pose": traj.pose, "alpha": traj.alpha, "alpha_ref": traj.alpha_ref,
+              "error_m": error, "segment": segment,
+              "mocap_t": np.asarray(mocap.capture_t), "mocap_pose": np.asarray(mocap.pose).reshape(-1, 3),
+              "mocap_arrived": np.asarray(mocap.arrived, dtype=bool),
+              "event_t": np.array([e["t_s"] for e in log.events]),
+              "event_kind": np.array([e["kind"] for e in log.events]),
+              "event_error_m": np.array([e["error_m"] for e in log.events]),
+              "primitive_start_t": np.array([p["t_start_s"] for p in log.primitives]),
+              "primitive_name": np.array(names), "path_points": path.points}
+    series.update({k: v for k, v in traj.extra.items() if isinstance(v, np.ndarray)})
+    return summary, series

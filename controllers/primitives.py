@@ -1,0 +1,83 @@
+"""The follower's motion primitives: the square that translates and the two senses of the bi-square that
+rotate, all starting and ending at the shape (A, A); each characterised by running it on the plant."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from controllers.gaits import PolygonGait, bisquare_corners, make_gait
+from twin.se2 import relative
+
+CHARACTERISATION_CYCLES = 2  # the last of these (steady, not started from rest) is the primitive's profile
+
+
+@dataclass(frozen=True)
+class Primitive:
+    """A gait run whole, and its measured motion over one steady cycle in the body frame at its start."""
+
+    name: str  # translate, rotate_left (theta increases), rotate_right
+    gait: PolygonGait
+    profile_t: np.ndarray  # (m,) s, 0 .. period
+    profile: np.ndarray  # (m, 3) body-frame dx (m), dy (m), dtheta (rad) since the cycle's start
+
+    @property
+    def period_s(self) -> float:
+        return self.gait.period_s
+
+    @property
+    def net(self) -> np.ndarray:
+        """Body-frame (dx, dy, dtheta) of one cycle."""
+        return self.profile[-1]
+
+    @property
+    def mean_yaw_rad(self) -> float:
+        """Cycle-mean yaw relative to the yaw at the cycle's start (the gait's own wobble offset)."""
+        return float(np.trapezoid(self.profile[:, 2], self.profile_t) / self.period_s)
+
+    def orientation(self, end_yaw_rad: float) -> float:
+        """The swimmer's orientation at the end of a cycle whose end yaw (at the start shape) is given:
+        the cycle-mean yaw advanced by half the cycle's rotation. Unlike the yaw at the start shape, which
+        sits at a different point of each gait's wobble, it carries over from one primitive to the next."""
+        return end_yaw_rad - self.net[2] / 2 + self.mean_yaw_rad
+
+    def at(self, phase_s: np.ndarray) -> np.ndarray:
+        """The profile interpolated at phases within the cycle, (n, 3)."""
+        return np.stack([np.interp(phase_s, self.profile_t, self.profile[:, k]) for k in range(3)], axis=1)
+
+    def summary(self) -> dict:
+        dx, dy, dth = self.net
+        return {"dx_m": float(dx), "dy_m": float(dy), "dtheta_rad": float(dth)}
+
+
+def candidate_gaits(amplitude_rad: float, period_s: float) -> dict[str, PolygonGait]:
+    """Both senses of the square and of the bi-square, all starting at (A, A)."""
+    rotation = np.roll(bisquare_corners(amplitude_rad), -2, axis=0)  # the figure-eight entered at (A, A)
+    return {"square_ccw": make_gait("square", amplitude_rad, period_s, "ccw"),
+            "square_cw": make_gait("square", amplitude_rad, period_s, "cw"),
+            "bisquare_a": PolygonGait(rotation, period_s),
+            "bisquare_b": PolygonGait(np.concatenate([rotation[:1], rotation[:0:-1]]), period_s)}
+
+
+def characterise(plant, gait: PolygonGait) -> tuple[np.ndarray, np.ndarray]:
+    """Run a gait from rest on the plant; the body-frame profile of its last cycle (times, motions)."""
+    plant.reset(shape=gait.start)
+    for _ in range(CHARACTERISATION_CYCLES):
+        plant.set_reference(gait)
+        plant.advance(gait.period_s)
+    traj = plant.trajectory()
+    t0 = traj.t[-1] - gait.period_s
+    last = traj.t >= t0 - 1e-9
+    return traj.t[last] - t0, relative(traj.pose[last][0], traj.pose[last])
+
+
+def library(plant, amplitude_rad: float, period_s: float) -> dict[str, Primitive]:
+    """The square sense that moves forward (+x of the body) and the bi-square senses by the way they turn."""
+    measured = {name: Primitive(name, gait, *characterise(plant, gait))
+                for name, gait in candidate_gaits(amplitude_rad, period_s).items()}
+    forward = max(("square_ccw", "square_cw"), key=lambda n: measured[n].net[0])
+    left = max(("bisquare_a", "bisquare_b"), key=lambda n: measured[n].net[2])
+    right = "bisquare_b" if left == "bisquare_a" else "bisquare_a"
+    return {role: Primitive(role, measured[n].gait, measured[n].profile_t, measured[n].profile)
+            for role, n in (("translate", forward), ("rotate_left", left), ("rotate_right", right))}

@@ -1,0 +1,50 @@
+"""Motion capture of the float: its planar pose at a fixed rate, with latency, Gaussian noise and packet
+loss, reproducible from a seed. The mocap site sits straight above the central link's origin, so the
+float's (x, y, yaw) is the central link's pose."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from twin.params import Mocap
+
+
+class MotionCapture:
+    """Samples the recorded pose of a plant at k / rate; each sample arrives ``delay_s`` later, or never."""
+
+    def __init__(self, settings: Mocap, seed: int):
+        self.settings = settings
+        self.rng = np.random.default_rng(seed)
+        self._next = 0  # index k of the next capture time k / rate
+        self.capture_t: list[float] = []
+        self.pose: list[np.ndarray] = []
+        self.arrived: list[bool] = []
+
+    def observe(self, t: np.ndarray, pose: np.ndarray) -> None:
+        """Capture every sample time up to t[-1] not captured yet, from the true poses (interpolated)."""
+        s = self.settings
+        times = []
+        while self._next / s.rate_hz <= t[-1] + 1e-9:
+            times.append(self._next / s.rate_hz)
+            self._next += 1
+        if not times:
+            return
+        times = np.array(times)
+        true = np.stack([np.interp(times, t, pose[:, k]) for k in range(3)], axis=1)
+        noise = self.rng.normal(size=(len(times), 3)) * [s.noise_m, s.noise_m, s.noise_rad]
+        kept = self.rng.random(len(times)) >= s.loss
+        self.capture_t.extend(times.tolist())
+        self.pose.extend(true + noise)
+        self.arrived.extend(kept.tolist())
+
+    def received(self, now_s: float, since_s: float = -np.inf) -> tuple[np.ndarray, np.ndarray]:
+        """Samples captured at or after ``since_s`` that have reached the controller by ``now_s``: capture
+        times (s) and poses (x m, y m, yaw rad)."""
+        t = np.asarray(self.capture_t)
+        if t.size == 0:
+            return t, np.zeros((0, 3))
+        ok = np.asarray(self.arrived) & (t + self.settings.delay_s <= now_s + 1e-9) & (t >= since_s - 1e-9)
+        return t[ok], np.asarray(self.pose)[ok]
+
+    def statistics(self) -> dict:
+        return {"captured": len(self.capture_t), "lost": int(len(self.arrived) - sum(self.arrived))}
