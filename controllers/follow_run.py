@@ -8,7 +8,7 @@ import numpy as np
 
 from controllers.follower import EventTriggeredFollower, FollowLog
 from controllers.path import Path, load_path
-from controllers.primitives import library
+from controllers.primitives import CHARACTERISATION_CYCLES, candidate_gaits, library
 from twin.mocap import MotionCapture
 from twin.params import Params
 from twin.runs import make_plant
@@ -34,6 +34,7 @@ def run_follow(params: Params, plant_name: str = "twin", seed: int = 0) -> tuple
     start_clock = time.perf_counter()
     plant = make_plant(params, plant_name)
     primitives = library(plant, f.amplitude_rad, f.period_s)
+    characterisation_s = len(candidate_gaits(f.amplitude_rad, f.period_s)) * CHARACTERISATION_CYCLES * f.period_s
     mocap = MotionCapture(params.mocap, seed)
     log = EventTriggeredFollower(f, path, primitives, mocap).run(plant, (*path.points[0], 0.0))
     traj = plant.trajectory()
@@ -61,6 +62,7 @@ def run_follow(params: Params, plant_name: str = "twin", seed: int = 0) -> tuple
                   "noise_m": params.mocap.noise_m, "noise_rad": params.mocap.noise_rad,
                   "loss": params.mocap.loss, **mocap.statistics()},
         "sim_time_s": float(traj.t[-1]),
+        "characterisation_sim_time_s": characterisation_s,
         "wall_time_s": wall,
     }
     series = {"t": traj.t, "pose": traj.pose, "alpha": traj.alpha, "alpha_ref": traj.alpha_ref,

@@ -58,11 +58,22 @@ def twin_rows(repeats: int) -> list[tuple[str, float, float]]:
     return rows
 
 
+def follow_rows(repeats: int) -> list[tuple[str, float, float]]:
+    """(name, simulated s, wall s) of the main job, ``purcell-twin follow`` on the defaults (the twin,
+    morison), including the characterisation of its primitives on the plant."""
+    from controllers.follow_run import run_follow
+
+    params = config.load()
+    runs = [run_follow(params, "twin")[0] for _ in range(repeats)]
+    sim = runs[0]["sim_time_s"] + runs[0]["characterisation_sim_time_s"]
+    return [("follow combined, twin morison (main job)", sim, min(r["wall_time_s"] for r in runs))]
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__)
     parser.add_argument("--repeats", type=int, default=3)
     args = parser.parse_args()
-    rows = analytic_rows(args.repeats) + twin_rows(args.repeats)
+    rows = analytic_rows(args.repeats) + twin_rows(args.repeats) + follow_rows(args.repeats)
     bare = next(wall / sim for name, sim, wall in rows if name.startswith("bare"))
     print("| run | simulated (s) | wall (s) | x real time | throughput vs bare mj_step |")
     print("|---|---|---|---|---|")

@@ -5,6 +5,7 @@ from __future__ import annotations
 import math
 
 import numpy as np
+from numba import njit
 
 from twin.params import Params
 
@@ -22,7 +23,18 @@ class Encoder:
         motor = params.motor
         self.resolution_rad = 2 * math.pi / (motor.encoder_cpr * motor.gear_ratio)
         self.zero_rad = joint_zeros(params)
+        _quantise(np.zeros(2), self.zero_rad, self.resolution_rad)  # compile at start-up
 
     def read(self, true_angle_rad):
-        """Quantised encoder readings (rad) of the true joint angles (alpha1, alpha2)."""
-        return np.round((np.asarray(true_angle_rad) - self.zero_rad) / self.resolution_rad) * self.resolution_rad
+        """Quantised encoder readings (rad) of the true joint angles (..., 2): (alpha1, alpha2)."""
+        angles = np.ascontiguousarray(true_angle_rad, dtype=float)
+        return _quantise(angles.reshape(-1), self.zero_rad, self.resolution_rad).reshape(angles.shape)
+
+
+@njit(cache=True)
+def _quantise(angles, zero, resolution):
+    """round((angle - zero) / resolution) * resolution, the zeros repeating along the flat array."""
+    out = np.empty_like(angles)
+    for i in range(angles.shape[0]):
+        out[i] = np.rint((angles[i] - zero[i % zero.shape[0]]) / resolution) * resolution
+    return out

@@ -17,7 +17,7 @@ from twin.trajectory import Trajectory
 from controllers.pd import JointPD
 
 JOINTS = ("rear", "front")  # alpha1, alpha2
-
+RECORD_WIDTHS = {"t": 1, "pose": 3, "velocity": 3, "alpha": 2, "alpha_ref": 2, "voltage": 2, "current": 2}
 
 
 class TwinPlant:
@@ -46,23 +46,26 @@ class TwinPlant:
     # -- plant interface ----------------------------------------------------------------------------
     def reset(self, pose=(0.0, 0.0, 0.0), shape=(0.0, 0.0), velocity=(0.0, 0.0, 0.0)) -> None:
         """Place the swimmer at rest (or moving with ``velocity``) with the encoders reading ``shape``; clear
-        the record."""
+        the record and the reference (the PD holds the shape)."""
         mujoco.mj_resetData(self.model, self.data)
         self.data.qpos[:3] = pose
         self.data.qvel[:3] = velocity
         self.data.qpos[self.qpos_adr] = np.asarray(shape, dtype=float) + self.zero
         mujoco.mj_forward(self.model, self.data)
         self.pd.reset(self.encoder.read(self.joint_angles()))
-        self.time_offset = 0.0
-        self._log: dict[str, list] = {k: [] for k in ("t", "pose", "velocity", "alpha", "alpha_ref", "voltage",
-                                                    "current")}
-        self._record(self.joint_angles())
+        self.reference, self.voltage_override, self.time_offset = None, None, 0.0
+        self._ref = self.pd.hold  # the reference (encoder frame) for the coming period
+        self._chunks: list[dict[str, np.ndarray]] = []
+        first = self._empty_chunk(1)
+        self._record_into(first, 0)
+        self._chunks.append(first)
 
     def set_reference(self, reference, t0: float | None = None) -> None:
         """Joint references: a callable of time since ``t0`` (default: now) giving alpha, alpha_dot, ..."""
         self.reference = reference
         self.voltage_override = None
         self.time_offset = self.data.time if t0 is None else t0
+        self._ref = self.reference(np.array(self.data.time - self.time_offset))[0]
 
     def set_voltage(self, voltage) -> None:
         """Drive the motors open loop with constant voltages (V), bypassing the PD."""
@@ -70,13 +73,19 @@ class TwinPlant:
                                         self.params.motor.voltage_v)
 
     def advance(self, duration_s: float, record_every: int | None = None) -> None:
-        """Advance by a whole number of control periods; records a sample every ``record_every`` periods."""
+        """Advance by a whole number of control periods; records a sample every ``record_every`` periods
+        into a preallocated chunk (kept, up to the last sample, if the run diverges or is interrupted)."""
         n = whole_periods(duration_s, self.control_period_s)
         every = record_every or max(1, round(self.params.pd.rate_hz / self.params.sim.sample_rate_hz))
-        for k in range(n):
-            self._control_period()
-            if (k + 1) % every == 0:
-                self._record()
+        chunk, filled = self._empty_chunk(n // every), 0
+        try:
+            for k in range(n):
+                self._control_period()
+                if (k + 1) % every == 0:
+                    self._record_into(chunk, filled)
+                    filled += 1
+        finally:
+            self._chunks.append({key: values[:filled] for key, values in chunk.items()})
 
     def time_s(self) -> float:
         return float(self.data.time)
@@ -91,8 +100,8 @@ class TwinPlant:
 
     def trajectory(self, cycle_period_s: float = 0.0, cycles: int = 0, wall_time_s: float = 0.0) -> Trajectory:
         """Everything recorded since the last reset (also after a divergence)."""
-        log = {k: np.array(v) for k, v in self._log.items()}
-        return Trajectory(t=log["t"], pose=log["pose"], velocity=log["velocity"], alpha=log["alpha"],
+        log = {key: np.concatenate([c[key] for c in self._chunks]) for key in RECORD_WIDTHS}
+        return Trajectory(t=log["t"][:, 0], pose=log["pose"], velocity=log["velocity"], alpha=log["alpha"],
                           alpha_ref=log["alpha_ref"], cycle_period_s=cycle_period_s, cycles=cycles,
                           wall_time_s=wall_time_s, extra={"voltage": log["voltage"], "current": log["current"]})
 
@@ -101,7 +110,6 @@ class TwinPlant:
         """Whole cycles of a gait from rest in its start shape, the PD tracking it; with statistics."""
         self.reset(shape=gait.start)
         self.set_reference(gait)
-        gait(0.0)  # compile the gait before the clock starts
         start = time.perf_counter()
         self.advance(cycles * gait.period_s)
         traj = self.trajectory(gait.period_s, cycles, time.perf_counter() - start)
@@ -114,33 +122,35 @@ class TwinPlant:
         if self.voltage_override is not None:
             voltage = self.voltage_override
         else:
-            ref = self.reference(np.array(d.time - self.time_offset))[0] if self.reference else self.pd.hold
-            voltage = self.pd.update(ref, self.encoder.read(d.qpos[self.qpos_adr]))
+            voltage = self.pd.update(self._ref, self.encoder.read(d.qpos[self.qpos_adr]))
         d.ctrl[self.act] = voltage
         t_start = d.time
         step = mujoco.mj_step if self.hook is None else self.hook.step
         for _ in range(self.steps_per_control):
             step(self.model, d)
         # MuJoCo resets the state (time back to 0) on a bad position, velocity or acceleration
-        if d.time < t_start + 0.5 * self.control_period_s or not np.isfinite(d.qacc).all():
+        if d.time < t_start + 0.5 * self.control_period_s:
             state = {"qpos": d.qpos.copy(), "qvel": d.qvel.copy()}
             raise SimulationDiverged("twin diverged (non-finite or huge position, velocity or acceleration)",
                                      t_start + self.control_period_s, state)
+        if self.reference is not None:  # for the next period, and for a sample taken now
+            self._ref = self.reference(np.array(d.time - self.time_offset))[0]
 
-    def _record(self, reference=None) -> None:
+    @staticmethod
+    def _empty_chunk(n: int) -> dict[str, np.ndarray]:
+        return {key: np.empty((n, width)) for key, width in RECORD_WIDTHS.items()}
+
+    def _record_into(self, chunk: dict[str, np.ndarray], row: int) -> None:
         d = self.data
-        log = self._log
-        log["t"].append(d.time)
-        log["pose"].append(d.qpos[:3].copy())
-        log["velocity"].append(d.qvel[:3].copy())
-        log["alpha"].append(self.joint_angles())
-        if reference is None:  # the reference at the sample's own time (not the last PD update's), true angles
-            reference = (self.reference(np.array(d.time - self.time_offset))[0] + self.zero
-                         if self.reference is not None and self.voltage_override is None else self.joint_angles())
-        log["alpha_ref"].append(np.asarray(reference, dtype=float))
-        voltage = d.ctrl[self.act].copy()
-        log["voltage"].append(voltage)
-        log["current"].append(d.actuator_force[self.act] / (self.gear * self.motorconst))
+        chunk["t"][row] = d.time
+        chunk["pose"][row] = d.qpos[:3]
+        chunk["velocity"][row] = d.qvel[:3]
+        alpha = d.qpos[self.qpos_adr]
+        chunk["alpha"][row] = alpha
+        following = self.reference is not None and self.voltage_override is None
+        chunk["alpha_ref"][row] = self._ref + self.zero if following else alpha  # true-angle reference
+        chunk["voltage"][row] = d.ctrl[self.act]
+        chunk["current"][row] = d.actuator_force[self.act] / (self.gear * self.motorconst)
 
 
 def run_statistics(traj: Trajectory, v_max: float) -> dict:
