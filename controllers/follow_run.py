@@ -1,14 +1,17 @@
-"""One path-following run as a pure function of (parameters, plant, seed): JSON summary and time series."""
+"""One path-following run as a pure function of (parameters, plant, seed): JSON summary and time series.
+A recording stream and a progress bar may watch it; neither changes the result."""
 
 from __future__ import annotations
 
 import time
 
 import numpy as np
+from tqdm import tqdm
 
 from controllers.follower import EventTriggeredFollower, FollowLog
 from controllers.path import Path, load_path
 from controllers.primitives import CHARACTERISATION_CYCLES, candidate_gaits, library
+from twin.errors import SimulationDiverged
 from twin.mocap import MotionCapture
 from twin.params import Params
 from twin.runs import make_plant
@@ -26,22 +29,78 @@ def true_errors(path: Path, log: FollowLog, t: np.ndarray, pose: np.ndarray) -> 
     return error, segment
 
 
-def run_follow(params: Params, plant_name: str = "twin", seed: int = 0) -> tuple[dict, dict]:
+class _Watcher:
+    """After each primitive: the progress bar (m along the path); and, at most once per ``flush_s`` of wall
+    time (and at the end), the new samples to the recording, in bulk."""
+
+    def __init__(self, follower_path: Path, recording, show_progress: bool, flush_s: float = 1.0):
+        self.path, self.recording, self.flush_s = follower_path, recording, flush_s
+        self.last_flush = time.perf_counter()
+        total = float(np.sum([follower_path.length(i) for i in range(follower_path.n_segments)]))
+        self.bar = tqdm(total=round(total, 2), unit="m", desc="path", delay=2.0, leave=False,
+                        disable=None if show_progress else True,
+                        bar_format="{desc} {percentage:3.0f}%|{bar}| {n:.2f}/{total:.2f} m [{elapsed}]")
+        self.follower = None
+
+    def __call__(self, plant, log: FollowLog, final: bool = False) -> None:
+        self.bar.update(round(self.follower.progress_m(), 2) - self.bar.n)
+        if self.recording is not None and (final or time.perf_counter() - self.last_flush >= self.flush_s):
+            self.last_flush = time.perf_counter()
+            traj = plant.trajectory()
+            start = self.recording.sent
+            error, _ = true_errors(self.path, log, traj.t[start:], traj.pose[start:])
+            self.recording.samples(traj, error)
+            self.recording.events(log.events, [(e["x_m"], e["y_m"]) for e in log.events])
+            mocap = self.follower.mocap
+            self.recording.mocap(np.asarray(mocap.capture_t), np.asarray(mocap.pose).reshape(-1, 3),
+                                 np.asarray(mocap.arrived, dtype=bool))
+
+    def close(self) -> None:
+        self.bar.close()
+
+
+def run_follow(params: Params, plant_name: str = "twin", seed: int = 0, stream=None,
+               progress: bool = False) -> tuple[dict, dict]:
     """Characterise the primitives on the plant, follow ``params.follow.path`` from its start (heading
-    along world x, as the swimmer is put in the pool), and score the run on the true trajectory."""
+    along world x, as the swimmer is put in the pool), and score the run on the true trajectory. If
+    the run is interrupted (Ctrl-C) or diverges, the summary (``status``) and the series cover it up
+    to then."""
+    from twin.recording import RunRecording
+
     f = params.follow
     path = load_path(f.path, f.path_length_m, f.tolerance_m)
-    start_clock = time.perf_counter()
     plant = make_plant(params, plant_name)
+    start_clock = time.perf_counter()
     primitives = library(plant, f.amplitude_rad, f.period_s)
     characterisation_s = len(candidate_gaits(f.amplitude_rad, f.period_s)) * CHARACTERISATION_CYCLES * f.period_s
     mocap = MotionCapture(params.mocap, seed)
-    log = EventTriggeredFollower(f, path, primitives, mocap).run(plant, (*path.points[0], 0.0))
+    recording = None
+    if stream is not None:
+        lo, hi = path.points.min(axis=0), path.points.max(axis=0)
+        recording = RunRecording(stream, params, centre_xy=(lo + hi) / 2, span_m=float(np.max(hi - lo)) + 0.5)
+        recording.path(path.points, None if f.open_loop else f.threshold_m)
+    watcher = _Watcher(path, recording, progress)
+    follower = EventTriggeredFollower(f, path, primitives, mocap, observer=watcher)
+    watcher.follower = follower
+    status = "completed"
+    try:
+        follower.run(plant, (*path.points[0], 0.0))
+    except KeyboardInterrupt:
+        status = "interrupted"
+    except SimulationDiverged as exc:
+        status = f"diverged: {exc}"
+    finally:
+        watcher.close()
+    log = follower.log
+    if recording is not None:
+        watcher(plant, log, final=True)  # everything not sent yet, also of an interrupted primitive
+        recording.close()
     traj = plant.trajectory()
     wall = time.perf_counter() - start_clock
     error, segment = true_errors(path, log, traj.t, traj.pose)
     names = [p["name"] for p in log.primitives]
     summary = {
+        "status": status,
         "plant": plant_name,
         **({"hydro_model": params.hydro.model} if plant_name == "twin" else {}),
         "path": {"spec": f.path, **path.as_dict()},
@@ -51,8 +110,7 @@ def run_follow(params: Params, plant_name: str = "twin", seed: int = 0) -> tuple
         "seed": seed,
         "mse_m2": float(np.mean(error ** 2)),
         "max_abs_error_m": float(np.max(np.abs(error))),
-        "events": [{"t_s": e["t_s"], "kind": e["kind"], "error_m": e["error_m"], "segment": e["segment"]}
-                   for e in log.events],
+        "events": log.events,
         "n_translation_primitives": names.count("translate"),
         "n_rotation_primitives": len(names) - names.count("translate"),
         "reached_end": log.reached_end,
@@ -72,6 +130,7 @@ def run_follow(params: Params, plant_name: str = "twin", seed: int = 0) -> tuple
               "event_t": np.array([e["t_s"] for e in log.events]),
               "event_kind": np.array([e["kind"] for e in log.events]),
               "event_error_m": np.array([e["error_m"] for e in log.events]),
+              "event_xy": np.array([[e["x_m"], e["y_m"]] for e in log.events]).reshape(-1, 2),
               "primitive_start_t": np.array([p["t_start_s"] for p in log.primitives]),
               "primitive_name": np.array(names), "path_points": path.points}
     series.update({k: v for k, v in traj.extra.items() if isinstance(v, np.ndarray)})

@@ -50,15 +50,20 @@ class FollowLog:
 class EventTriggeredFollower:
     """Runs primitives on a plant until the swimmer passes the end of the path or the time limit."""
 
-    def __init__(self, settings: Follow, path: Path, primitives: dict[str, Primitive], mocap: MotionCapture):
+    def __init__(self, settings: Follow, path: Path, primitives: dict[str, Primitive], mocap: MotionCapture,
+                 observer=None):
+        """``observer(plant, log)``, if given, is called after every primitive (progress, live recording)."""
         self.settings, self.path, self.primitives, self.mocap = settings, path, primitives, mocap
+        self.observer = observer
+        self.log = FollowLog()
         translate = primitives["translate"]
         # direction of travel of the translation primitive relative to the swimmer's orientation
         self.course_offset_rad = math.atan2(translate.net[1], translate.net[0]) - translate.mean_yaw_rad
 
     def run(self, plant, start_pose) -> FollowLog:
+        """The run; ``self.log`` holds it as far as it got if it is interrupted or diverges."""
         s, path = self.settings, self.path
-        log = FollowLog()
+        log = self.log = FollowLog()
         start = np.asarray(start_pose, dtype=float)
         plant.reset(pose=start, shape=self.primitives["translate"].gait.start)
         self.estimate, self.segment, self.last_primitive = start.copy(), 0, "translate"
@@ -98,7 +103,8 @@ class EventTriggeredFollower:
 
     def _event(self, log: FollowLog, t: float, kind: str) -> None:
         error = float(self.path.cross_track(self.segment, self.estimate[:2]))
-        log.events.append({"t_s": t, "kind": kind, "error_m": error, "segment": self.segment})
+        log.events.append({"t_s": t, "kind": kind, "error_m": error, "segment": self.segment,
+                           "x_m": float(self.estimate[0]), "y_m": float(self.estimate[1])})
 
     def _heading(self) -> float:
         """The course a translation primitive started now would take, from the current estimate."""
@@ -144,3 +150,11 @@ class EventTriggeredFollower:
             self.segment += 1
         last = path.n_segments - 1
         log.reached_end = bool(self.segment == last and path.along(last, xy) >= path.length(last))
+        if self.observer is not None:
+            self.observer(plant, log)
+
+    def progress_m(self) -> float:
+        """Distance along the path covered so far (by the estimate), m."""
+        path, i = self.path, self.segment
+        done = sum(path.length(k) for k in range(i))
+        return done + float(np.clip(path.along(i, self.estimate[:2]), 0.0, path.length(i)))

@@ -6,7 +6,8 @@ import argparse
 import json
 import sys
 import tomllib
-from pathlib import Path
+
+import numpy as np
 
 from twin import config
 from twin.errors import ConfigError, SimulationDiverged
@@ -49,6 +50,7 @@ def cmd_params(args) -> int:
 
 def cmd_gait(args) -> int:
     from controllers.gaits import gait_from_params, parse_corners
+    from twin import figures, outputs
     from twin.runs import run_gait
 
     extra = {"gait.kind": args.gait, "gait.direction": args.direction, "gait.amplitude_rad": args.amplitude,
@@ -60,15 +62,30 @@ def cmd_gait(args) -> int:
         extra["fluid.current_x_mps"], extra["fluid.current_y_mps"] = args.current
     params = _resolve(args, extra)
     gait_from_params(params)
-    summary = run_gait(params, args.plant)
+    out = outputs.prepare(args.out, args.force) if args.out else None
+    stream, server = _open_viewer(args, "gait")
+    summary, traj = run_gait(params, args.plant)
     _emit(summary, args.json)
+    series = {"t": traj.t, "pose": traj.pose, "alpha": traj.alpha, "alpha_ref": traj.alpha_ref,
+              **{k: v for k, v in traj.extra.items() if isinstance(v, np.ndarray)}}
+    if stream is not None:
+        from twin.recording import RunRecording
+
+        rec = RunRecording(stream, params, centre_xy=traj.pose[:, :2].mean(axis=0),
+                           span_m=float(np.ptp(traj.pose[:, :2], axis=0).max()) + 0.5)
+        rec.samples(traj)
+        rec.close()
+    if out:
+        outputs.write_run(out, params, summary, series)
+        figures.trajectory(series, out / "trajectory.png", f"{params.gait.kind} gait on the {args.plant} plant")
+        figures.joints(series, out / "joints.png")
     pc = summary["per_cycle"]
     mean_dx = sum(c["dx_m"] for c in pc) / len(pc)
     print(f"{args.plant}: {len(pc)} cycles of {params.gait.kind} ({params.gait.direction}), "
           f"mean dx per cycle {mean_dx * 1000:.2f} mm, total ({summary['total']['dx_m']:.4f} m, "
           f"{summary['total']['dy_m']:.4f} m, {summary['total']['dtheta_rad']:.4f} rad), "
           f"wall {summary['wall_time_s']:.2f} s for {summary['sim_time_s']:.1f} s simulated", file=sys.stderr)
-    return 0
+    return _serve_until_interrupted(server)
 
 
 def cmd_motor(args) -> int:
@@ -77,8 +94,13 @@ def cmd_motor(args) -> int:
 
     params = _resolve(args)
     out = outputs.prepare(args.out, args.force) if args.out else None
+    stream, server = _open_viewer(args, "motor")
     summary, series, tuned = run_motor(params)
     _emit(summary, args.json)
+    if stream is not None:
+        from twin.recording import log_motor_tests
+
+        log_motor_tests(stream, series)
     if out:
         flat = {f"{name}_{key}": values for name, s in series.items() for key, values in s.items()}
         outputs.write_run(out, tuned, summary, flat)
@@ -91,12 +113,12 @@ def cmd_motor(args) -> int:
           f"rad/s/V, tau rear {ident['rear']['tau_s'] * 1000:.1f}, front {ident['front']['tau_s'] * 1000:.1f} ms; "
           f"designed Kp {d['kp_v_per_rad']:.3f} V/rad, Kd {d['kd_v_s_per_rad']:.4f} V s/rad; "
           f"twin step settling / overshoot: {steps}", file=sys.stderr)
-    return 0
+    return _serve_until_interrupted(server)
 
 
 def cmd_follow(args) -> int:
     from controllers.follow_run import run_follow
-    from twin import outputs
+    from twin import figures, outputs
 
     extra = {"follow.path": args.path, "follow.threshold_m": args.threshold, "follow.eval_every": args.eval_every,
              "follow.open_loop": True if args.open_loop else None, "mocap.rate_hz": args.mocap_rate,
@@ -104,10 +126,16 @@ def cmd_follow(args) -> int:
              "hydro.model": args.hydro}
     params = _resolve(args, extra)
     out = outputs.prepare(args.out, args.force) if args.out else None
-    summary, series = run_follow(params, args.plant, args.seed)
+    stream, server = _open_viewer(args, f"follow-{params.follow.path}")
+    summary, series = run_follow(params, args.plant, args.seed, stream=stream, progress=True)
     _emit(summary, args.json)
     if out:
         outputs.write_run(out, params, summary, series)
+        label = f"{params.follow.path} on the {args.plant} plant"
+        figures.trajectory(series, out / "trajectory.png", label)
+        threshold = None if params.follow.open_loop else params.follow.threshold_m
+        figures.error_band(series, threshold, out / "error.png", f"cross-track error, {label}")
+        figures.joints(series, out / "joints.png")
     mode = "open loop" if params.follow.open_loop else f"threshold {params.follow.threshold_m:g} m"
     print(f"{args.plant}: path {params.follow.path}, {mode}: "
           f"{'reached the end' if summary['reached_end'] else 'did NOT reach the end'} in "
@@ -115,6 +143,41 @@ def cmd_follow(args) -> int:
           f"{summary['max_abs_error_m'] * 100:.1f} cm; {len(summary['events'])} events, "
           f"{summary['n_translation_primitives']} translation and {summary['n_rotation_primitives']} rotation "
           f"primitives; wall {summary['wall_time_s']:.1f} s", file=sys.stderr)
+    if summary["status"] == "interrupted":
+        print("purcell-twin: interrupted; the outputs hold the run up to then", file=sys.stderr)
+        if server:
+            server.stop()
+        return 130
+    if summary["status"] != "completed":
+        print(f"purcell-twin: simulation {summary['status']} (the outputs hold the run up to then)",
+              file=sys.stderr)
+        if server:
+            server.stop()
+        return 3
+    return _serve_until_interrupted(server)
+
+
+def _open_viewer(args, recording_id: str):
+    from twin.viewer import ViewerOptions, open_stream
+
+    options = ViewerOptions(rrd=args.rrd, spawn=args.spawn, serve=args.serve, bind=args.bind)
+    stream, server = open_stream(options, recording_id)
+    if server is not None:
+        print(f"purcell-twin: web viewer at {server.url}", file=sys.stderr)
+    return stream, server
+
+
+def _serve_until_interrupted(server) -> int:
+    """With --serve, keep the web viewer up after the run until Ctrl-C."""
+    if server is None:
+        return 0
+    print(f"purcell-twin: serving the recording at {server.url} (Ctrl-C to stop)", file=sys.stderr)
+    try:
+        server.process.wait()
+    except KeyboardInterrupt:
+        pass
+    finally:
+        server.stop()
     return 0
 
 
@@ -150,6 +213,7 @@ def build_parser() -> argparse.ArgumentParser:
     g.add_argument("--cycles", type=int, metavar="N")
     g.add_argument("--current", type=float, nargs=2, metavar=("VX", "VY"), help="uniform current, m/s")
     g.add_argument("--json", metavar="PATH", help="write the run's JSON summary here ('-' for stdout)")
+    _add_out_args(g)
     g.set_defaults(func=cmd_gait)
 
     m = sub.add_parser("motor", help="identify both motors on the twin, design the PD, measure step and ramp")
@@ -179,8 +243,16 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def _add_out_args(parser: argparse.ArgumentParser) -> None:
+    """Run outputs and rerun viewing, shared by every command that simulates."""
     parser.add_argument("--out", metavar="DIR", help="write params.toml, summary.json, series.npz and figures")
     parser.add_argument("--force", action="store_true", help="overwrite an existing --out folder")
+    view = parser.add_argument_group("rerun (headless unless one of these is given)")
+    view.add_argument("--rrd", metavar="PATH", help="save the rerun recording to this .rrd file")
+    view.add_argument("--spawn", action="store_true", help="stream to a native rerun viewer (needs a display)")
+    view.add_argument("--serve", action="store_true", help="serve a web viewer and print its URL; after the "
+                      "run it keeps serving until Ctrl-C")
+    view.add_argument("--bind", default="127.0.0.1", metavar="ADDR",
+                      help="address the web viewer listens on (default 127.0.0.1: this machine only)")
 
 
 def main(argv: list[str] | None = None) -> int:

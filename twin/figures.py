@@ -33,3 +33,61 @@ def motor_responses(series: dict, kind: str, path: Path) -> Path:
         ax.legend(loc="best")
         ax.grid(alpha=0.3)
     return _save(fig, path)
+
+
+def trajectory(series: dict, path: Path, title: str) -> Path:
+    """The central link's trajectory, with the target path, the received mocap samples and the events."""
+    fig, ax = plt.subplots(figsize=(7, 5.5))
+    if "path_points" in series:
+        pts = series["path_points"]
+        ax.plot(pts[:, 0], pts[:, 1], color="tab:green", linewidth=2, label="path")
+    if series.get("mocap_t") is not None and len(series.get("mocap_t", [])):
+        got = series["mocap_pose"][series["mocap_arrived"]]
+        ax.plot(got[:, 0], got[:, 1], ".", color="0.6", markersize=2, label="mocap samples received")
+    ax.plot(series["pose"][:, 0], series["pose"][:, 1], color="tab:orange", linewidth=1, label="central link")
+    if len(series.get("event_t", [])):
+        xy = series["event_xy"]
+        for kind, marker in (("segment", "s"), ("deviation", "o")):
+            sel = series["event_kind"] == kind
+            if sel.any():
+                ax.plot(xy[sel, 0], xy[sel, 1], marker, color="tab:purple", fillstyle="none", markersize=9,
+                        label=f"{kind} event")
+    ax.set_aspect("equal", adjustable="datalim")
+    ax.set_xlabel("x (m)")
+    ax.set_ylabel("y (m)")
+    ax.set_title(title)
+    ax.grid(alpha=0.3)
+    ax.legend(loc="best", fontsize=8)
+    return _save(fig, path)
+
+
+def error_band(series: dict, threshold_m: float | None, path: Path, title: str) -> Path:
+    """e against normalised time t / t_f with the threshold band (paper Figure 15)."""
+    fig, ax = plt.subplots(figsize=(7, 3.5))
+    t = series["t"]
+    u = t / t[-1] if t[-1] > 0 else t
+    ax.plot(u, series["error_m"], color="tab:red", linewidth=1, label="e (true)")
+    if threshold_m is not None:
+        ax.axhspan(-threshold_m, threshold_m, color="0.85", label=f"|e| < e_th = {threshold_m:g} m")
+    for te in series.get("event_t", []):
+        ax.axvline(te / t[-1], color="tab:purple", linewidth=0.6, linestyle=":")
+    ax.set_xlabel("t / t_f")
+    ax.set_ylabel("e (m)")
+    ax.set_title(title)
+    ax.grid(alpha=0.3)
+    ax.legend(loc="best", fontsize=8)
+    return _save(fig, path)
+
+
+def joints(series: dict, path: Path) -> Path:
+    """Reference and true joint angles against time."""
+    fig, ax = plt.subplots(figsize=(7, 3.5))
+    for j, (joint, colour) in enumerate((("rear", "tab:blue"), ("front", "tab:orange"))):
+        ax.plot(series["t"], series["alpha"][:, j], color=colour, linewidth=1, label=f"{joint} (true)")
+        ax.plot(series["t"], series["alpha_ref"][:, j], color=colour, linewidth=0.7, linestyle="--",
+                label=f"{joint} reference")
+    ax.set_xlabel("time (s)")
+    ax.set_ylabel("joint angle (rad)")
+    ax.grid(alpha=0.3)
+    ax.legend(loc="best", fontsize=8, ncol=2)
+    return _save(fig, path)

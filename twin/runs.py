@@ -28,8 +28,9 @@ def simulate_gait(params: Params, plant: str) -> Trajectory:
     return TwinPlant(params).run_gait(gait, params.gait.cycles)
 
 
-def run_gait(params: Params, plant: str) -> dict:
-    """The gait JSON of one run: per-cycle metrics, totals, plant statistics and the resolved parameters."""
+def run_gait(params: Params, plant: str) -> tuple[dict, Trajectory]:
+    """The gait JSON of one run (per-cycle metrics, totals, plant statistics, the resolved parameters)
+    and its trajectory."""
     traj = simulate_gait(params, plant)
     summary = {"plant": plant}
     if plant == "analytic":
@@ -39,7 +40,7 @@ def run_gait(params: Params, plant: str) -> dict:
     summary.update(gait_summary(traj, swimmer_length(params)))
     summary.update(traj.extra.get("statistics", {}))
     summary["params"] = config.to_dict(params)
-    return summary
+    return summary, traj
 
 
 def make_plant(params: Params, plant: str):

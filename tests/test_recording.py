@@ -1,0 +1,119 @@
+"""rerun recordings read back, run outputs, an interrupted run, and where the web viewer listens."""
+
+from __future__ import annotations
+
+import json
+
+import numpy as np
+import psutil
+import pytest
+from rerun.chunk import RrdReader
+
+from twin import cli, outputs
+from twin.twin_plant import TwinPlant
+from twin.viewer import ViewerOptions, WebViewerServer, open_stream
+
+SHORT = ["--path", "straight", "--set", "follow.path_length_m=0.3"]
+ENTITIES = ["/world/swimmer/central_link", "/world/swimmer/float", "/world/swimmer/rear_link",
+            "/world/swimmer/front_link", "/world/trajectory", "/world/path", "/world/events", "/plots/error/e",
+            "/plots/joints/rear/reference", "/plots/joints/front/measured", "/plots/motors/rear/voltage",
+            "/plots/motors/front/current", "/log/events"]
+
+
+def rows_by_entity(path) -> tuple[dict, dict]:
+    """Temporal and static row counts per entity path of an .rrd file."""
+    temporal, static = {}, {}
+    for chunk in RrdReader(str(path)).stream():
+        target = static if chunk.is_static else temporal
+        target[str(chunk.entity_path)] = target.get(str(chunk.entity_path), 0) + chunk.num_rows
+    return temporal, static
+
+
+@pytest.fixture(scope="module")
+def recorded_run(tmp_path_factory):
+    base = tmp_path_factory.mktemp("recorded")
+    code = cli.main(["follow", *SHORT, "--rrd", str(base / "run.rrd"), "--out", str(base / "out")])
+    assert code == 0
+    return base
+
+
+def test_recording_has_the_entity_layout_and_counts(recorded_run):
+    temporal, static = rows_by_entity(recorded_run / "run.rrd")
+    for entity in ENTITIES:
+        assert entity in temporal or entity in static, entity
+    assert any(e.startswith("/world/swimmer/float/") for e in static)  # the MJCF's own geometry
+    series = np.load(recorded_run / "out" / "series.npz")
+    summary = json.loads((recorded_run / "out" / "summary.json").read_text())
+    assert temporal["/world/trajectory"] == len(series["t"])
+    assert temporal["/world/swimmer/central_link"] == len(series["t"])
+    assert temporal["/log/events"] == temporal["/world/events"] == len(summary["events"])
+    reader = RrdReader(str(recorded_run / "run.rrd"))
+    assert [r.application_id for r in reader.recordings()] == ["purcell-twin"]
+    assert reader.blueprints()  # the default layout travels with the recording
+
+
+def test_run_outputs_are_written_and_round_trip(recorded_run):
+    out = recorded_run / "out"
+    for name in ("trajectory.png", "error.png", "joints.png"):
+        data = (out / name).read_bytes()
+        assert data[:8] == b"\x89PNG\r\n\x1a\n" and len(data) > 10_000
+    series = np.load(out / "series.npz")
+    assert {"t", "pose", "alpha", "alpha_ref", "voltage", "mocap_t", "mocap_pose", "event_t", "error_m"} <= set(series)
+    assert np.all(np.diff(series["t"]) > 0)
+    params = (out / "params.toml").read_text()
+    assert "threshold_m = 0.1" in params
+
+
+def test_npz_round_trip(tmp_path):
+    from twin import config
+
+    arrays = {"t": np.linspace(0, 1, 5), "pose": np.arange(15.0).reshape(5, 3), "kind": np.array(["a", "bb"])}
+    outputs.write_run(tmp_path, config.load(), {"x": 1}, arrays)
+    back = np.load(tmp_path / "series.npz")
+    for key, value in arrays.items():
+        np.testing.assert_array_equal(back[key], value)
+    assert config.load(files=[tmp_path / "params.toml"]) == config.load()
+
+
+def test_an_interrupted_run_leaves_valid_files(tmp_path, monkeypatch, capsys):
+    """Ctrl-C in the middle of a primitive: exit 130, and the summary, series and recording hold the run
+    up to the interruption."""
+    original, calls = TwinPlant._control_period, {"n": 0}
+
+    def interrupt_later(self):
+        calls["n"] += 1
+        if calls["n"] == 4000:  # after characterisation (3200 periods), inside the run
+            raise KeyboardInterrupt
+        original(self)
+
+    monkeypatch.setattr(TwinPlant, "_control_period", interrupt_later)
+    code = cli.main(["follow", *SHORT, "--rrd", str(tmp_path / "run.rrd"), "--out", str(tmp_path / "out")])
+    assert code == 130
+    assert "interrupted" in capsys.readouterr().err
+    summary = json.loads((tmp_path / "out" / "summary.json").read_text())
+    assert summary["status"] == "interrupted" and not summary["reached_end"]
+    series = np.load(tmp_path / "out" / "series.npz")
+    assert 0 < series["t"][-1] < 20
+    temporal, _ = rows_by_entity(tmp_path / "run.rrd")
+    assert temporal["/world/trajectory"] == len(series["t"])
+
+
+def test_headless_without_viewing_options():
+    assert open_stream(ViewerOptions(), "x") == (None, None)
+
+
+def test_web_viewer_listens_on_this_machine_only():
+    with WebViewerServer() as server:
+        root = psutil.Process(server.process.pid)
+        listening = {(c.laddr.ip, c.laddr.port) for p in [root, *root.children(recursive=True)]
+                     for c in p.net_connections(kind="inet") if c.status == psutil.CONN_LISTEN}
+        assert {port for _, port in listening} >= {server.grpc_port, server.web_port}
+        assert {ip for ip, _ in listening} == {"127.0.0.1"}
+        assert server.url.startswith("http://127.0.0.1:")
+    assert server.process.poll() is not None
+
+
+def test_a_normal_run_prints_one_line_and_no_progress_bar_off_a_terminal(capsys):
+    assert cli.main(["follow", "--plant", "analytic", *SHORT]) == 0
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "reached the end" in err[0]

@@ -1,0 +1,127 @@
+"""Where a run's rerun recording goes: an .rrd file, the native viewer, or a web viewer served on this
+machine only (127.0.0.1 unless the user binds another address); or nowhere (headless)."""
+
+from __future__ import annotations
+
+import os
+import shutil
+import signal
+import socket
+import subprocess
+import sys
+import time
+from dataclasses import dataclass
+from pathlib import Path
+from urllib.parse import quote
+
+import rerun as rr
+
+from twin.errors import ConfigError
+
+APPLICATION_ID = "purcell-twin"
+
+
+@dataclass(frozen=True)
+class ViewerOptions:
+    """The user's choice: ``rrd`` path, ``spawn`` the native viewer, ``serve`` the web viewer on ``bind``."""
+
+    rrd: str | None = None
+    spawn: bool = False
+    serve: bool = False
+    bind: str = "127.0.0.1"
+
+    @property
+    def headless(self) -> bool:
+        return not (self.rrd or self.spawn or self.serve)
+
+
+def _free_port(host: str) -> int:
+    with socket.socket() as s:
+        s.bind((host if host not in ("0.0.0.0", "::") else "127.0.0.1", 0))
+        return s.getsockname()[1]
+
+
+def _rerun_executable() -> str:
+    """The ``rerun`` command bundled with rerun-sdk (next to this interpreter), else the one on PATH."""
+    local = Path(sys.executable).with_name("rerun")
+    found = str(local) if local.exists() else shutil.which("rerun")
+    if not found:
+        raise ConfigError("--serve: the bundled 'rerun' command was not found (is rerun-sdk installed?)")
+    return found
+
+
+class WebViewerServer:
+    """The bundled ``rerun --serve-web`` in a child process, bound to one address: a gRPC proxy the run
+    streams to and the web viewer that shows it. Stop it with :meth:`stop` (or leave the ``with``)."""
+
+    def __init__(self, bind: str = "127.0.0.1", timeout_s: float = 20.0):
+        self.bind = bind
+        self.host = "127.0.0.1" if bind in ("0.0.0.0", "::") else bind
+        self.grpc_port, self.web_port = _free_port(bind), _free_port(bind)
+        self.process = subprocess.Popen(
+            [_rerun_executable(), "--serve-web", "--bind", bind, "--port", str(self.grpc_port),
+             "--web-viewer-port", str(self.web_port)],
+            stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, start_new_session=True)  # own group: see stop
+        deadline = time.monotonic() + timeout_s
+        while not all(self._accepts(p) for p in (self.grpc_port, self.web_port)):
+            if self.process.poll() is not None or time.monotonic() > deadline:
+                self.stop()
+                raise ConfigError(f"--serve: the rerun web viewer did not start on {bind}")
+            time.sleep(0.1)
+
+    def _accepts(self, port: int) -> bool:
+        with socket.socket() as s:
+            s.settimeout(0.2)
+            return s.connect_ex((self.host, port)) == 0
+
+    @property
+    def grpc_url(self) -> str:
+        return f"rerun+http://{self.host}:{self.grpc_port}/proxy"
+
+    @property
+    def url(self) -> str:
+        """The address to open in a browser."""
+        return f"http://{self.host}:{self.web_port}/?url={quote(self.grpc_url, safe='')}"
+
+    def stop(self) -> None:
+        """Stop the server: the ``rerun`` launcher and the viewer binary it starts (one process group)."""
+        if self.process.poll() is None:
+            self._signal(signal.SIGTERM)
+            try:
+                self.process.wait(timeout=5)
+            except subprocess.TimeoutExpired:
+                self._signal(signal.SIGKILL)
+                self.process.wait()
+
+    def _signal(self, sig) -> None:
+        if hasattr(os, "killpg"):
+            os.killpg(self.process.pid, sig)
+        else:
+            self.process.send_signal(sig)
+
+    def __enter__(self):
+        return self
+
+    def __exit__(self, *exc):
+        self.stop()
+
+
+def open_stream(options: ViewerOptions, recording_id: str) -> tuple[rr.RecordingStream | None, WebViewerServer | None]:
+    """A recording stream with the sinks the options ask for (None when headless), and the web server."""
+    if options.headless:
+        return None, None
+    rec = rr.RecordingStream(APPLICATION_ID, recording_id=recording_id)
+    sinks, server = [], None
+    if options.rrd:
+        path = Path(options.rrd)
+        path.parent.mkdir(parents=True, exist_ok=True)
+        sinks.append(rr.FileSink(str(path)))
+    if options.spawn:
+        port = _free_port("127.0.0.1")
+        rr.spawn(port=port, connect=False)
+        sinks.append(rr.GrpcSink(f"rerun+http://127.0.0.1:{port}/proxy"))
+    if options.serve:
+        server = WebViewerServer(options.bind)
+        sinks.append(rr.GrpcSink(server.grpc_url))
+    rec.set_sinks(*sinks)
+    return rec, server
