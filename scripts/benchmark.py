@@ -60,13 +60,25 @@ def twin_rows(repeats: int) -> list[tuple[str, float, float]]:
 
 def follow_rows(repeats: int) -> list[tuple[str, float, float]]:
     """(name, simulated s, wall s) of the main job, ``purcell-twin follow`` on the defaults (the twin,
-    morison), including the characterisation of its primitives on the plant."""
+    morison), including the characterisation of its primitives on the plant; headless, and recorded to
+    an .rrd file (the cost of rerun logging)."""
+    import tempfile
+
+    import rerun as rr
+
     from controllers.follow_run import run_follow
 
     params = config.load()
-    runs = [run_follow(params, "twin")[0] for _ in range(repeats)]
-    sim = runs[0]["sim_time_s"] + runs[0]["characterisation_sim_time_s"]
-    return [("follow combined, twin morison (main job)", sim, min(r["wall_time_s"] for r in runs))]
+    headless = [run_follow(params, "twin")[0] for _ in range(repeats)]
+    recorded = []
+    with tempfile.TemporaryDirectory() as tmp:
+        for k in range(repeats):
+            stream = rr.RecordingStream("purcell-twin", recording_id=f"bench-{k}")
+            stream.set_sinks(rr.FileSink(f"{tmp}/run{k}.rrd"))
+            recorded.append(run_follow(params, "twin", stream=stream)[0])
+    sim = headless[0]["sim_time_s"] + headless[0]["characterisation_sim_time_s"]
+    return [("follow combined, twin morison (main job), headless", sim, min(r["wall_time_s"] for r in headless)),
+            ("follow combined, twin morison, recorded to .rrd", sim, min(r["wall_time_s"] for r in recorded))]
 
 
 def main() -> None:
@@ -80,6 +92,10 @@ def main() -> None:
     for name, sim, wall in rows:
         ratio = f"{bare / (wall / sim):.2f}" if not name.startswith("analytic") else "(other model)"
         print(f"| {name} | {sim:.0f} | {wall:.3f} | {sim / wall:.0f} | {ratio} |")
+    walls = {name: wall for name, _, wall in rows}
+    headless = next(w for n, w in walls.items() if n.endswith("headless"))
+    recorded = next(w for n, w in walls.items() if n.endswith(".rrd"))
+    print(f"\nrerun recording adds {100 * (recorded / headless - 1):.0f} % to the main job's wall time")
 
 
 if __name__ == "__main__":
