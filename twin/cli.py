@@ -1,4 +1,4 @@
-"""The ``purcell-twin`` command: subcommands ``params``, ``gait``, ``motor`` and ``follow``; bad input is a one-line error."""
+"""The ``purcell-twin`` command: ``params``, ``gait``, ``motor``, ``follow``, ``compare``, ``reproduce``; bad input is a one-line error."""
 
 from __future__ import annotations
 
@@ -157,6 +157,43 @@ def cmd_follow(args) -> int:
     return _serve_until_interrupted(server)
 
 
+def cmd_compare(args) -> int:
+    from twin import figures, outputs
+    from twin.compare import compare
+    from twin.trajectory import per_cycle
+
+    extra = {"gait.kind": args.gait, "gait.direction": args.direction, "gait.amplitude_rad": args.amplitude,
+             "gait.period_s": args.period, "gait.cycles": args.cycles, "hydro.model": args.hydro,
+             "hydro.added_mass_form": args.form}
+    params = _resolve(args, extra)
+    out = outputs.prepare(args.out, args.force) if args.out else None
+    stream, server = _open_viewer(args, f"compare-{args.mode}")
+    summary, twin, analytic = compare(params, args.mode)
+    _emit(summary, args.json)
+    if stream is not None:
+        from twin.recording import RunRecording
+
+        both = np.concatenate([twin.pose[:, :2], analytic.pose[:, :2]])
+        span = float(np.ptp(both, axis=0).max()) + 0.5
+        RunRecording(stream, params, both.mean(axis=0), span).samples(twin)
+        analytic_rec = RunRecording(stream, params, both.mean(axis=0), span, world="world/analytic",
+                                    plots="plots/analytic", trail_rgb=(31, 119, 180))
+        analytic_rec.samples(analytic)
+        analytic_rec.close()
+    if out:
+        n = min(len(twin.t), len(analytic.t))
+        series = {"t": twin.t[:n], "twin_pose": twin.pose[:n], "analytic_pose": analytic.pose[:n],
+                  "twin_alpha": twin.alpha[:n], "twin_alpha_ref": twin.alpha_ref[:n], "analytic_alpha": analytic.alpha[:n]}
+        outputs.write_run(out, params, summary, series)
+        figures.comparison(twin, analytic, per_cycle(twin), per_cycle(analytic), out / "comparison.png",
+                           f"{args.mode}: twin {params.hydro.model} vs analytic ({params.hydro.added_mass_form})")
+    print(f"compare ({args.mode}, twin {params.hydro.model}, analytic {params.hydro.added_mass_form}): "
+          f"net displacement per cycle differs by {100 * summary['rel_diff_displacement']:.2f} % on average; "
+          f"central links {1000 * summary['rms_distance_m']:.2f} mm apart (RMS), "
+          f"{1000 * summary['max_distance_m']:.2f} mm at most", file=sys.stderr)
+    return _serve_until_interrupted(server)
+
+
 def _open_viewer(args, recording_id: str):
     from twin.viewer import ViewerOptions, open_stream
 
@@ -221,6 +258,21 @@ def build_parser() -> argparse.ArgumentParser:
     m.add_argument("--json", metavar="PATH", help="write the JSON summary here ('-' for stdout)")
     _add_out_args(m)
     m.set_defaults(func=cmd_motor)
+
+    c = sub.add_parser("compare", help="the same gait on the twin and on the analytic model, with the differences")
+    _add_param_args(c)
+    c.add_argument("--mode", choices=("replay", "reference"), default="replay",
+                   help="replay: the analytic model moves its joints as the twin's did; reference: both from the gait")
+    c.add_argument("--hydro", choices=("morison", "native_complete", "native"), help="twin fluid model")
+    c.add_argument("--form", choices=("kirchhoff", "inertial", "kelasidi"), help="added-mass form of both")
+    c.add_argument("--gait", choices=("square", "bisquare", "circle", "polygon"))
+    c.add_argument("--direction", choices=("cw", "ccw"))
+    c.add_argument("--amplitude", type=float, metavar="RAD")
+    c.add_argument("--period", type=float, metavar="S")
+    c.add_argument("--cycles", type=int, metavar="N")
+    c.add_argument("--json", metavar="PATH", help="write the JSON summary here ('-' for stdout)")
+    _add_out_args(c)
+    c.set_defaults(func=cmd_compare)
 
     f = sub.add_parser("follow", help="follow a path with the event-triggered controller (or open loop)")
     _add_param_args(f)

@@ -91,3 +91,27 @@ def joints(series: dict, path: Path) -> Path:
     ax.grid(alpha=0.3)
     ax.legend(loc="best", fontsize=8, ncol=2)
     return _save(fig, path)
+
+
+def comparison(twin, analytic, twin_cycles: list[dict], analytic_cycles: list[dict], path: Path, title: str) -> Path:
+    """Both central-link trajectories overlaid, and the per-cycle displacement and rotation as bars."""
+    fig, (ax, bars, turns) = plt.subplots(1, 3, figsize=(13, 4), gridspec_kw={"width_ratios": [2, 1, 1]})
+    ax.plot(twin.pose[:, 0], twin.pose[:, 1], color="tab:orange", label="twin")
+    ax.plot(analytic.pose[:, 0], analytic.pose[:, 1], color="tab:blue", linestyle="--", label="analytic")
+    ax.set_aspect("equal", adjustable="datalim")
+    ax.set_xlabel("x (m)")
+    ax.set_ylabel("y (m)")
+    ax.set_title(title)
+    ax.legend(loc="best")
+    ax.grid(alpha=0.3)
+    k = range(1, len(twin_cycles) + 1)
+    for axis, key, label in ((bars, "dx_m", "dx per cycle (mm)"), (turns, "dtheta_rad", "dtheta per cycle (mrad)")):
+        axis.bar([i - 0.2 for i in k], [1000 * c[key] for c in twin_cycles], width=0.4, color="tab:orange",
+                 label="twin")
+        axis.bar([i + 0.2 for i in k], [1000 * c[key] for c in analytic_cycles], width=0.4, color="tab:blue",
+                 label="analytic")
+        axis.set_xlabel("cycle")
+        axis.set_ylabel(label)
+        axis.grid(alpha=0.3, axis="y")
+    bars.legend(loc="best", fontsize=8)
+    return _save(fig, path)

@@ -67,8 +67,11 @@ def _geoms(model: mujoco.MjModel, body: str):
 class RunRecording:
     """Logs a run to a recording stream as its samples come in; every call sends only what is new."""
 
-    def __init__(self, stream: rr.RecordingStream, params: Params, centre_xy=(0.0, 0.0), span_m: float = 1.0):
-        self.rec, self.params = stream, params
+    def __init__(self, stream: rr.RecordingStream, params: Params, centre_xy=(0.0, 0.0), span_m: float = 1.0,
+                 world: str = "world", plots: str = "plots", trail_rgb=(230, 120, 30)):
+        """``world`` and ``plots`` root the entity paths (a second swimmer in the same recording, e.g. the
+        analytic model next to the twin, goes under ``world/analytic`` and ``plots/analytic``)."""
+        self.rec, self.params, self.world, self.plots = stream, params, world, plots
         self.model = compile_model(params)
         self.data = mujoco.MjData(self.model)
         self.qpos_adr = np.array([self.model.joint(f"{j}_joint").qposadr[0] for j in JOINTS])
@@ -81,15 +84,15 @@ class RunRecording:
         rec.log("world", rr.ViewCoordinates.RIGHT_HAND_Z_UP, static=True)
         for body in BODIES:
             for name, archetype in _geoms(self.model, body):
-                rec.log(f"world/swimmer/{body}/{name}", archetype, static=True)
-        rec.log("world/trajectory", rr.Points3D.from_fields(colors=[[230, 120, 30]], radii=[0.004]), static=True)
+                rec.log(f"{world}/swimmer/{body}/{name}", archetype, static=True)
+        rec.log(f"{world}/trajectory", rr.Points3D.from_fields(colors=[trail_rgb], radii=[0.004]), static=True)
         for j, colour in zip(JOINTS, ([31, 119, 180], [255, 127, 14])):
-            rec.log(f"plots/joints/{j}/reference", rr.SeriesLines(colors=[[150, 150, 150]], names=f"{j} reference"),
+            rec.log(f"{plots}/joints/{j}/reference", rr.SeriesLines(colors=[[150, 150, 150]], names=f"{j} reference"),
                     static=True)
-            rec.log(f"plots/joints/{j}/measured", rr.SeriesLines(colors=[colour], names=f"{j} angle"), static=True)
-            rec.log(f"plots/motors/{j}/voltage", rr.SeriesLines(colors=[colour], names=f"{j} voltage (V)"),
+            rec.log(f"{plots}/joints/{j}/measured", rr.SeriesLines(colors=[colour], names=f"{j} angle"), static=True)
+            rec.log(f"{plots}/motors/{j}/voltage", rr.SeriesLines(colors=[colour], names=f"{j} voltage (V)"),
                     static=True)
-            rec.log(f"plots/motors/{j}/current", rr.SeriesLines(colors=[colour], widths=0.5,
+            rec.log(f"{plots}/motors/{j}/current", rr.SeriesLines(colors=[colour], widths=0.5,
                                                                 names=f"{j} current (A)"), static=True)
 
     def path(self, points: np.ndarray, threshold_m: float | None) -> None:
@@ -113,16 +116,16 @@ class RunRecording:
         time = [rr.TimeColumn(TIMELINE, duration=t)]
         positions, quaternions = self._body_poses(traj.pose[new], traj.alpha[new])
         for k, body in enumerate(BODIES):
-            self.rec.send_columns(f"world/swimmer/{body}", indexes=time, columns=rr.Transform3D.columns(
+            self.rec.send_columns(f"{self.world}/swimmer/{body}", indexes=time, columns=rr.Transform3D.columns(
                 translation=positions[:, k], quaternion=quaternions[:, k]))
-        self.rec.send_columns("world/trajectory", indexes=time, columns=rr.Points3D.columns(
+        self.rec.send_columns(f"{self.world}/trajectory", indexes=time, columns=rr.Points3D.columns(
             positions=np.c_[traj.pose[new, :2], np.zeros(len(t))]).partition(np.ones(len(t), dtype=int)))
         for j, joint in enumerate(JOINTS):
-            self._series(f"plots/joints/{joint}/reference", time, traj.alpha_ref[new, j])
-            self._series(f"plots/joints/{joint}/measured", time, traj.alpha[new, j])
+            self._series(f"{self.plots}/joints/{joint}/reference", time, traj.alpha_ref[new, j])
+            self._series(f"{self.plots}/joints/{joint}/measured", time, traj.alpha[new, j])
             if "voltage" in traj.extra:
-                self._series(f"plots/motors/{joint}/voltage", time, traj.extra["voltage"][new, j])
-                self._series(f"plots/motors/{joint}/current", time, traj.extra["current"][new, j])
+                self._series(f"{self.plots}/motors/{joint}/voltage", time, traj.extra["voltage"][new, j])
+                self._series(f"{self.plots}/motors/{joint}/current", time, traj.extra["current"][new, j])
         if error_m is not None:
             self._series("plots/error/e", time, error_m)
             if self.threshold_m is not None:

@@ -1,0 +1,123 @@
+"""The twin against the analytic model on one gait: ``replay`` drives the analytic model with the twin's
+true joint angles (body and fluid dynamics alone), ``reference`` drives both from the gait (what the
+motors and the PD change). Metrics per cycle and overall."""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass
+
+import numpy as np
+from numba import njit
+from scipy.interpolate import CubicSpline
+
+from controllers.gaits import gait_from_params
+from twin.analytic import AnalyticModel
+from twin.params import Params
+from twin.plant import Shifted
+from twin.runs import swimmer_length
+from twin.sensors import joint_zeros
+from twin.trajectory import Trajectory, gait_summary, per_cycle
+from twin.twin_plant import TwinPlant, run_statistics
+
+MODES = ("replay", "reference")
+
+
+@dataclass(frozen=True)
+class ReplayedJoints:
+    """Recorded joint angles as a twice-differentiable reference (a cubic spline through the samples),
+    presented like a gait of the recorded gait's period."""
+
+    t: np.ndarray
+    alpha: np.ndarray
+    period_s: float
+
+    def __post_init__(self):
+        spline = CubicSpline(self.t, self.alpha, axis=0)
+        object.__setattr__(self, "_knots", np.ascontiguousarray(spline.x))
+        object.__setattr__(self, "_coefficients", np.ascontiguousarray(spline.c))  # (4, intervals, 2)
+
+    @property
+    def start(self) -> np.ndarray:
+        return self.alpha[0].copy()
+
+    @property
+    def breakpoints(self) -> np.ndarray:
+        return np.array([0.0])  # smooth: no velocity jumps anywhere
+
+    def __call__(self, t):
+        t = np.asarray(t, dtype=float)
+        out = _cubic(t.reshape(-1), self._knots, self._coefficients)
+        return tuple(v.reshape(t.shape + (2,)) for v in out)
+
+
+@njit(cache=True)
+def _cubic(t, knots, c):
+    """Value, first and second derivative of a piecewise cubic (scipy PPoly layout) at times t."""
+    n = t.shape[0]
+    value, slope, curvature = np.empty((n, 2)), np.empty((n, 2)), np.empty((n, 2))
+    for i in range(n):
+        k = min(max(np.searchsorted(knots, t[i], side="right") - 1, 0), knots.shape[0] - 2)
+        u = t[i] - knots[k]
+        for j in range(2):
+            a, b, cc, d = c[0, k, j], c[1, k, j], c[2, k, j], c[3, k, j]
+            value[i, j] = ((a * u + b) * u + cc) * u + d
+            slope[i, j] = (3 * a * u + 2 * b) * u + cc
+            curvature[i, j] = 6 * a * u + 2 * b
+    return value, slope, curvature
+
+
+def run_twin(params: Params, gait, cycles: int) -> Trajectory:
+    """The gait on the twin, recorded at every control period (what the replay needs)."""
+    plant = TwinPlant(params)
+    plant.reset(shape=gait.start)
+    plant.set_reference(gait)
+    start = time.perf_counter()
+    plant.advance(cycles * gait.period_s, record_every=1)
+    traj = plant.trajectory(gait.period_s, cycles, time.perf_counter() - start)
+    traj.extra["statistics"] = run_statistics(traj, params.motor.voltage_v)
+    return traj
+
+
+def run_analytic(params: Params, gait, cycles: int, samples_per_cycle: int) -> Trajectory:
+    return AnalyticModel(params).simulate(gait, cycles, samples_per_cycle=samples_per_cycle)
+
+
+def distances(a: Trajectory, b: Trajectory) -> np.ndarray:
+    """Distance (m) between the two central links at each common sample."""
+    n = min(len(a.t), len(b.t))
+    return np.linalg.norm(a.pose[:n, :2] - b.pose[:n, :2], axis=1)
+
+
+def rel_diff_displacement(twin: list[dict], analytic: list[dict]) -> float:
+    """Mean over cycles of | |d_twin| - |d_analytic| | / |d_analytic|, d the net displacement per cycle."""
+    diffs = [abs(np.hypot(t["dx_m"], t["dy_m"]) - np.hypot(a["dx_m"], a["dy_m"])) / np.hypot(a["dx_m"], a["dy_m"])
+             for t, a in zip(twin, analytic)]
+    return float(np.mean(diffs))
+
+
+def compare(params: Params, mode: str = "replay") -> tuple[dict, Trajectory, Trajectory]:
+    """Both plants on ``params.gait``; the JSON summary and both trajectories."""
+    gait = gait_from_params(params)
+    cycles, period = params.gait.cycles, gait.period_s
+    twin = run_twin(params, gait, cycles)
+    samples = round(period * params.pd.rate_hz)
+    if mode == "replay":
+        reference = ReplayedJoints(np.arange(len(twin.t)) / params.pd.rate_hz, twin.alpha, period)
+    else:
+        reference = Shifted(gait, 0.0, joint_zeros(params))  # ideal joints on the links as mounted
+    analytic = run_analytic(params, reference, cycles, samples)
+    length = swimmer_length(params)
+    d = distances(twin, analytic)
+    summary = {
+        "mode": mode,
+        "hydro_model": params.hydro.model,
+        "added_mass_form": params.hydro.added_mass_form,
+        "twin": {**gait_summary(twin, length), **twin.extra["statistics"]},
+        "analytic": gait_summary(analytic, length),
+        "rms_distance_m": float(np.sqrt(np.mean(d ** 2))),
+        "max_distance_m": float(np.max(d)),
+        "rel_diff_displacement": rel_diff_displacement(per_cycle(twin), per_cycle(analytic)),
+    }
+    summary["heading_diff_rad"] = float(twin.pose[-1, 2] - analytic.pose[min(len(twin.t), len(analytic.t)) - 1, 2])
+    return summary, twin, analytic
