@@ -194,6 +194,18 @@ def cmd_compare(args) -> int:
     return _serve_until_interrupted(server)
 
 
+def cmd_reproduce(args) -> int:
+    from twin import outputs
+    from twin.reproduce import Setting, reproduce
+
+    params = _resolve(args)
+    out = outputs.prepare(args.out, args.force)
+    (out / "params.toml").write_text(config.dumps(params, "toml"))
+    report = reproduce(params, out, Setting.quick() if args.quick else Setting(), args.workers)
+    print(f"purcell-twin: report written to {report}", file=sys.stderr)
+    return 0
+
+
 def _open_viewer(args, recording_id: str):
     from twin.viewer import ViewerOptions, open_stream
 
@@ -273,6 +285,14 @@ def build_parser() -> argparse.ArgumentParser:
     c.add_argument("--json", metavar="PATH", help="write the JSON summary here ('-' for stdout)")
     _add_out_args(c)
     c.set_defaults(func=cmd_compare)
+
+    r = sub.add_parser("reproduce", help="regenerate the analogues of the paper's results into DIR/report.md")
+    _add_param_args(r)
+    r.add_argument("--out", metavar="DIR", required=True, help="folder for report.md, figures, tables, recordings")
+    r.add_argument("--force", action="store_true", help="overwrite an existing --out folder")
+    r.add_argument("--quick", action="store_true", help="a reduced study (few cycles, short paths), for tests")
+    r.add_argument("--workers", type=int, metavar="N", help="worker processes (default: one per core)")
+    r.set_defaults(func=cmd_reproduce)
 
     f = sub.add_parser("follow", help="follow a path with the event-triggered controller (or open loop)")
     _add_param_args(f)

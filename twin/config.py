@@ -31,7 +31,7 @@ def _read_toml(text: str, origin: str) -> dict:
         raise ConfigError(f"{origin}: not valid TOML ({exc})") from None
 
 
-def _preset_table(name: str) -> dict:
+def preset_table(name: str) -> dict:
     if name not in preset_names():
         raise ConfigError(f"unknown preset {name!r} (valid: {', '.join(preset_names())})")
     text = resources.files("twin.presets").joinpath(f"{name}.toml").read_text()
@@ -129,7 +129,7 @@ def apply(params: Params, table: Mapping | None = None, dotted: Mapping[str, Any
 def load(preset: str = DEFAULT_PRESET, files: list[str | Path] = (), dotted: Mapping[str, Any] | None = None
          ) -> Params:
     """Resolve a parameter set: defaults, then the preset, then each TOML file, then dotted overrides."""
-    params = _merge(Params(), _preset_table(preset), "")
+    params = _merge(Params(), preset_table(preset), "")
     for f in files:
         path = Path(f)
         if not path.is_file():

@@ -45,16 +45,35 @@ def trajectory(series: dict, path: Path, title: str) -> Path:
         got = series["mocap_pose"][series["mocap_arrived"]]
         ax.plot(got[:, 0], got[:, 1], ".", color="0.6", markersize=2, label="mocap samples received")
     ax.plot(series["pose"][:, 0], series["pose"][:, 1], color="tab:orange", linewidth=1, label="central link")
-    if len(series.get("event_t", [])):
-        xy = series["event_xy"]
-        for kind, marker in (("segment", "s"), ("deviation", "o")):
-            sel = series["event_kind"] == kind
-            if sel.any():
-                ax.plot(xy[sel, 0], xy[sel, 1], marker, color="tab:purple", fillstyle="none", markersize=9,
-                        label=f"{kind} event")
-    ax.set_aspect("equal", adjustable="datalim")
-    ax.set_xlabel("x (m)")
-    ax.set_ylabel("y (m)")
+    _events(ax, series)
+    _planar(ax, title)
+    return _save(fig, path)
+
+
+def _events(ax, series: dict, colour="tab:purple") -> None:
+    """Event markers: squares for segment events, circles for deviations."""
+    if not len(series.get("event_t", [])):
+        return
+    xy = series["event_xy"]
+    for kind, marker in (("segment", "s"), ("deviation", "o")):
+        sel = series["event_kind"] == kind
+        if sel.any():
+            ax.plot(xy[sel, 0], xy[sel, 1], marker, color=colour, fillstyle="none", markersize=9,
+                    label=f"{kind} event")
+
+
+def error_bands(runs: dict[str, dict], thresholds: dict[str, float], path: Path, title: str) -> Path:
+    """e against normalised time t / t_f for each run, with each threshold's band (paper Figure 15)."""
+    fig, ax = plt.subplots(figsize=(7, 3.5))
+    for (label, series), colour in zip(runs.items(), plt.rcParams["axes.prop_cycle"].by_key()["color"]):
+        t = series["t"]
+        ax.plot(t / t[-1], series["error_m"], color=colour, linewidth=1, label=f"e, {label}")
+        if label in thresholds:
+            th = thresholds[label]
+            ax.axhline(th, color=colour, linewidth=0.8, linestyle="--")
+            ax.axhline(-th, color=colour, linewidth=0.8, linestyle="--")
+    ax.set_xlabel("t / t_f")
+    ax.set_ylabel("e (m); dashed: +-e_th")
     ax.set_title(title)
     ax.grid(alpha=0.3)
     ax.legend(loc="best", fontsize=8)
@@ -62,21 +81,8 @@ def trajectory(series: dict, path: Path, title: str) -> Path:
 
 
 def error_band(series: dict, threshold_m: float | None, path: Path, title: str) -> Path:
-    """e against normalised time t / t_f with the threshold band (paper Figure 15)."""
-    fig, ax = plt.subplots(figsize=(7, 3.5))
-    t = series["t"]
-    u = t / t[-1] if t[-1] > 0 else t
-    ax.plot(u, series["error_m"], color="tab:red", linewidth=1, label="e (true)")
-    if threshold_m is not None:
-        ax.axhspan(-threshold_m, threshold_m, color="0.85", label=f"|e| < e_th = {threshold_m:g} m")
-    for te in series.get("event_t", []):
-        ax.axvline(te / t[-1], color="tab:purple", linewidth=0.6, linestyle=":")
-    ax.set_xlabel("t / t_f")
-    ax.set_ylabel("e (m)")
-    ax.set_title(title)
-    ax.grid(alpha=0.3)
-    ax.legend(loc="best", fontsize=8)
-    return _save(fig, path)
+    """e against t / t_f of one run with its threshold band."""
+    return error_bands({"true": series}, {} if threshold_m is None else {"true": threshold_m}, path, title)
 
 
 def joints(series: dict, path: Path) -> Path:
@@ -98,12 +104,7 @@ def comparison(twin, analytic, twin_cycles: list[dict], analytic_cycles: list[di
     fig, (ax, bars, turns) = plt.subplots(1, 3, figsize=(13, 4), gridspec_kw={"width_ratios": [2, 1, 1]})
     ax.plot(twin.pose[:, 0], twin.pose[:, 1], color="tab:orange", label="twin")
     ax.plot(analytic.pose[:, 0], analytic.pose[:, 1], color="tab:blue", linestyle="--", label="analytic")
-    ax.set_aspect("equal", adjustable="datalim")
-    ax.set_xlabel("x (m)")
-    ax.set_ylabel("y (m)")
-    ax.set_title(title)
-    ax.legend(loc="best")
-    ax.grid(alpha=0.3)
+    _planar(ax, title)
     k = range(1, len(twin_cycles) + 1)
     for axis, key, label in ((bars, "dx_m", "dx per cycle (mm)"), (turns, "dtheta_rad", "dtheta per cycle (mrad)")):
         axis.bar([i - 0.2 for i in k], [1000 * c[key] for c in twin_cycles], width=0.4, color="tab:orange",
@@ -114,4 +115,65 @@ def comparison(twin, analytic, twin_cycles: list[dict], analytic_cycles: list[di
         axis.set_ylabel(label)
         axis.grid(alpha=0.3, axis="y")
     bars.legend(loc="best", fontsize=8)
+    return _save(fig, path)
+
+
+def _planar(ax, title: str) -> None:
+    ax.set_aspect("equal", adjustable="datalim")
+    ax.set_xlabel("x (m)")
+    ax.set_ylabel("y (m)")
+    ax.set_title(title)
+    ax.grid(alpha=0.3)
+    ax.legend(loc="best", fontsize=8)
+
+
+def trajectories(poses: dict[str, "np.ndarray"], path: Path, title: str) -> Path:
+    """Several central-link trajectories, labelled (paper Figures 8b and 9)."""
+    fig, ax = plt.subplots(figsize=(7, 5))
+    for label, pose in poses.items():
+        ax.plot(pose[:, 0], pose[:, 1], linewidth=1, label=label)
+    _planar(ax, title)
+    return _save(fig, path)
+
+
+def xy_against_time(runs: dict[str, dict], path: Path) -> Path:
+    """X and Y of the central link against time for each run (paper Figure 8a)."""
+    fig, axes = plt.subplots(2, 1, figsize=(7, 5), sharex=True)
+    for label, run in runs.items():
+        axes[0].plot(run["t"], run["pose"][:, 0], label=label)
+        axes[1].plot(run["t"], run["pose"][:, 1], label=label)
+    axes[0].set_ylabel("X (m)")
+    axes[1].set_ylabel("Y (m)")
+    axes[1].set_xlabel("time (s)")
+    for ax in axes:
+        ax.grid(alpha=0.3)
+        ax.legend(loc="best", fontsize=8)
+    return _save(fig, path)
+
+
+def primitives(runs: dict[tuple, dict], path: Path) -> Path:
+    """Displacement and rotation of the central link against time for each primitive (paper Figure 12)."""
+    fig, axes = plt.subplots(len(runs), 1, figsize=(7, 2.2 * len(runs)), sharex=True)
+    for ax, ((plant, sense), run) in zip(axes, runs.items()):
+        pose = run["pose"] - run["pose"][0]
+        ax.plot(run["t"], pose[:, 0], label="x (m)")
+        ax.plot(run["t"], pose[:, 1], label="y (m)")
+        ax.plot(run["t"], pose[:, 2], label="theta (rad)")
+        ax.set_title(f"{sense} ({plant})", fontsize=9)
+        ax.grid(alpha=0.3)
+        ax.legend(loc="upper left", fontsize=7, ncol=3)
+    axes[-1].set_xlabel("time (s)")
+    return _save(fig, path)
+
+
+def follow_runs(runs: dict[str, dict], path: Path, title: str) -> Path:
+    """Trajectories of several path-following runs over their path, with the events (paper Figure 13)."""
+    fig, ax = plt.subplots(figsize=(7, 5.5))
+    first = next(iter(runs.values()))["series"]
+    ax.plot(first["path_points"][:, 0], first["path_points"][:, 1], color="tab:green", linewidth=2, label="path")
+    for (label, run), colour in zip(runs.items(), ("tab:orange", "tab:blue", "tab:red")):
+        s = run["series"]
+        ax.plot(s["pose"][:, 0], s["pose"][:, 1], color=colour, linewidth=0.8, label=label)
+        _events(ax, s, colour)
+    _planar(ax, title)
     return _save(fig, path)

@@ -1,0 +1,62 @@
+"""The twin against the analytic model, and the reproduction report."""
+
+from __future__ import annotations
+
+import json
+
+import pytest
+
+from twin import cli, config
+from twin.compare import compare
+
+
+@pytest.mark.parametrize("form", ["kirchhoff", "inertial", "kelasidi"])
+def test_replay_matches_the_analytic_model(form):
+    """Twin `morison` and the analytic model share the fluid code and coefficients; fed the twin's true
+    joint angles (replay), the analytic model must swim the same: what remains is MuJoCo's implicitfast
+    1 ms step against RK45 (the timestep-convergence test bounds that near 1 % per cycle) and the spline
+    through the 200 Hz joint samples."""
+    params = config.load(dotted={"gait.cycles": 5, "hydro.added_mass_form": form})
+    summary, twin, analytic = compare(params, "replay")
+    assert summary["rel_diff_displacement"] <= 0.01
+    assert summary["rms_distance_m"] <= 0.002
+    assert len(summary["twin"]["per_cycle"]) == len(summary["analytic"]["per_cycle"]) == 5
+
+
+def test_reference_mode_shows_what_the_motors_change():
+    """From the gait reference, the twin's PD lag (0.1 rad RMS) shows: the trajectories part more than in
+    replay, and the twin's joints are tracked with a nonzero error."""
+    params = config.load(dotted={"gait.cycles": 3})
+    replay, _, _ = compare(params, "replay")
+    reference, _, _ = compare(params, "reference")
+    assert reference["rms_distance_m"] > 3 * replay["rms_distance_m"]
+    assert min(reference["twin"]["joint_tracking"]["rms_error_rad"]) > 0.05
+
+
+def test_native_models_differ_and_the_cli_writes_the_comparison(tmp_path, capsys):
+    out = tmp_path / "cmp"
+    assert cli.main(["compare", "--hydro", "native_complete", "--cycles", "3", "--json", "-",
+                     "--out", str(out), "--rrd", str(tmp_path / "cmp.rrd")]) == 0
+    summary = json.loads(capsys.readouterr().out)
+    assert {"twin", "analytic", "rms_distance_m", "max_distance_m", "rel_diff_displacement"} <= set(summary)
+    assert summary["rel_diff_displacement"] > 0.05  # MuJoCo's own drag and lift are not Morison's
+    assert (out / "comparison.png").stat().st_size > 10_000
+    from rerun.chunk import RrdReader
+
+    entities = {str(c.entity_path) for c in RrdReader(str(tmp_path / "cmp.rrd")).stream()}
+    assert {"/world/trajectory", "/world/analytic/trajectory"} <= entities
+
+
+def test_reproduce_writes_every_table_and_figure(tmp_path):
+    out = tmp_path / "report"
+    assert cli.main(["reproduce", "--quick", "--out", str(out)]) == 0
+    report = (out / "report.md").read_text()
+    for table in ("table_fig8_gait", "table4_flow", "table5_primitives", "table6_follow"):
+        assert (out / f"{table}.csv").read_text().count("\n") >= 3
+    figures = sorted(p.name for p in (out / "figures").iterdir())
+    assert figures == sorted(["fig8a_xy_time.png", "fig8b_trajectory.png", "fig9_flow.png", "fig12_primitives.png",
+                              *(f"fig{n}_{p}.png" for n in (13, 15) for p in ("straight", "inclined", "combined"))])
+    for name in figures:
+        assert f"figures/{name}" in report and (out / "figures" / name).stat().st_size > 10_000
+    assert len(list((out / "recordings").glob("*.rrd"))) == 9
+    assert "0.19 m" in report and "5-6 rad" in report and "4-22 %" in report
