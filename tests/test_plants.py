@@ -9,7 +9,6 @@ from controllers.gaits import make_gait
 from twin.analytic import AnalyticModel
 from twin.plant import AnalyticPlant, Plant, Shifted
 from twin.sensors import joint_zeros
-from twin.trajectory import per_cycle
 from twin.twin_plant import TwinPlant
 
 

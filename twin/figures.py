@@ -127,8 +127,8 @@ def _planar(ax, title: str) -> None:
     ax.legend(loc="best", fontsize=8)
 
 
-def trajectories(poses: dict[str, "np.ndarray"], path: Path, title: str) -> Path:
-    """Several central-link trajectories, labelled (paper Figures 8b and 9)."""
+def trajectories(poses: dict, path: Path, title: str) -> Path:
+    """Several central-link trajectories, label -> (n, 3) poses (paper Figures 8b and 9)."""
     fig, ax = plt.subplots(figsize=(7, 5))
     for label, pose in poses.items():
         ax.plot(pose[:, 0], pose[:, 1], linewidth=1, label=label)

@@ -8,7 +8,6 @@ combined spec with the mesh assets in memory, so every parameter override reache
 
 from __future__ import annotations
 
-import math
 from pathlib import Path
 
 import mujoco
