@@ -8,11 +8,12 @@ import csv
 import math
 import os
 import time
-from concurrent.futures import ProcessPoolExecutor
+from concurrent.futures import ProcessPoolExecutor, as_completed
 from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
+from tqdm import tqdm
 
 from twin import config
 from twin.params import Params
@@ -125,8 +126,9 @@ def run_study(base: Params, out: Path, setting: Setting, workers: int | None = N
                 jobs[("follow", plant, path, mode)] = (job_follow, _follow_params(base, path, mode, setting), plant, rrd)
     (out / "recordings").mkdir(parents=True, exist_ok=True)
     with ProcessPoolExecutor(max_workers=workers or os.cpu_count()) as pool:
-        futures = {key: pool.submit(fn, *args) for key, (fn, *args) in jobs.items()}
-        return {key: fut.result() for key, fut in futures.items()}
+        futures = {pool.submit(fn, *args): key for key, (fn, *args) in jobs.items()}
+        done = tqdm(as_completed(futures), total=len(futures), desc="runs", unit="run", delay=2.0, leave=False)
+        return {futures[fut]: fut.result() for fut in done}
 
 
 # -- tables ---------------------------------------------------------------------------------------------
