@@ -127,7 +127,8 @@ def run_study(base: Params, out: Path, setting: Setting, workers: int | None = N
     (out / "recordings").mkdir(parents=True, exist_ok=True)
     with ProcessPoolExecutor(max_workers=workers or os.cpu_count()) as pool:
         futures = {pool.submit(fn, *args): key for key, (fn, *args) in jobs.items()}
-        done = tqdm(as_completed(futures), total=len(futures), desc="runs", unit="run", delay=2.0, leave=False)
+        done = tqdm(as_completed(futures), total=len(futures), desc="runs", unit="run", delay=2.0, leave=False,
+                    disable=None)  # off when stderr is not a terminal
         return {futures[fut]: fut.result() for fut in done}
 
 
