@@ -75,23 +75,26 @@ def test_npz_round_trip(tmp_path):
     assert config.load(files=[tmp_path / "params.toml"]) == config.load()
 
 
-def test_an_interrupted_run_leaves_valid_files(tmp_path, monkeypatch, capsys):
-    """Ctrl-C in the middle of a primitive: exit 130, and the summary, series and recording hold the run
-    up to the interruption."""
+@pytest.mark.parametrize("failure, code, status", [("interrupt", 130, "interrupted"), ("diverge", 3, "diverged")])
+def test_an_interrupted_or_diverged_run_leaves_valid_files(tmp_path, monkeypatch, capsys, failure, code, status):
+    """Ctrl-C, or a state that blows up, in the middle of a primitive: the exit code says which, and the
+    summary, series and recording hold the run up to then."""
     original, calls = TwinPlant._control_period, {"n": 0}
 
-    def interrupt_later(self):
+    def fail_later(self):
         calls["n"] += 1
         if calls["n"] == 4000:  # after characterisation (3200 periods), inside the run
-            raise KeyboardInterrupt
+            if failure == "interrupt":
+                raise KeyboardInterrupt
+            self.data.qvel[0] = np.nan
         original(self)
 
-    monkeypatch.setattr(TwinPlant, "_control_period", interrupt_later)
-    code = cli.main(["follow", *SHORT, "--rrd", str(tmp_path / "run.rrd"), "--out", str(tmp_path / "out")])
-    assert code == 130
-    assert "interrupted" in capsys.readouterr().err
+    monkeypatch.setattr(TwinPlant, "_control_period", fail_later)
+    result = cli.main(["follow", *SHORT, "--rrd", str(tmp_path / "run.rrd"), "--out", str(tmp_path / "out")])
+    assert result == code
+    assert status in capsys.readouterr().err
     summary = json.loads((tmp_path / "out" / "summary.json").read_text())
-    assert summary["status"] == "interrupted" and not summary["reached_end"]
+    assert summary["status"].startswith(status) and not summary["reached_end"]
     series = np.load(tmp_path / "out" / "series.npz")
     assert 0 < series["t"][-1] < 20
     temporal, _ = rows_by_entity(tmp_path / "run.rrd")
