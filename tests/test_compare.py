@@ -60,3 +60,21 @@ def test_reproduce_writes_every_table_and_figure(tmp_path):
         assert f"figures/{name}" in report and (out / "figures" / name).stat().st_size > 10_000
     assert len(list((out / "recordings").glob("*.rrd"))) == 9
     assert "0.19 m" in report and "5-6 rad" in report and "4-22 %" in report
+
+
+def test_mujoco_swimmers_get_their_thrust_from_the_kutta_lift(prototype):
+    """The claim in the README: in MuJoCo's ellipsoid model the blunt drag acts along each link's velocity,
+    so without the Kutta lift term (geom_fluid[4]) a native_complete swimmer hardly swims."""
+    from controllers.gaits import gait_from_params
+    from twin.trajectory import per_cycle
+    from twin.twin_plant import TwinPlant
+
+    params = config.apply(prototype, dotted={"hydro.model": "native_complete"})
+    gait = gait_from_params(params)
+    steady = []
+    for kutta in (True, False):
+        plant = TwinPlant(params)
+        if not kutta:
+            plant.model.geom_fluid[plant.model.geom_fluid[:, 0] > 0, 4] = 0.0
+        steady.append(abs(per_cycle(plant.run_gait(gait, 3))[-1]["dx_m"]))
+    assert steady[1] < 0.2 * steady[0]
