@@ -8,7 +8,6 @@ import time
 from dataclasses import dataclass
 
 import numpy as np
-from numba import njit
 from scipy.interpolate import CubicSpline
 
 from controllers.gaits import gait_from_params
@@ -33,9 +32,7 @@ class ReplayedJoints:
     period_s: float
 
     def __post_init__(self):
-        spline = CubicSpline(self.t, self.alpha, axis=0)
-        object.__setattr__(self, "_knots", np.ascontiguousarray(spline.x))
-        object.__setattr__(self, "_coefficients", np.ascontiguousarray(spline.c))  # (4, intervals, 2)
+        object.__setattr__(self, "_spline", CubicSpline(self.t, self.alpha, axis=0))
 
     @property
     def start(self) -> np.ndarray:
@@ -47,24 +44,7 @@ class ReplayedJoints:
 
     def __call__(self, t):
         t = np.asarray(t, dtype=float)
-        out = _cubic(t.reshape(-1), self._knots, self._coefficients)
-        return tuple(v.reshape(t.shape + (2,)) for v in out)
-
-
-@njit(cache=True)
-def _cubic(t, knots, c):
-    """Value, first and second derivative of a piecewise cubic (scipy PPoly layout) at times t."""
-    n = t.shape[0]
-    value, slope, curvature = np.empty((n, 2)), np.empty((n, 2)), np.empty((n, 2))
-    for i in range(n):
-        k = min(max(np.searchsorted(knots, t[i], side="right") - 1, 0), knots.shape[0] - 2)
-        u = t[i] - knots[k]
-        for j in range(2):
-            a, b, cc, d = c[0, k, j], c[1, k, j], c[2, k, j], c[3, k, j]
-            value[i, j] = ((a * u + b) * u + cc) * u + d
-            slope[i, j] = (3 * a * u + 2 * b) * u + cc
-            curvature[i, j] = 6 * a * u + 2 * b
-    return value, slope, curvature
+        return self._spline(t), self._spline(t, 1), self._spline(t, 2)
 
 
 def run_twin(params: Params, gait, cycles: int) -> Trajectory:
