@@ -240,7 +240,8 @@ def _emit(summary: dict, path: str | None) -> None:
 
 
 def build_parser() -> argparse.ArgumentParser:
-    parser = argparse.ArgumentParser(prog="purcell-twin", description=__doc__.split(":")[0])
+    parser = argparse.ArgumentParser(prog="purcell-twin", description="A digital twin of a motor-driven Purcell "
+                                     "three-link swimmer: gaits, motors, path following, twin against model.")
     sub = parser.add_subparsers(dest="command", required=True)
 
     p = sub.add_parser("params", help="print the fully resolved parameter set")
@@ -303,9 +304,9 @@ def build_parser() -> argparse.ArgumentParser:
     f.add_argument("--threshold", type=float, metavar="M", help="event threshold e_th, m")
     f.add_argument("--eval-every", type=int, metavar="N", help="evaluate the trigger every N primitives")
     f.add_argument("--open-loop", action="store_true", help="translation only, after the initial alignment")
-    f.add_argument("--mocap-rate", type=float, metavar="HZ")
-    f.add_argument("--mocap-delay", type=float, metavar="S")
-    f.add_argument("--mocap-noise", type=float, metavar="M")
+    f.add_argument("--mocap-rate", type=float, metavar="HZ", help="motion-capture rate")
+    f.add_argument("--mocap-delay", type=float, metavar="S", help="latency from capture to the controller")
+    f.add_argument("--mocap-noise", type=float, metavar="M", help="standard deviation of the position noise")
     f.add_argument("--mocap-loss", type=float, metavar="P", help="probability that a sample is lost")
     f.add_argument("--seed", type=int, default=0, help="seed of the motion-capture noise and losses")
     f.add_argument("--json", metavar="PATH", help="write the JSON summary here ('-' for stdout)")
