@@ -120,3 +120,23 @@ def test_a_normal_run_prints_one_line_and_no_progress_bar_off_a_terminal(capsys)
     assert cli.main(["follow", "--plant", "analytic", *SHORT]) == 0
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and "reached the end" in err[0]
+
+
+def test_an_interrupted_gait_keeps_its_whole_cycles(tmp_path, monkeypatch):
+    from twin.analytic import AnalyticModel
+
+    original, calls = AnalyticModel.integrate, {"n": 0}
+
+    def interrupt_third_cycle(self, *args, **kwargs):
+        calls["n"] += 1
+        if calls["n"] == 3:
+            raise KeyboardInterrupt
+        return original(self, *args, **kwargs)
+
+    monkeypatch.setattr(AnalyticModel, "integrate", interrupt_third_cycle)
+    out = tmp_path / "gait"
+    assert cli.main(["gait", "--cycles", "10", "--out", str(out)]) == 130
+    summary = json.loads((out / "summary.json").read_text())
+    assert summary["status"] == "interrupted" and len(summary["per_cycle"]) == 2
+    series = np.load(out / "series.npz")
+    assert series["t"][-1] == pytest.approx(2 * 4.0)

@@ -78,8 +78,10 @@ class AnalyticModel:
 
     # -- integration ---------------------------------------------------------------------------------
     def simulate(self, gait, cycles: int, g0=(0.0, 0.0, 0.0), gd0=None, regime: str | None = None,
-                 samples_per_cycle: int | None = None) -> Trajectory:
-        """Run whole gait cycles from the pose g0 at rest (or with body velocity gd0); sampled trajectory."""
+                 samples_per_cycle: int | None = None, on_cycle=None) -> Trajectory:
+        """Run whole gait cycles from the pose g0 at rest (or with body velocity gd0); sampled trajectory.
+        ``on_cycle(k)`` is called after each cycle. Ctrl-C stops at the last whole cycle (the trajectory's
+        ``extra["status"]`` says ``interrupted``)."""
         p = self.params
         regime = regime or p.sim.regime
         period = gait.period_s
@@ -93,14 +95,29 @@ class AnalyticModel:
             state = state[:3]
         gait(0.0)  # compile the gait before the clock starts
         start = time.perf_counter()
-        out, _ = self.integrate(gait, edges, t_grid, state, regime, alpha_dot_before=np.zeros(2))
+        out = np.empty((len(t_grid), len(state)))
+        done, status = 0, "completed"
+        try:
+            for k in range(cycles):
+                rows = slice(k * n_per, (k + 1) * n_per + (k == cycles - 1))
+                mine = edges[(edges >= k * period - 1e-12) & (edges <= (k + 1) * period + 1e-12)]
+                out[rows], state = self.integrate(gait, mine, t_grid[rows], state, regime,
+                                                  alpha_dot_before=np.zeros(2) if k == 0 else None)
+                done = k + 1
+                if on_cycle is not None:
+                    on_cycle(done)
+        except KeyboardInterrupt:
+            status = "interrupted"
+        n = done * n_per + 1
+        out[n - 1] = state  # the end of the last whole cycle
+        t_grid, out = t_grid[:n], out[:n]
         wall = time.perf_counter() - start
         alpha, alpha_dot, _ = gait(t_grid)
         pose = out[:, :3]
         vel = out[:, 3:] if regime == "inertial" else np.array(
             [self.stokes_velocity(np.concatenate([pose[i], alpha[i]]), alpha_dot[i]) for i in range(len(t_grid))])
         return Trajectory(t=t_grid, pose=pose, velocity=vel, alpha=alpha, alpha_ref=alpha,
-                          cycle_period_s=period, cycles=cycles, wall_time_s=wall)
+                          cycle_period_s=period, cycles=done, wall_time_s=wall, extra={"status": status})
 
     def integrate(self, gait, edges, t_grid, state, regime, alpha_dot_before=None):
         """Integrate between successive ``edges`` (where the joint motion may jump), sampling at ``t_grid``;

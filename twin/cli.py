@@ -80,12 +80,12 @@ def cmd_gait(args) -> int:
         figures.trajectory(series, out / "trajectory.png", f"{params.gait.kind} gait on the {args.plant} plant")
         figures.joints(series, out / "joints.png")
     pc = summary["per_cycle"]
-    mean_dx = sum(c["dx_m"] for c in pc) / len(pc)
+    mean_dx = sum(c["dx_m"] for c in pc) / max(len(pc), 1)
     print(f"{args.plant}: {len(pc)} cycles of {params.gait.kind} ({params.gait.direction}), "
           f"mean dx per cycle {mean_dx * 1000:.2f} mm, total ({summary['total']['dx_m']:.4f} m, "
           f"{summary['total']['dy_m']:.4f} m, {summary['total']['dtheta_rad']:.4f} rad), "
           f"wall {summary['wall_time_s']:.2f} s for {summary['sim_time_s']:.1f} s simulated", file=sys.stderr)
-    return _serve_until_interrupted(server)
+    return _finish(summary["status"], server)
 
 
 def cmd_motor(args) -> int:
@@ -143,18 +143,20 @@ def cmd_follow(args) -> int:
           f"{summary['max_abs_error_m'] * 100:.1f} cm; {len(summary['events'])} events, "
           f"{summary['n_translation_primitives']} translation and {summary['n_rotation_primitives']} rotation "
           f"primitives; wall {summary['wall_time_s']:.1f} s", file=sys.stderr)
-    if summary["status"] == "interrupted":
+    return _finish(summary["status"], server)
+
+
+def _finish(status: str, server) -> int:
+    """Exit code of a run that may have been interrupted (130) or diverged (3); its outputs are written."""
+    if status == "completed":
+        return _serve_until_interrupted(server)
+    if server:
+        server.stop()
+    if status == "interrupted":
         print("purcell-twin: interrupted; the outputs hold the run up to then", file=sys.stderr)
-        if server:
-            server.stop()
         return 130
-    if summary["status"] != "completed":
-        print(f"purcell-twin: simulation {summary['status']} (the outputs hold the run up to then)",
-              file=sys.stderr)
-        if server:
-            server.stop()
-        return 3
-    return _serve_until_interrupted(server)
+    print(f"purcell-twin: simulation {status} (the outputs hold the run up to then)", file=sys.stderr)
+    return 3
 
 
 def cmd_compare(args) -> int:

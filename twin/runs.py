@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+from tqdm import tqdm
+
 from controllers.gaits import gait_from_params
 from twin import config
 from twin.params import Params
@@ -15,24 +17,31 @@ def swimmer_length(params: Params) -> float:
 
 
 def simulate_gait(params: Params, plant: str) -> Trajectory:
-    """Whole cycles of ``params.gait`` on the analytic model or the twin."""
+    """Whole cycles of ``params.gait`` on the analytic model or the twin, with a progress bar on long runs
+    (cycles done; off when stderr is not a terminal)."""
     gait = gait_from_params(params)
-    if plant == "analytic":
-        from twin.analytic import AnalyticModel
-        from twin.plant import Shifted
-        from twin.sensors import joint_zeros
+    cycles = params.gait.cycles
+    with tqdm(total=cycles, desc="gait", unit="cycle", delay=2.0, leave=False, disable=None) as bar:
+        def on_cycle(done: int) -> None:
+            bar.update(done - bar.n)
 
-        return AnalyticModel(params).simulate(Shifted(gait, 0.0, joint_zeros(params)), params.gait.cycles)
-    from twin.twin_plant import TwinPlant
+        if plant == "analytic":
+            from twin.analytic import AnalyticModel
+            from twin.plant import Shifted
+            from twin.sensors import joint_zeros
 
-    return TwinPlant(params).run_gait(gait, params.gait.cycles)
+            return AnalyticModel(params).simulate(Shifted(gait, 0.0, joint_zeros(params)), cycles,
+                                                  on_cycle=on_cycle)
+        from twin.twin_plant import TwinPlant
+
+        return TwinPlant(params).run_gait(gait, cycles, on_cycle=on_cycle)
 
 
 def run_gait(params: Params, plant: str) -> tuple[dict, Trajectory]:
     """The gait JSON of one run (per-cycle metrics, totals, plant statistics, the resolved parameters)
     and its trajectory."""
     traj = simulate_gait(params, plant)
-    summary = {"plant": plant}
+    summary = {"status": traj.extra.get("status", "completed"), "plant": plant}
     if plant == "analytic":
         summary["regime"] = params.sim.regime
     else:

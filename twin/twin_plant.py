@@ -106,14 +106,24 @@ class TwinPlant:
                           wall_time_s=wall_time_s, extra={"voltage": log["voltage"], "current": log["current"]})
 
     # -- gait runs ----------------------------------------------------------------------------------
-    def run_gait(self, gait, cycles: int) -> Trajectory:
-        """Whole cycles of a gait from rest in its start shape, the PD tracking it; with statistics."""
+    def run_gait(self, gait, cycles: int, on_cycle=None) -> Trajectory:
+        """Whole cycles of a gait from rest in its start shape, the PD tracking it; with statistics.
+        ``on_cycle(k)`` is called after each cycle; Ctrl-C stops the run (``extra["status"]``), the
+        record kept up to then."""
         self.reset(shape=gait.start)
         self.set_reference(gait)
         start = time.perf_counter()
-        self.advance(cycles * gait.period_s)
-        traj = self.trajectory(gait.period_s, cycles, time.perf_counter() - start)
+        done, status = 0, "completed"
+        try:
+            for done in range(1, cycles + 1):
+                self.advance(gait.period_s)
+                if on_cycle is not None:
+                    on_cycle(done)
+        except KeyboardInterrupt:
+            done, status = done - 1, "interrupted"
+        traj = self.trajectory(gait.period_s, done, time.perf_counter() - start)
         traj.extra["statistics"] = run_statistics(traj, self.params.motor.voltage_v)
+        traj.extra["status"] = status
         return traj
 
     # -- internals ----------------------------------------------------------------------------------
