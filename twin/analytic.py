@@ -78,10 +78,11 @@ class AnalyticModel:
 
     # -- integration ---------------------------------------------------------------------------------
     def simulate(self, gait, cycles: int, g0=(0.0, 0.0, 0.0), gd0=None, regime: str | None = None,
-                 samples_per_cycle: int | None = None, on_cycle=None) -> Trajectory:
+                 samples_per_cycle: int | None = None, on_cycle=None, keep_partial: bool = False) -> Trajectory:
         """Run whole gait cycles from the pose g0 at rest (or with body velocity gd0); sampled trajectory.
-        ``on_cycle(k)`` is called after each cycle. Ctrl-C stops at the last whole cycle (the trajectory's
-        ``extra["status"]`` says ``interrupted``)."""
+        ``on_cycle(k)`` is called after each cycle. With ``keep_partial``, Ctrl-C or a divergence stops at
+        the last whole cycle (the trajectory's ``extra["status"]`` says ``interrupted`` or
+        ``diverged: ...``) instead of raising."""
         p = self.params
         regime = regime or p.sim.regime
         period = gait.period_s
@@ -106,8 +107,10 @@ class AnalyticModel:
                 done = k + 1
                 if on_cycle is not None:
                     on_cycle(done)
-        except KeyboardInterrupt:
-            status = "interrupted"
+        except (KeyboardInterrupt, SimulationDiverged) as exc:
+            if not keep_partial:
+                raise
+            status = "interrupted" if isinstance(exc, KeyboardInterrupt) else f"diverged: {exc}"
         n = done * n_per + 1
         out[n - 1] = state  # the end of the last whole cycle
         t_grid, out = t_grid[:n], out[:n]

@@ -16,9 +16,9 @@ def swimmer_length(params: Params) -> float:
     return g.central_length_m + g.front_length_m + g.rear_length_m
 
 
-def simulate_gait(params: Params, plant: str) -> Trajectory:
+def simulate_gait(params: Params, plant: str, keep_partial: bool = False) -> Trajectory:
     """Whole cycles of ``params.gait`` on the analytic model or the twin, with a progress bar on long runs
-    (cycles done; off when stderr is not a terminal)."""
+    (cycles done; off when stderr is not a terminal). ``keep_partial``: see ``AnalyticModel.simulate``."""
     gait = gait_from_params(params)
     cycles = params.gait.cycles
     with tqdm(total=cycles, desc="gait", unit="cycle", delay=2.0, leave=False, disable=None) as bar:
@@ -31,16 +31,16 @@ def simulate_gait(params: Params, plant: str) -> Trajectory:
             from twin.sensors import joint_zeros
 
             return AnalyticModel(params).simulate(Shifted(gait, 0.0, joint_zeros(params)), cycles,
-                                                  on_cycle=on_cycle)
+                                                  on_cycle=on_cycle, keep_partial=keep_partial)
         from twin.twin_plant import TwinPlant
 
-        return TwinPlant(params).run_gait(gait, cycles, on_cycle=on_cycle)
+        return TwinPlant(params).run_gait(gait, cycles, on_cycle=on_cycle, keep_partial=keep_partial)
 
 
 def run_gait(params: Params, plant: str) -> tuple[dict, Trajectory]:
     """The gait JSON of one run (per-cycle metrics, totals, plant statistics, the resolved parameters)
-    and its trajectory."""
-    traj = simulate_gait(params, plant)
+    and its trajectory; an interrupted or diverged run is summarised as far as it got (``status``)."""
+    traj = simulate_gait(params, plant, keep_partial=True)
     summary = {"status": traj.extra.get("status", "completed"), "plant": plant}
     if plant == "analytic":
         summary["regime"] = params.sim.regime

@@ -106,10 +106,10 @@ class TwinPlant:
                           wall_time_s=wall_time_s, extra={"voltage": log["voltage"], "current": log["current"]})
 
     # -- gait runs ----------------------------------------------------------------------------------
-    def run_gait(self, gait, cycles: int, on_cycle=None) -> Trajectory:
+    def run_gait(self, gait, cycles: int, on_cycle=None, keep_partial: bool = False) -> Trajectory:
         """Whole cycles of a gait from rest in its start shape, the PD tracking it; with statistics.
-        ``on_cycle(k)`` is called after each cycle; Ctrl-C stops the run (``extra["status"]``), the
-        record kept up to then."""
+        ``on_cycle(k)`` is called after each cycle. With ``keep_partial``, Ctrl-C or a divergence stops
+        the run (``extra["status"]`` says why) with the record up to then, instead of raising."""
         self.reset(shape=gait.start)
         self.set_reference(gait)
         start = time.perf_counter()
@@ -119,8 +119,11 @@ class TwinPlant:
                 self.advance(gait.period_s)
                 if on_cycle is not None:
                     on_cycle(done)
-        except KeyboardInterrupt:
-            done, status = done - 1, "interrupted"
+        except (KeyboardInterrupt, SimulationDiverged) as exc:
+            if not keep_partial:
+                raise
+            done -= 1
+            status = "interrupted" if isinstance(exc, KeyboardInterrupt) else f"diverged: {exc}"
         traj = self.trajectory(gait.period_s, done, time.perf_counter() - start)
         traj.extra["statistics"] = run_statistics(traj, self.params.motor.voltage_v)
         traj.extra["status"] = status
