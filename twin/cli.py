@@ -49,15 +49,11 @@ def cmd_params(args) -> int:
 
 
 def cmd_gait(args) -> int:
-    from controllers.gaits import gait_from_params, parse_corners
+    from controllers.gaits import gait_from_params
     from twin import figures, outputs
     from twin.runs import run_gait
 
-    extra = {"gait.kind": args.gait, "gait.direction": args.direction, "gait.amplitude_rad": args.amplitude,
-             "gait.period_s": args.period, "gait.cycles": args.cycles, "sim.regime": args.regime,
-             "hydro.model": args.hydro}
-    if args.corners is not None:
-        extra["gait.corners"] = parse_corners(args.corners)
+    extra = {**_gait_overrides(args), "sim.regime": args.regime, "hydro.model": args.hydro}
     if args.current is not None:
         extra["fluid.current_x_mps"], extra["fluid.current_y_mps"] = args.current
     params = _resolve(args, extra)
@@ -164,9 +160,7 @@ def cmd_compare(args) -> int:
     from twin.compare import compare
     from twin.trajectory import per_cycle
 
-    extra = {"gait.kind": args.gait, "gait.direction": args.direction, "gait.amplitude_rad": args.amplitude,
-             "gait.period_s": args.period, "gait.cycles": args.cycles, "hydro.model": args.hydro,
-             "hydro.added_mass_form": args.form}
+    extra = {**_gait_overrides(args), "hydro.model": args.hydro, "hydro.added_mass_form": args.form}
     params = _resolve(args, extra)
     out = outputs.prepare(args.out, args.force) if args.out else None
     stream, server = _open_viewer(args, f"compare-{args.mode}")
@@ -257,21 +251,14 @@ def build_parser() -> argparse.ArgumentParser:
     g.add_argument("--plant", choices=("analytic", "twin"), default="analytic")
     g.add_argument("--regime", choices=("inertial", "stokes"), help="analytic model regime")
     g.add_argument("--hydro", choices=("morison", "native_complete", "native"), help="twin fluid model")
-    g.add_argument("--gait", choices=("square", "bisquare", "circle", "polygon"))
-    g.add_argument("--corners", help="polygon corners 'a1,a2;a1,a2;...' in rad")
-    g.add_argument("--direction", choices=("cw", "ccw"))
-    g.add_argument("--amplitude", type=float, metavar="RAD")
-    g.add_argument("--period", type=float, metavar="S")
-    g.add_argument("--cycles", type=int, metavar="N")
+    _add_gait_args(g)
     g.add_argument("--current", type=float, nargs=2, metavar=("VX", "VY"), help="uniform current, m/s")
-    g.add_argument("--json", metavar="PATH", help="write the run's JSON summary here ('-' for stdout)")
-    _add_out_args(g)
+    _add_run_args(g)
     g.set_defaults(func=cmd_gait)
 
     m = sub.add_parser("motor", help="identify both motors on the twin, design the PD, measure step and ramp")
     _add_param_args(m)
-    m.add_argument("--json", metavar="PATH", help="write the JSON summary here ('-' for stdout)")
-    _add_out_args(m)
+    _add_run_args(m)
     m.set_defaults(func=cmd_motor)
 
     c = sub.add_parser("compare", help="the same gait on the twin and on the analytic model, with the differences")
@@ -280,13 +267,8 @@ def build_parser() -> argparse.ArgumentParser:
                    help="replay: the analytic model moves its joints as the twin's did; reference: both from the gait")
     c.add_argument("--hydro", choices=("morison", "native_complete", "native"), help="twin fluid model")
     c.add_argument("--form", choices=("kirchhoff", "inertial", "kelasidi"), help="added-mass form of both")
-    c.add_argument("--gait", choices=("square", "bisquare", "circle", "polygon"))
-    c.add_argument("--direction", choices=("cw", "ccw"))
-    c.add_argument("--amplitude", type=float, metavar="RAD")
-    c.add_argument("--period", type=float, metavar="S")
-    c.add_argument("--cycles", type=int, metavar="N")
-    c.add_argument("--json", metavar="PATH", help="write the JSON summary here ('-' for stdout)")
-    _add_out_args(c)
+    _add_gait_args(c)
+    _add_run_args(c)
     c.set_defaults(func=cmd_compare)
 
     r = sub.add_parser("reproduce", help="regenerate the analogues of the paper's results into DIR/report.md")
@@ -311,14 +293,35 @@ def build_parser() -> argparse.ArgumentParser:
     f.add_argument("--mocap-noise", type=float, metavar="M", help="standard deviation of the position noise")
     f.add_argument("--mocap-loss", type=float, metavar="P", help="probability that a sample is lost")
     f.add_argument("--seed", type=int, default=0, help="seed of the motion-capture noise and losses")
-    f.add_argument("--json", metavar="PATH", help="write the JSON summary here ('-' for stdout)")
-    _add_out_args(f)
+    _add_run_args(f)
     f.set_defaults(func=cmd_follow)
     return parser
 
 
-def _add_out_args(parser: argparse.ArgumentParser) -> None:
-    """Run outputs and rerun viewing, shared by every command that simulates."""
+def _add_gait_args(parser: argparse.ArgumentParser) -> None:
+    """The gait options of ``gait`` and ``compare`` (each overrides its ``gait.*`` parameter)."""
+    parser.add_argument("--gait", choices=("square", "bisquare", "circle", "polygon"))
+    parser.add_argument("--corners", help="polygon corners 'a1,a2;a1,a2;...' in rad")
+    parser.add_argument("--direction", choices=("cw", "ccw"))
+    parser.add_argument("--amplitude", type=float, metavar="RAD")
+    parser.add_argument("--period", type=float, metavar="S")
+    parser.add_argument("--cycles", type=int, metavar="N")
+
+
+def _gait_overrides(args) -> dict:
+    """The dotted ``gait.*`` overrides of the options added by :func:`_add_gait_args`."""
+    from controllers.gaits import parse_corners
+
+    extra = {"gait.kind": args.gait, "gait.direction": args.direction, "gait.amplitude_rad": args.amplitude,
+             "gait.period_s": args.period, "gait.cycles": args.cycles}
+    if args.corners is not None:
+        extra["gait.corners"] = parse_corners(args.corners)
+    return extra
+
+
+def _add_run_args(parser: argparse.ArgumentParser) -> None:
+    """The summary, run outputs and rerun viewing, shared by every command that simulates."""
+    parser.add_argument("--json", metavar="PATH", help="write the JSON summary here ('-' for stdout)")
     parser.add_argument("--out", metavar="DIR", help="write params.toml, summary.json, series.npz and figures")
     parser.add_argument("--force", action="store_true", help="overwrite an existing --out folder")
     view = parser.add_argument_group("rerun (headless unless one of these is given)")
