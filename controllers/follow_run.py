@@ -30,30 +30,27 @@ def true_errors(path: Path, log: FollowLog, t: np.ndarray, pose: np.ndarray) -> 
 
 
 class _Watcher:
-    """After each primitive: the progress bar (m along the path); and, at most once per ``flush_s`` of wall
-    time (and at the end), the new samples to the recording, in bulk."""
+    """Called by the follower after each primitive: the progress bar (m along the path); and, at most once
+    per ``flush_s`` of wall time (and at the end), the new samples to the recording, in bulk."""
 
-    def __init__(self, follower_path: Path, recording, show_progress: bool, flush_s: float = 1.0):
-        self.path, self.recording, self.flush_s = follower_path, recording, flush_s
+    def __init__(self, path: Path, recording, show_progress: bool, flush_s: float = 1.0):
+        self.recording, self.flush_s = recording, flush_s
         self.last_flush = time.perf_counter()
-        total = float(np.sum([follower_path.length(i) for i in range(follower_path.n_segments)]))
+        total = float(np.sum([path.length(i) for i in range(path.n_segments)]))
         self.bar = tqdm(total=round(total, 2), unit="m", desc="path", delay=2.0, leave=False,
                         disable=None if show_progress else True,
                         bar_format="{desc} {percentage:3.0f}%|{bar}| {n:.2f}/{total:.2f} m [{elapsed}]")
-        self.follower = None
 
-    def __call__(self, plant, log: FollowLog, final: bool = False) -> None:
-        self.bar.update(round(self.follower.progress_m(), 2) - self.bar.n)
+    def __call__(self, follower: EventTriggeredFollower, plant, final: bool = False) -> None:
+        self.bar.update(round(follower.progress_m(), 2) - self.bar.n)
         if self.recording is not None and (final or time.perf_counter() - self.last_flush >= self.flush_s):
             self.last_flush = time.perf_counter()
             traj = plant.trajectory()
             start = self.recording.sent
-            error, _ = true_errors(self.path, log, traj.t[start:], traj.pose[start:])
+            error, _ = true_errors(follower.path, follower.log, traj.t[start:], traj.pose[start:])
             self.recording.samples(traj, error)
-            self.recording.events(log.events, [(e["x_m"], e["y_m"]) for e in log.events])
-            mocap = self.follower.mocap
-            self.recording.mocap(np.asarray(mocap.capture_t), np.asarray(mocap.pose).reshape(-1, 3),
-                                 np.asarray(mocap.arrived, dtype=bool))
+            self.recording.events(follower.log.events)
+            self.recording.mocap(follower.mocap)
 
     def close(self) -> None:
         self.bar.close()
@@ -76,12 +73,10 @@ def run_follow(params: Params, plant_name: str = "twin", seed: int = 0, stream=N
     mocap = MotionCapture(params.mocap, seed)
     recording = None
     if stream is not None:
-        lo, hi = path.points.min(axis=0), path.points.max(axis=0)
-        recording = RunRecording(stream, params, centre_xy=(lo + hi) / 2, span_m=float(np.max(hi - lo)) + 0.5)
+        recording = RunRecording(stream, params, frame_xy=path.points)
         recording.path(path.points, None if f.open_loop else f.threshold_m)
     watcher = _Watcher(path, recording, progress)
     follower = EventTriggeredFollower(f, path, primitives, mocap, observer=watcher)
-    watcher.follower = follower
     status = "completed"
     try:
         follower.run(plant, (*path.points[0], 0.0))
@@ -93,7 +88,7 @@ def run_follow(params: Params, plant_name: str = "twin", seed: int = 0, stream=N
         watcher.close()
     log = follower.log
     if recording is not None:
-        watcher(plant, log, final=True)  # everything not sent yet, also of an interrupted primitive
+        watcher(follower, plant, final=True)  # everything not sent yet, also of an interrupted primitive
         recording.close()
     traj = plant.trajectory()
     wall = time.perf_counter() - start_clock

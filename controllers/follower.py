@@ -52,7 +52,8 @@ class EventTriggeredFollower:
 
     def __init__(self, settings: Follow, path: Path, primitives: dict[str, Primitive], mocap: MotionCapture,
                  observer=None):
-        """``observer(plant, log)``, if given, is called after every primitive (progress, live recording)."""
+        """``observer(follower, plant)``, if given, is called after every primitive (progress, live
+        recording)."""
         self.settings, self.path, self.primitives, self.mocap = settings, path, primitives, mocap
         self.observer = observer
         self.log = FollowLog()
@@ -151,7 +152,7 @@ class EventTriggeredFollower:
         last = path.n_segments - 1
         log.reached_end = bool(self.segment == last and path.along(last, xy) >= path.length(last))
         if self.observer is not None:
-            self.observer(plant, log)
+            self.observer(self, plant)
 
     def progress_m(self) -> float:
         """Distance along the path covered so far (by the estimate), m."""

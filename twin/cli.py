@@ -67,8 +67,7 @@ def cmd_gait(args) -> int:
     if stream is not None:
         from twin.recording import RunRecording
 
-        rec = RunRecording(stream, params, centre_xy=traj.pose[:, :2].mean(axis=0),
-                           span_m=float(np.ptp(traj.pose[:, :2], axis=0).max()) + 0.5)
+        rec = RunRecording(stream, params, frame_xy=traj.pose[:, :2])
         rec.samples(traj)
         rec.close()
     if out:
@@ -170,10 +169,9 @@ def cmd_compare(args) -> int:
         from twin.recording import RunRecording
 
         both = np.concatenate([twin.pose[:, :2], analytic.pose[:, :2]])
-        span = float(np.ptp(both, axis=0).max()) + 0.5
-        RunRecording(stream, params, both.mean(axis=0), span).samples(twin)
-        analytic_rec = RunRecording(stream, params, both.mean(axis=0), span, world="world/analytic",
-                                    plots="plots/analytic", trail_rgb=(31, 119, 180))
+        RunRecording(stream, params, both).samples(twin)
+        analytic_rec = RunRecording(stream, params, both, world="world/analytic", plots="plots/analytic",
+                                    trail_rgb=(31, 119, 180))
         analytic_rec.samples(analytic)
         analytic_rec.close()
     if out:

@@ -67,9 +67,10 @@ def _geoms(model: mujoco.MjModel, body: str):
 class RunRecording:
     """Logs a run to a recording stream as its samples come in; every call sends only what is new."""
 
-    def __init__(self, stream: rr.RecordingStream, params: Params, centre_xy=(0.0, 0.0), span_m: float = 1.0,
+    def __init__(self, stream: rr.RecordingStream, params: Params, frame_xy: np.ndarray,
                  world: str = "world", plots: str = "plots", trail_rgb=(230, 120, 30)):
-        """``world`` and ``plots`` root the entity paths (a second swimmer in the same recording, e.g. the
+        """``frame_xy`` (n, 2) are the points the top-down view must show (the path, or the trajectory).
+        ``world`` and ``plots`` root the entity paths (a second swimmer in the same recording, e.g. the
         analytic model next to the twin, goes under ``world/analytic`` and ``plots/analytic``)."""
         self.rec, self.params, self.world, self.plots = stream, params, world, plots
         self.model = compile_model(params)
@@ -80,7 +81,8 @@ class RunRecording:
         self.events_sent = 0
         self.mocap_sent = 0
         rec = self.rec
-        rec.send_blueprint(blueprint(centre_xy, span_m))
+        lo, hi = np.min(frame_xy, axis=0), np.max(frame_xy, axis=0)
+        rec.send_blueprint(blueprint((lo + hi) / 2, float(np.max(hi - lo)) + 0.5))
         rec.log("world", rr.ViewCoordinates.RIGHT_HAND_Z_UP, static=True)
         for body in BODIES:
             for name, archetype in _geoms(self.model, body):
@@ -134,28 +136,29 @@ class RunRecording:
                 self._series("plots/error/threshold_lower", time, -band)
         self.sent = len(traj.t)
 
-    def events(self, events: list[dict], positions: list[np.ndarray]) -> None:
-        """Events not sent yet: a marker where each fired and a text line (time, kind, error)."""
-        for event, xy in zip(events[self.events_sent:], positions[self.events_sent:]):
+    def events(self, events: list[dict]) -> None:
+        """Events not sent yet: a marker where each fired (``x_m``, ``y_m``) and a text line (time, kind,
+        error)."""
+        for event in events[self.events_sent:]:
             self.rec.set_time(TIMELINE, duration=event["t_s"])
-            self.rec.log("world/events", rr.Points3D([[xy[0], xy[1], 0.0]], radii=[0.015], colors=[[220, 0, 120]],
-                                                    labels=[event["kind"]]))
+            self.rec.log("world/events", rr.Points3D([[event["x_m"], event["y_m"], 0.0]], radii=[0.015],
+                                                    colors=[[220, 0, 120]], labels=[event["kind"]]))
             self.rec.log("log/events", rr.TextLog(f"t = {event['t_s']:.1f} s: {event['kind']} event, "
                                                   f"e = {event['error_m'] * 100:+.1f} cm",
                                                   level=rr.TextLogLevel.INFO))
         self.events_sent = len(events)
 
-    def mocap(self, t: np.ndarray, pose: np.ndarray, arrived: np.ndarray) -> None:
-        """Motion-capture samples not sent yet that reached the controller, at their capture times."""
-        new = slice(self.mocap_sent, len(t))
-        keep = np.asarray(arrived[new], dtype=bool)
+    def mocap(self, capture) -> None:
+        """Samples of a ``MotionCapture`` not sent yet that reached the controller, at their capture times."""
+        new = slice(self.mocap_sent, len(capture.capture_t))
+        keep = np.asarray(capture.arrived[new], dtype=bool)
         if keep.any():
-            times = np.asarray(t[new])[keep]
-            xy = np.asarray(pose[new])[keep, :2]
+            times = np.asarray(capture.capture_t[new])[keep]
+            xy = np.asarray(capture.pose[new])[keep, :2]
             self.rec.send_columns("world/mocap", indexes=[rr.TimeColumn(TIMELINE, duration=times)],
                                   columns=rr.Points3D.columns(positions=np.c_[xy, np.zeros(len(xy))]).partition(
                                       np.ones(len(xy), dtype=int)))
-        self.mocap_sent = len(t)
+        self.mocap_sent = len(capture.capture_t)
 
     def close(self) -> None:
         self.rec.flush()
