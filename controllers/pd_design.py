@@ -11,6 +11,7 @@ from scipy.optimize import brentq
 from scipy.signal import cont2discrete
 
 from controllers.pd import JointPD
+from twin.errors import ConfigError
 from twin.params import PD
 
 BAND = 0.02  # settling band, fraction of the step
@@ -114,9 +115,6 @@ class Design:
         out["predicted"] = self.predicted.as_dict()
         return out
 
-    def gains(self, pd: PD) -> PD:
-        return dataclasses.replace(pd, kp_v_per_rad=self.kp_v_per_rad, kd_v_s_per_rad=self.kd_v_s_per_rad)
-
 
 def design(K: float, tau: float, pd: PD, v_max: float, step_rad: float) -> Design:
     """Pick the smallest pole a for which the saturated, discrete loop settles a ``step_rad`` step within
@@ -124,20 +122,20 @@ def design(K: float, tau: float, pd: PD, v_max: float, step_rad: float) -> Desig
     target = pd.settling_time_s
     horizon = 4 * target + 1.0
 
-    def settle(a):
+    def predicted(a) -> StepMetrics:
         kp, kd = gains_for_pole(K, tau, a)
         gains = dataclasses.replace(pd, kp_v_per_rad=kp, kd_v_s_per_rad=kd)
-        t, y = simulate_step(K, tau, gains, v_max, step_rad, horizon)
-        return step_metrics(t, y, 0.0, step_rad).settling_time_s
+        return step_metrics(*simulate_step(K, tau, gains, v_max, step_rad, horizon), 0.0, step_rad)
+
+    def settle(a) -> float:
+        return predicted(a).settling_time_s
 
     lo, hi = 1.0, 0.5 * pd.rate_hz  # rad/s; the upper end keeps the pole well inside the sampling band
     if settle(hi) > target:
-        raise ValueError(f"no PD settles a {step_rad:.2f} rad step in {target:g} s with +-{v_max:g} V "
-                         f"(K = {K:.3g} rad/s/V, tau = {tau:.3g} s)")
+        raise ConfigError(f"pd.settling_time_s = {target:g} s: no PD settles a {step_rad:.2f} rad step that fast "
+                          f"with +-{v_max:g} V (K = {K:.3g} rad/s/V, tau = {tau:.3g} s)")
     pole = brentq(lambda a: min(settle(a), horizon) - target, lo, hi, xtol=1e-3) if settle(lo) > target else lo
     kp, kd = gains_for_pole(K, tau, pole)
-    gains = dataclasses.replace(pd, kp_v_per_rad=kp, kd_v_s_per_rad=kd)
-    t, y = simulate_step(K, tau, gains, v_max, step_rad, horizon)
     h = 1.0 / pd.rate_hz
     locus = []
     for scale in np.geomspace(0.1, 10.0, 21):
@@ -145,4 +143,4 @@ def design(K: float, tau: float, pd: PD, v_max: float, step_rad: float) -> Desig
         locus.append({"gain_scale": float(scale), "max_abs_pole": float(np.max(np.abs(z))),
                       "min_damping_ratio": min_damping_ratio(z, h),
                       "poles": [[float(p.real), float(p.imag)] for p in z]})
-    return Design(K, tau, float(pole), kp, kd, step_rad, step_metrics(t, y, 0.0, step_rad), locus)
+    return Design(K, tau, float(pole), kp, kd, step_rad, predicted(pole), locus)

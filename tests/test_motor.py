@@ -87,3 +87,11 @@ def test_default_gains_are_the_designed_ones(motor_run, prototype):
     d = motor_run[0]["design"]
     assert prototype.pd.kp_v_per_rad == pytest.approx(d["kp_v_per_rad"], rel=0.01)
     assert prototype.pd.kd_v_s_per_rad == pytest.approx(d["kd_v_s_per_rad"], rel=0.01)
+
+
+def test_an_unreachable_settling_time_is_a_one_line_error(prototype):
+    from twin.errors import ConfigError
+
+    pd = config.apply(prototype, dotted={"pd.settling_time_s": 0.05}).pd
+    with pytest.raises(ConfigError, match="pd.settling_time_s = 0.05 s: no PD settles"):
+        design(2.03, 0.029, pd, prototype.motor.voltage_v, 2.9)
