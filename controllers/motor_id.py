@@ -41,13 +41,18 @@ class MotorFit:
                 "rms_residual_rad": self.rms_residual_rad, "samples": self.samples}
 
 
+def discrete_motor(K: float, tau: float, period_s: float):
+    """K / (s (tau s + 1)) held over each period (ZOH), state (angle, speed), output the angle: the
+    discrete system (A, B, C, D, dt) of scipy.signal."""
+    return cont2discrete((np.array([[0.0, 1.0], [0.0, -1.0 / tau]]), np.array([[0.0], [K / tau]]),
+                          np.array([[1.0, 0.0]]), np.array([[0.0]])), period_s, method="zoh")
+
+
 def response(K: float, tau: float, voltage_v: np.ndarray, period_s: float, angle0_rad: float) -> np.ndarray:
     """Angles at the period boundaries of K / (s (tau s + 1)) from rest at angle0 under a zero-order-held
     voltage sequence, (n + 1,) rad."""
-    system = cont2discrete((np.array([[0.0, 1.0], [0.0, -1.0 / tau]]), np.array([[0.0], [K / tau]]),
-                            np.array([[1.0, 0.0]]), np.array([[0.0]])), period_s, method="zoh")
     u = np.append(voltage_v, 0.0)[:, None]
-    _, y, _ = dlsim(system, u, x0=np.array([angle0_rad, 0.0]))
+    _, y, _ = dlsim(discrete_motor(K, tau, period_s), u, x0=np.array([angle0_rad, 0.0]))
     return y[:, 0]
 
 

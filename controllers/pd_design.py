@@ -10,6 +10,7 @@ import numpy as np
 from scipy.optimize import brentq
 from scipy.signal import cont2discrete
 
+from controllers.motor_id import discrete_motor
 from controllers.pd import JointPD
 from twin.errors import ConfigError
 from twin.params import PD
@@ -75,8 +76,7 @@ def simulate_step(K: float, tau: float, gains: PD, v_max: float, step_rad: float
     """The identified model under the discrete PD (ZOH, filtered derivative, saturation): a step of
     ``step_rad`` from rest at 0. Returns boundary times and angles."""
     h = 1.0 / gains.rate_hz
-    a_d, b_d, *_ = cont2discrete((np.array([[0.0, 1.0], [0.0, -1.0 / tau]]), np.array([[0.0], [K / tau]]),
-                                  np.eye(2), np.zeros((2, 1))), h, method="zoh")
+    a_d, b_d, *_ = discrete_motor(K, tau, h)
     pd = JointPD(gains, v_max, h)
     pd.reset(np.zeros(1))
     n = round(duration_s / h)
