@@ -3,6 +3,7 @@ rotate, all starting and ending at the shape (A, A); each characterised by runni
 
 from __future__ import annotations
 
+import dataclasses
 from dataclasses import dataclass
 
 import numpy as np
@@ -79,5 +80,5 @@ def library(plant, amplitude_rad: float, period_s: float) -> dict[str, Primitive
     forward = max(("square_ccw", "square_cw"), key=lambda n: measured[n].net[0])
     left = max(("bisquare_a", "bisquare_b"), key=lambda n: measured[n].net[2])
     right = "bisquare_b" if left == "bisquare_a" else "bisquare_a"
-    return {role: Primitive(role, measured[n].gait, measured[n].profile_t, measured[n].profile)
+    return {role: dataclasses.replace(measured[n], name=role)
             for role, n in (("translate", forward), ("rotate_left", left), ("rotate_right", right))}

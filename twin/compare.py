@@ -4,7 +4,6 @@ motors and the PD change). Metrics per cycle and overall."""
 
 from __future__ import annotations
 
-import time
 from dataclasses import dataclass
 
 import numpy as np
@@ -17,7 +16,7 @@ from twin.plant import Shifted
 from twin.runs import swimmer_length
 from twin.sensors import joint_zeros
 from twin.trajectory import Trajectory, gait_summary, per_cycle
-from twin.twin_plant import TwinPlant, run_statistics
+from twin.twin_plant import TwinPlant
 
 MODES = ("replay", "reference")
 
@@ -47,22 +46,6 @@ class ReplayedJoints:
         return self._spline(t), self._spline(t, 1), self._spline(t, 2)
 
 
-def run_twin(params: Params, gait, cycles: int) -> Trajectory:
-    """The gait on the twin, recorded at every control period (what the replay needs)."""
-    plant = TwinPlant(params)
-    plant.reset(shape=gait.start)
-    plant.set_reference(gait)
-    start = time.perf_counter()
-    plant.advance(cycles * gait.period_s, record_every=1)
-    traj = plant.trajectory(gait.period_s, cycles, time.perf_counter() - start)
-    traj.extra["statistics"] = run_statistics(traj, params.motor.voltage_v)
-    return traj
-
-
-def run_analytic(params: Params, gait, cycles: int, samples_per_cycle: int) -> Trajectory:
-    return AnalyticModel(params).simulate(gait, cycles, samples_per_cycle=samples_per_cycle)
-
-
 def distances(a: Trajectory, b: Trajectory) -> np.ndarray:
     """Distance (m) between the two central links at each common sample."""
     n = min(len(a.t), len(b.t))
@@ -80,13 +63,13 @@ def compare(params: Params, mode: str = "replay") -> tuple[dict, Trajectory, Tra
     """Both plants on ``params.gait``; the JSON summary and both trajectories."""
     gait = gait_from_params(params)
     cycles, period = params.gait.cycles, gait.period_s
-    twin = run_twin(params, gait, cycles)
+    twin = TwinPlant(params).run_gait(gait, cycles, record_every=1)  # every control period, for the replay
     samples = round(period * params.pd.rate_hz)
     if mode == "replay":
         reference = ReplayedJoints(np.arange(len(twin.t)) / params.pd.rate_hz, twin.alpha, period)
     else:
         reference = Shifted(gait, 0.0, joint_zeros(params))  # ideal joints on the links as mounted
-    analytic = run_analytic(params, reference, cycles, samples)
+    analytic = AnalyticModel(params).simulate(reference, cycles, samples_per_cycle=samples)
     length = swimmer_length(params)
     d = distances(twin, analytic)
     summary = {

@@ -106,17 +106,19 @@ class TwinPlant:
                           wall_time_s=wall_time_s, extra={"voltage": log["voltage"], "current": log["current"]})
 
     # -- gait runs ----------------------------------------------------------------------------------
-    def run_gait(self, gait, cycles: int, on_cycle=None, keep_partial: bool = False) -> Trajectory:
+    def run_gait(self, gait, cycles: int, on_cycle=None, keep_partial: bool = False,
+                 record_every: int | None = None) -> Trajectory:
         """Whole cycles of a gait from rest in its start shape, the PD tracking it; with statistics.
         ``on_cycle(k)`` is called after each cycle. With ``keep_partial``, Ctrl-C or a divergence stops
-        the run (``extra["status"]`` says why) with the record up to then, instead of raising."""
+        the run (``extra["status"]`` says why) with the record up to then, instead of raising.
+        ``record_every``: as in :meth:`advance`."""
         self.reset(shape=gait.start)
         self.set_reference(gait)
         start = time.perf_counter()
         done, status = 0, "completed"
         try:
             for done in range(1, cycles + 1):
-                self.advance(gait.period_s)
+                self.advance(gait.period_s, record_every)
                 if on_cycle is not None:
                     on_cycle(done)
         except (KeyboardInterrupt, SimulationDiverged) as exc:
