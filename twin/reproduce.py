@@ -50,31 +50,29 @@ def job_gait(params: Params, plant: str) -> dict:
     return {"t": traj.t, "pose": traj.pose, "per_cycle": per_cycle(traj)}
 
 
-def job_primitive(params: Params, plant_name: str, sense: str, repetitions: int) -> dict:
-    """One of the four primitives repeated from rest: ``translate+``/``-`` (the forward square and its
-    reverse), ``rotate+``/``-`` (the bi-square that turns counter-clockwise, and its reverse)."""
-    from controllers.primitives import library
+def job_primitives(params: Params, plant_name: str, repetitions: int) -> dict:
+    """The four primitives, each repeated from rest: ``translate+``/``-`` (the forward square and its
+    reverse), ``rotate+``/``-`` (the bi-square that turns counter-clockwise, and its reverse); sense ->
+    times and poses. The primitives are characterised once, as the follower does."""
+    from controllers.primitives import candidate_gaits, library
     from twin.runs import make_plant
 
     f = params.follow
     plant = make_plant(params, plant_name)
     lib = library(plant, f.amplitude_rad, f.period_s)
-    if sense.startswith("translate"):
-        from controllers.primitives import candidate_gaits
-
-        squares = candidate_gaits(f.amplitude_rad, f.period_s)
-        forward = lib["translate"].gait
-        backward = next(g for n, g in squares.items() if n.startswith("square") and
-                        not np.array_equal(g.corners, forward.corners))
-        gait = forward if sense == "translate+" else backward
-    else:
-        gait = lib["rotate_left" if sense == "rotate+" else "rotate_right"].gait
-    plant.reset(shape=gait.start)
-    for _ in range(repetitions):
-        plant.set_reference(gait)
-        plant.advance(gait.period_s)
-    traj = plant.trajectory()
-    return {"t": traj.t, "pose": traj.pose}
+    forward = lib["translate"].gait
+    backward = next(g for n, g in candidate_gaits(f.amplitude_rad, f.period_s).items()
+                    if n.startswith("square") and not np.array_equal(g.corners, forward.corners))
+    runs = {}
+    for sense, gait in (("translate+", forward), ("translate-", backward), ("rotate+", lib["rotate_left"].gait),
+                        ("rotate-", lib["rotate_right"].gait)):
+        plant.reset(shape=gait.start)
+        for _ in range(repetitions):
+            plant.set_reference(gait)
+            plant.advance(gait.period_s)
+        traj = plant.trajectory()
+        runs[sense] = {"t": traj.t, "pose": traj.pose}
+    return runs
 
 
 def job_follow(params: Params, plant: str, rrd: str | None) -> dict:
@@ -118,8 +116,7 @@ def run_study(base: Params, out: Path, setting: Setting, workers: int | None = N
         flow = config.apply(gait, dotted={"fluid.current_x_mps": vx, "fluid.current_y_mps": vy})
         jobs[("flow", angle)] = (job_gait, flow, "analytic")
     for plant in ("twin", "analytic"):
-        for sense in ("translate+", "translate-", "rotate+", "rotate-"):
-            jobs[("primitive", plant, sense)] = (job_primitive, base, plant, sense, setting.repetitions)
+        jobs[("primitives", plant)] = (job_primitives, base, plant, setting.repetitions)
         for path in ("straight", "inclined", "combined"):
             for mode in ("case 1", "case 2", "open loop"):
                 rrd = str(out / "recordings" / f"follow_{path}_{mode.replace(' ', '')}.rrd") if plant == "twin" else None
@@ -242,10 +239,10 @@ def report(results: dict, out: Path, setting: Setting, wall_s: float, base: Para
     rows = []
     for plant in ("twin", "analytic"):
         for sense in ("translate+", "translate-", "rotate+", "rotate-"):
-            pose = results[("primitive", plant, sense)]["pose"]
+            pose = results[("primitives", plant)][sense]["pose"]
             d = pose[-1] - pose[0]
             rows.append([plant, sense, float(d[0]), float(d[1]), float(d[2])])
-    figures.primitives({(r[0], r[1]): results[("primitive", r[0], r[1])] for r in rows if r[0] == "twin"},
+    figures.primitives({("twin", sense): run for sense, run in results[("primitives", "twin")].items()},
                        fig_dir / "fig12_primitives.png")
     tw = {r[1]: r for r in rows if r[0] == "twin"}
     ratio = abs(tw["translate-"][2]) / max(abs(tw["translate+"][2]), 1e-12)
