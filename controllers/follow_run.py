@@ -1,4 +1,5 @@
-"""One path-following run as a pure function of (parameters, plant, seed): JSON summary and time series.
+"""One path-following run as a pure function of its resolved parameters (plant and seed included): JSON
+summary and time series.
 A recording stream and a progress bar may watch it; neither changes the result."""
 
 from __future__ import annotations
@@ -11,21 +12,23 @@ from tqdm import tqdm
 from controllers.follower import EventTriggeredFollower, FollowLog
 from controllers.path import Path, load_path
 from controllers.primitives import CHARACTERISATION_CYCLES, candidate_gaits, library
-from twin.errors import SimulationDiverged
+from twin import config
+from twin.errors import SimulationDiverged, stop_status
 from twin.mocap import MotionCapture
 from twin.params import Params
 from twin.runs import make_plant
 
 
 def true_errors(path: Path, log: FollowLog, t: np.ndarray, pose: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """Cross-track error (m) of every recorded sample to the segment active when it was taken."""
+    """Cross-track error (m) of every recorded sample to the segment (its ends included) active when it was
+    taken, and that segment's index."""
     segment = np.zeros(len(t), dtype=int)
     for prim in log.primitives:
         segment[(t > prim["t_start_s"] + 1e-9) & (t <= prim["t_end_s"] + 1e-9)] = prim["segment"]
     error = np.empty(len(t))
     for i in np.unique(segment):
         mask = segment == i
-        error[mask] = path.cross_track(int(i), pose[mask, :2])
+        error[mask] = path.segment_error(int(i), pose[mask, :2])
     return error, segment
 
 
@@ -41,11 +44,16 @@ class _Watcher:
                         disable=None if show_progress else True,
                         bar_format="{desc} {percentage:3.0f}%|{bar}| {n:.2f}/{total:.2f} m [{elapsed}]")
 
-    def __call__(self, follower: EventTriggeredFollower, plant, final: bool = False) -> None:
-        self.bar.update(round(follower.progress_m(), 2) - self.bar.n)
+    def __call__(self, follower: EventTriggeredFollower | None, plant, final: bool = False) -> None:
+        """``follower`` is None while the primitives are characterised (samples only, no error)."""
+        if follower is not None:
+            self.bar.update(round(follower.progress_m(), 2) - self.bar.n)
         if self.recording is not None and (final or time.perf_counter() - self.last_flush >= self.flush_s):
             self.last_flush = time.perf_counter()
             traj = plant.trajectory()
+            if follower is None:
+                self.recording.samples(traj)
+                return
             start = self.recording.sent
             error, _ = true_errors(follower.path, follower.log, traj.t[start:], traj.pose[start:])
             self.recording.samples(traj, error)
@@ -56,77 +64,85 @@ class _Watcher:
         self.bar.close()
 
 
-def run_follow(params: Params, plant_name: str = "twin", seed: int = 0, stream=None,
-               progress: bool = False) -> tuple[dict, dict]:
-    """Characterise the primitives on the plant, follow ``params.follow.path`` from its start (heading
-    along world x, as the swimmer is put in the pool), and score the run on the true trajectory. If
-    the run is interrupted (Ctrl-C) or diverges, the summary (``status``) and the series cover it up
-    to then."""
+def run_follow(params: Params, stream=None, progress: bool = False) -> tuple[dict, dict]:
+    """Characterise the primitives on the plant (``follow.plant``), follow ``follow.path`` from its start
+    (heading along world x, as the swimmer is put in the pool), and score the run on the true trajectory.
+    A run stopped by Ctrl-C, SIGTERM or a divergence, in the characterisation or on the path, is summarised
+    up to then (``status``, ``stopped_in``); one that makes no progress ends early as ``stalled``."""
     from twin.recording import RunRecording
 
     f = params.follow
-    path = load_path(f.path, f.path_length_m, f.tolerance_m)
-    plant = make_plant(params, plant_name)
+    path = load_path(f)
+    plant = make_plant(params, f.plant)
     start_clock = time.perf_counter()
-    primitives = library(plant, f.amplitude_rad, f.period_s)
-    characterisation_s = len(candidate_gaits(f.amplitude_rad, f.period_s)) * CHARACTERISATION_CYCLES * f.period_s
-    mocap = MotionCapture(params.mocap, seed)
+    mocap = MotionCapture(params.mocap)
     recording = None
     if stream is not None:
         recording = RunRecording(stream, params, frame_xy=path.points)
         recording.path(path.points, None if f.open_loop else f.threshold_m)
     watcher = _Watcher(path, recording, progress)
-    follower = EventTriggeredFollower(f, path, primitives, mocap, observer=watcher)
-    status = "completed"
+    follower, primitives, status, stage = None, {}, "completed", "characterisation"
     try:
+        primitives = library(plant, f.amplitude_rad, f.period_s)
+        stage = "path"
+        follower = EventTriggeredFollower(f, path, primitives, mocap, observer=watcher)
         follower.run(plant, (*path.points[0], 0.0))
-    except KeyboardInterrupt:
-        status = "interrupted"
-    except SimulationDiverged as exc:
-        status = f"diverged: {exc}"
+        stage = None
+    except (KeyboardInterrupt, SimulationDiverged) as exc:
+        status = stop_status(exc)
     finally:
         watcher.close()
-    log = follower.log
     if recording is not None:
         watcher(follower, plant, final=True)  # everything not sent yet, also of an interrupted primitive
         recording.close()
+    log = follower.log if follower is not None else FollowLog()
+    if log.stalled and status == "completed":
+        status = "stalled"
     traj = plant.trajectory()
     wall = time.perf_counter() - start_clock
-    error, segment = true_errors(path, log, traj.t, traj.pose)
+    if follower is not None:
+        error, segment = true_errors(path, log, traj.t, traj.pose)
+    else:  # the samples are of a characterisation run, not on the path
+        error, segment = np.full(len(traj.t), np.nan), np.zeros(len(traj.t), dtype=int)
     names = [p["name"] for p in log.primitives]
+    scored = follower is not None and len(error) > 0
     summary = {
         "status": status,
-        "plant": plant_name,
-        **({"hydro_model": params.hydro.model} if plant_name == "twin" else {}),
+        "stopped_in": stage,
+        "plant": f.plant,
+        **({"hydro_model": params.hydro.model} if f.plant == "twin" else {}),
         "path": {"spec": f.path, **path.as_dict()},
         "threshold_m": f.threshold_m,
         "eval_every": f.eval_every,
         "open_loop": f.open_loop,
-        "seed": seed,
-        "mse_m2": float(np.mean(error ** 2)),
-        "max_abs_error_m": float(np.max(np.abs(error))),
+        "seed": params.mocap.seed,
+        "mse_m2": float(np.mean(error ** 2)) if scored else None,
+        "max_abs_error_m": float(np.max(np.abs(error))) if scored else None,
         "events": log.events,
         "n_translation_primitives": names.count("translate"),
         "n_rotation_primitives": len(names) - names.count("translate"),
         "reached_end": log.reached_end,
         "final_pose": traj.pose[-1].tolist(),
+        "distance_to_end_m": path.distance_to_end(traj.pose[-1, :2]) if follower is not None else None,
         "primitives": {name: p.summary() for name, p in primitives.items()},
         "mocap": {"rate_hz": params.mocap.rate_hz, "delay_s": params.mocap.delay_s,
                   "noise_m": params.mocap.noise_m, "noise_rad": params.mocap.noise_rad,
                   "loss": params.mocap.loss, **mocap.statistics()},
-        "sim_time_s": float(traj.t[-1]),
-        "characterisation_sim_time_s": characterisation_s,
+        "sim_time_s": float(traj.t[-1]) if follower is not None else 0.0,
+        "characterisation_sim_time_s": len(candidate_gaits(f.amplitude_rad, f.period_s)) * CHARACTERISATION_CYCLES
+        * f.period_s,
         "wall_time_s": wall,
+        "params": config.to_dict(params),
     }
     series = {"t": traj.t, "pose": traj.pose, "alpha": traj.alpha, "alpha_ref": traj.alpha_ref,
               "error_m": error, "segment": segment,
               "mocap_t": np.asarray(mocap.capture_t), "mocap_pose": np.asarray(mocap.pose).reshape(-1, 3),
               "mocap_arrived": np.asarray(mocap.arrived, dtype=bool),
               "event_t": np.array([e["t_s"] for e in log.events]),
-              "event_kind": np.array([e["kind"] for e in log.events]),
+              "event_kind": np.array([e["kind"] for e in log.events], dtype=str),
               "event_error_m": np.array([e["error_m"] for e in log.events]),
               "event_xy": np.array([[e["x_m"], e["y_m"]] for e in log.events]).reshape(-1, 2),
               "primitive_start_t": np.array([p["t_start_s"] for p in log.primitives]),
-              "primitive_name": np.array(names), "path_points": path.points}
+              "primitive_name": np.array(names, dtype=str), "path_points": path.points}
     series.update({k: v for k, v in traj.extra.items() if isinstance(v, np.ndarray)})
     return summary, series

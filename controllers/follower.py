@@ -45,6 +45,7 @@ class FollowLog:
     evaluations: list[dict] = field(default_factory=list)  # {t_s, error_m, error_rate_m_s, segment}
     estimates: list[np.ndarray] = field(default_factory=list)  # pose estimate at each primitive end
     reached_end: bool = False
+    stalled: bool = False  # no progress along the path over follow.stall_primitives primitives
 
 
 class EventTriggeredFollower:
@@ -68,10 +69,11 @@ class EventTriggeredFollower:
         start = np.asarray(start_pose, dtype=float)
         plant.reset(pose=start, shape=self.primitives["translate"].gait.start)
         self.estimate, self.segment, self.last_primitive = start.copy(), 0, "translate"
+        self.best_progress_m, self.since_progress = 0.0, 0
         self._event(log, plant.time_s(), "segment")
         self._rotate_to(plant, log, path.heading(0))
         since_eval, evaluated_segment = 0, 0
-        while not log.reached_end and self._time_left(plant):
+        while not log.reached_end and not log.stalled and self._time_left(plant):
             self._run(plant, log, "translate")
             since_eval += 1
             if s.open_loop or since_eval < s.eval_every:
@@ -129,7 +131,7 @@ class EventTriggeredFollower:
             if abs(miss) <= max(self.settings.heading_tolerance_rad, step / 2) or not self._time_left(plant):
                 return
             self._run(plant, log, name)
-            if log.reached_end:
+            if log.reached_end or log.stalled:
                 return
 
     def _run(self, plant, log: FollowLog, name: str) -> None:
@@ -151,8 +153,19 @@ class EventTriggeredFollower:
             self.segment += 1
         last = path.n_segments - 1
         log.reached_end = bool(self.segment == last and path.along(last, xy) >= path.length(last))
+        self._note_progress(log)
         if self.observer is not None:
             self.observer(self, plant)
+
+    def _note_progress(self, log: FollowLog) -> None:
+        """Stalled: the estimated progress has not passed its best by follow.tolerance_m for
+        follow.stall_primitives primitives (a counter-current, a swimmer that only turns)."""
+        progress = self.progress_m()
+        if progress > self.best_progress_m + self.settings.tolerance_m:
+            self.best_progress_m, self.since_progress = progress, 0
+        else:
+            self.since_progress += 1
+        log.stalled = self.since_progress >= self.settings.stall_primitives
 
     def progress_m(self) -> float:
         """Distance along the path covered so far (by the estimate), m."""

@@ -3,18 +3,14 @@ sampled curves) split into straight segments so that no point of the curve is fa
 
 from __future__ import annotations
 
-import csv
-import io
 import math
-import tomllib
 from dataclasses import dataclass
-from pathlib import Path as FilePath
 
 import numpy as np
 
 from twin.errors import ConfigError
-
-SCENARIOS = ("straight", "inclined", "combined")
+from twin.params import Follow
+from twin.waypoints import SCENARIOS, check_points, is_waypoint_file, read_waypoints
 
 
 @dataclass(frozen=True)
@@ -24,16 +20,7 @@ class Path:
     points: np.ndarray
 
     def __post_init__(self):
-        pts = np.asarray(self.points, dtype=float)
-        if pts.ndim != 2 or pts.shape[1] != 2 or len(pts) < 2:
-            raise ConfigError(f"path: expected at least two (x, y) waypoints, got an array of shape {pts.shape}")
-        if not np.all(np.isfinite(pts)):
-            raise ConfigError("path: waypoints must be finite numbers (m)")
-        lengths = np.linalg.norm(np.diff(pts, axis=0), axis=1)
-        if np.any(lengths < 1e-9):
-            raise ConfigError(f"path: waypoints {int(np.argmin(lengths))} and {int(np.argmin(lengths)) + 1} "
-                              "coincide (zero-length segment)")
-        object.__setattr__(self, "points", pts)
+        object.__setattr__(self, "points", check_points(self.points))
 
     @property
     def n_segments(self) -> int:
@@ -53,6 +40,17 @@ class Path:
         rel = np.asarray(xy, dtype=float) - a
         return d[0] * rel[..., 1] - d[1] * rel[..., 0]
 
+    def segment_error(self, i: int, xy) -> np.ndarray:
+        """Signed distance (m) of points to segment i itself, its ends included (past an end it is the
+        distance to that end), with the sign of :meth:`cross_track`."""
+        pts = np.asarray(xy, dtype=float)
+        sign = np.where(self.cross_track(i, pts) < 0, -1.0, 1.0)
+        return sign * point_segment_distance(pts, self.points[i], self.points[i + 1])
+
+    def distance_to_end(self, xy) -> float:
+        """Distance (m) of a point to the path's last waypoint."""
+        return float(np.linalg.norm(np.asarray(xy, dtype=float) - self.points[-1]))
+
     def along(self, i: int, xy) -> np.ndarray:
         """Distance (m) along segment i's direction from its start, of the points' projections."""
         a, d = self.points[i], (self.points[i + 1] - self.points[i]) / self.length(i)
@@ -70,9 +68,19 @@ def point_segment_distance(p: np.ndarray, a: np.ndarray, b: np.ndarray) -> np.nd
     return np.linalg.norm(p - (a + u[..., None] * d), axis=-1)
 
 
+def _departure(pts: np.ndarray, a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """How far each of the points between a and b strays from a straight run from a to b, m: its distance to
+    the segment, or how far it falls back along the segment behind a point before it (a path that doubles
+    back is no straight run, however close its points lie to the chord)."""
+    d = b - a
+    along = (pts - a) @ d / np.linalg.norm(d) if d @ d > 0 else np.zeros(len(pts))
+    back = np.maximum.accumulate(along) - along
+    return np.maximum(point_segment_distance(pts, a, b), back)
+
+
 def simplify(samples, tolerance_m: float) -> np.ndarray:
     """Ramer-Douglas-Peucker: indices of the samples to keep (first and last always) such that every sample
-    lies within ``tolerance_m`` of the segment between the kept samples around it."""
+    lies within ``tolerance_m`` of the segment between the kept samples around it, in order along it."""
     pts = np.asarray(samples, dtype=float)
     keep = np.zeros(len(pts), dtype=bool)
     keep[[0, -1]] = True
@@ -81,7 +89,7 @@ def simplify(samples, tolerance_m: float) -> np.ndarray:
         i, j = stack.pop()
         if j <= i + 1:
             continue
-        dist = point_segment_distance(pts[i + 1:j], pts[i], pts[j])
+        dist = _departure(pts[i + 1:j], pts[i], pts[j])
         k = int(np.argmax(dist))
         if dist[k] > tolerance_m:
             keep[i + 1 + k] = True
@@ -112,58 +120,19 @@ def scenario(name: str, length_m: float) -> Path:
     if name == "combined":
         corner = 0.5 * length_m * diagonal
         return Path(np.array([[0.0, 0.0], corner, corner + [0.5 * length_m, 0.0]]))
-    raise ConfigError(f"path {name!r}: valid scenarios are {', '.join(SCENARIOS)}, or a .csv/.toml file")
+    raise ConfigError(f"path {name!r}: valid scenarios are {', '.join(SCENARIOS)}")
 
 
-def read_waypoints(file: str | FilePath) -> np.ndarray:
-    """Waypoints from a CSV file (two columns x, y in m, optional header row) or a TOML file
-    (``points = [[x, y], ...]``)."""
-    path = FilePath(file)
-    if not path.is_file():
-        raise ConfigError(f"path file {path}: no such file")
-    text = path.read_text()
-    if path.suffix.lower() == ".toml":
-        try:
-            table = tomllib.loads(text)
-        except tomllib.TOMLDecodeError as exc:
-            raise ConfigError(f"path file {path}: not valid TOML ({exc})") from None
-        unknown = set(table) - {"points"}
-        if unknown or "points" not in table:
-            raise ConfigError(f"path file {path}: expected only 'points = [[x, y], ...]' (m), found keys "
-                              f"{', '.join(sorted(table)) or 'none'}")
-        rows = table["points"]
-    elif path.suffix.lower() == ".csv":
-        rows = [r for r in csv.reader(io.StringIO(text)) if r and any(c.strip() for c in r)]
-        if rows and not _is_number(rows[0][0]):
-            rows = rows[1:]  # header
+def load_path(f: Follow) -> Path:
+    """The path of ``follow``: a scenario by name, or its waypoints (given, or read from a file) simplified
+    to ``follow.tolerance_m``."""
+    if f.path in SCENARIOS:
+        return scenario(f.path, f.path_length_m)
+    if f.path == "waypoints":
+        pts = check_points(np.asarray(f.waypoints, dtype=float).reshape(-1, 2), "follow.waypoints")
+    elif is_waypoint_file(f.path):
+        pts = read_waypoints(f.path)
     else:
-        raise ConfigError(f"path file {path}: expected a .csv or .toml file")
-    try:
-        pts = np.array([[float(v) for v in row] for row in rows], dtype=float)
-    except (TypeError, ValueError):
-        raise ConfigError(f"path file {path}: every waypoint needs two numbers x, y (m)") from None
-    if pts.ndim != 2 or pts.shape[1] != 2:
-        raise ConfigError(f"path file {path}: every waypoint needs exactly two numbers x, y (m)")
-    return pts
-
-
-def _is_number(text: str) -> bool:
-    try:
-        float(text)
-    except ValueError:
-        return False
-    return True
-
-
-def load_path(spec: str, length_m: float, tolerance_m: float) -> Path:
-    """A scenario by name, or a waypoint file simplified to the tolerance (collinear points merge)."""
-    if spec in SCENARIOS:
-        return scenario(spec, length_m)
-    if not spec.lower().endswith((".csv", ".toml")):
-        raise ConfigError(f"path {spec!r}: valid scenarios are {', '.join(SCENARIOS)}, or a .csv/.toml file")
-    pts = read_waypoints(spec)
-    try:
-        Path(pts)  # rejects too few or coincident waypoints with the file's own numbering
-    except ConfigError as exc:
-        raise ConfigError(f"path file {spec}: {str(exc).removeprefix('path: ')}") from None
-    return Path(pts[simplify(pts, tolerance_m)])
+        raise ConfigError(f"follow.path = {f.path!r}: valid are {', '.join(SCENARIOS)}, waypoints, or a .csv/.toml "
+                          "file")
+    return Path(pts[simplify(pts, f.tolerance_m)])

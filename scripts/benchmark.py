@@ -69,13 +69,13 @@ def follow_rows(repeats: int) -> list[tuple[str, float, float]]:
     from controllers.follow_run import run_follow
 
     params = config.load()
-    headless = [run_follow(params, "twin")[0] for _ in range(repeats)]
+    headless = [run_follow(params)[0] for _ in range(repeats)]
     recorded = []
     with tempfile.TemporaryDirectory() as tmp:
         for k in range(repeats):
             stream = rr.RecordingStream("purcell-twin", recording_id=f"bench-{k}")
             stream.set_sinks(rr.FileSink(f"{tmp}/run{k}.rrd"))
-            recorded.append(run_follow(params, "twin", stream=stream)[0])
+            recorded.append(run_follow(params, stream=stream)[0])
     sim = headless[0]["sim_time_s"] + headless[0]["characterisation_sim_time_s"]
     return [("follow combined, twin morison (main job), headless", sim, min(r["wall_time_s"] for r in headless)),
             ("follow combined, twin morison, recorded to .rrd", sim, min(r["wall_time_s"] for r in recorded))]

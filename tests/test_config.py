@@ -57,7 +57,7 @@ REJECTIONS = [
     ({"fluid.current_x_mps": float("nan")}, "fluid.current_x_mps = nan is out of range"),
     ({"hydro.C_D.x": 1}, "hydro.C_D is a setting, not a table"),
     ({"hydro": 3}, "hydro must be a table of settings"),
-    ({"follow.path": "zigzag"}, "follow.path = 'zigzag': valid are straight, inclined, combined, or a .csv/.toml"),
+    ({"follow.path": "zigzag"}, "follow.path = 'zigzag': valid are straight, inclined, combined, waypoints (follow.waypoints), or a .csv/.toml"),
     ({"follow.amplitude_rad": 1.56}, "follow.amplitude_rad = 1.56 rad is beyond the joint range +-1.5358 rad"),
     ({"follow.eval_every": 0}, "follow.eval_every = 0 is out of range: valid [1, 1000]"),
     ({"mocap.loss": 1.0}, "mocap.loss = 1.0 is out of range: valid [0, 0.95]"),

@@ -62,7 +62,7 @@ def kinematic_run(prototype, path="straight", drift=0.0, **follow):
     f = params.follow
     plant = KinematicPlant(f.amplitude_rad, f.period_s, drift=drift)
     prims = library(plant, f.amplitude_rad, f.period_s)
-    follower = EventTriggeredFollower(f, scenario(path, f.path_length_m), prims, MotionCapture(params.mocap, 0))
+    follower = EventTriggeredFollower(f, scenario(path, f.path_length_m), prims, MotionCapture(params.mocap))
     return follower.run(plant, (0.0, 0.0, 0.0)), f
 
 
@@ -135,8 +135,9 @@ RUNS: dict = {}
 def follow(plant: str, path: str, open_loop: bool = False, **dotted):
     key = (plant, path, open_loop, tuple(sorted(dotted.items())))
     if key not in RUNS:
-        params = config.load(dotted={"follow.path": path, "follow.open_loop": open_loop, **dotted})
-        RUNS[key] = run_follow(params, plant, seed=0)[0]
+        params = config.load(dotted={"follow.path": path, "follow.open_loop": open_loop, "follow.plant": plant,
+                                     **dotted})
+        RUNS[key] = run_follow(params)[0]
     return RUNS[key]
 
 
@@ -177,7 +178,7 @@ def test_follower_copes_with_a_slow_lossy_mocap():
 
 def test_same_seed_same_result():
     params = config.load(dotted={"follow.path": "straight", "mocap.loss": 0.1, "mocap.noise_m": 0.005})
-    a, b, c = (run_follow(params, "twin", seed) for seed in (7, 7, 8))
+    a, b, c = (run_follow(config.apply(params, dotted={"mocap.seed": seed})) for seed in (7, 7, 8))
 
     def text(run):
         return json.dumps({k: v for k, v in run[0].items() if k != "wall_time_s"}, sort_keys=True)

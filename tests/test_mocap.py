@@ -17,7 +17,7 @@ def truth(duration_s: float = 600.0):
 
 
 def test_samples_at_the_rate_arrive_after_the_delay():
-    mocap = MotionCapture(Mocap(rate_hz=10.0, delay_s=0.3, noise_m=0.0, noise_rad=0.0, loss=0.0), seed=1)
+    mocap = MotionCapture(Mocap(rate_hz=10.0, delay_s=0.3, noise_m=0.0, noise_rad=0.0, loss=0.0, seed=1))
     t, pose = truth(2.0)
     mocap.observe(t, pose)
     np.testing.assert_allclose(mocap.capture_t, np.arange(21) / 10)
@@ -30,8 +30,8 @@ def test_samples_at_the_rate_arrive_after_the_delay():
 def test_loss_and_noise_have_the_configured_statistics():
     """6000 samples: loss within 3 binomial standard deviations, noise standard deviations within 5 %
     (the sampling error of a standard deviation from n samples is about 1 / sqrt(2 n) = 1 %)."""
-    settings = Mocap(rate_hz=10.0, delay_s=0.0, noise_m=0.002, noise_rad=0.01, loss=0.2)
-    mocap = MotionCapture(settings, seed=3)
+    settings = Mocap(rate_hz=10.0, delay_s=0.0, noise_m=0.002, noise_rad=0.01, loss=0.2, seed=3)
+    mocap = MotionCapture(settings)
     t, pose = truth()
     mocap.observe(t, pose)
     n = len(mocap.capture_t)
@@ -48,7 +48,7 @@ def test_same_seed_same_samples_and_the_seed_matters():
     t, pose = truth(60.0)
     runs = []
     for seed in (5, 5, 6):
-        m = MotionCapture(settings, seed)
+        m = MotionCapture(dataclasses.replace(settings, seed=seed))
         m.observe(t[:3001], pose[:3001])  # in two parts, as the follower feeds it
         m.observe(t, pose)
         runs.append((np.array(m.pose), np.array(m.arrived)))

@@ -10,6 +10,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from controllers.path import Path, arc, load_path, point_segment_distance, scenario, simplify
+from twin import config
 from twin.errors import ConfigError
 
 finite = st.floats(-10, 10, allow_nan=False)
@@ -60,35 +61,64 @@ def test_cross_track_is_positive_to_the_left():
     assert p.along(0, [1.0, 1.0]) == pytest.approx(math.sqrt(2))
 
 
-def test_waypoint_files(tmp_path):
+def resolved_path(spec: str) -> Path:
+    """The path a user's ``--path SPEC`` gives: resolved into the parameters, then built."""
+    return load_path(config.load(dotted={"follow.path": spec}).follow)
+
+
+def test_waypoint_files_are_read_into_the_parameters(tmp_path):
     csv = tmp_path / "w.csv"
     csv.write_text("x_m,y_m\n0,0\n0.5,0\n1.0,0\n1.0,0.5\n")
-    path = load_path(str(csv), 1.5, 0.01)
-    np.testing.assert_allclose(path.points, [[0, 0], [1, 0], [1, 0.5]])  # the collinear point merges
+    params = config.load(dotted={"follow.path": str(csv)})
+    assert params.follow.path == "waypoints"
+    assert params.follow.waypoints == ((0, 0), (0.5, 0), (1.0, 0), (1.0, 0.5))  # the file's points themselves
+    np.testing.assert_allclose(load_path(params.follow).points, [[0, 0], [1, 0], [1, 0.5]])  # collinear merge
     toml = tmp_path / "w.toml"
     toml.write_text("points = [[0, 0], [1, 1]]\n")
-    assert load_path(str(toml), 1.5, 0.01).n_segments == 1
+    assert resolved_path(str(toml)).n_segments == 1
+
+
+def test_a_path_that_doubles_back_is_kept_as_it_is():
+    """Collinear points merge only where the path runs on in the same direction."""
+    there_and_back = np.array([[0, 0], [0.5, 0], [0, 0], [0.5, 0]], dtype=float)
+    np.testing.assert_array_equal(simplify(there_and_back, 0.01), [0, 1, 2, 3])
+    assert list(simplify(np.array([[0, 0], [0.25, 0.001], [0.5, 0], [1.0, 0]]), 0.01)) == [0, 3]
+    assert list(simplify(np.array([[0, 0], [0.5, 0], [0.495, 0], [1.0, 0]]), 0.01)) == [0, 3]  # 5 mm back
+
+
+def test_the_error_is_the_distance_to_the_segment_not_its_line():
+    p = Path(np.array([[0.0, 0.0], [1.0, 0.0]]))
+    assert p.segment_error(0, [0.5, 0.2]) == pytest.approx(0.2)
+    assert p.segment_error(0, [0.5, -0.2]) == pytest.approx(-0.2)
+    assert p.segment_error(0, [795.0, 0.0]) == pytest.approx(794.0)  # carried far past the end
+    assert p.segment_error(0, [-0.3, 0.4]) == pytest.approx(0.5)  # behind the start
+    assert p.cross_track(0, [795.0, 0.0]) == pytest.approx(0.0)
 
 
 @pytest.mark.parametrize("name, text, message", [
     ("one.csv", "0,0\n", "at least two"),
+    ("empty.csv", "", "holds no waypoints"),
+    ("header.csv", "x,y\n", "holds no waypoints"),
     ("same.csv", "0,0\n0,0\n1,0\n", "coincide"),
     ("bad.csv", "0,0\n1,zero\n", "two numbers"),
     ("three.csv", "0,0,0\n1,0,0\n", "exactly two"),
     ("keys.toml", "point = [[0, 0], [1, 0]]\n", "expected only 'points"),
     ("broken.toml", "points = [[0, 0], \n", "not valid TOML"),
-    ("w.txt", "0,0\n1,0\n", "valid scenarios"),
+    ("w.txt", "0,0\n1,0\n", "valid are straight"),
 ])
 def test_malformed_paths_are_one_line_errors(tmp_path, name, text, message):
     f = tmp_path / name
     f.write_text(text)
     with pytest.raises(ConfigError, match=message) as err:
-        load_path(str(f), 1.5, 0.01)
+        resolved_path(str(f))
     assert "\n" not in str(err.value)
 
 
-def test_missing_file_and_unknown_scenario():
+def test_missing_file_folder_and_unknown_scenario(tmp_path):
     with pytest.raises(ConfigError, match="no such file"):
-        load_path("nowhere.csv", 1.5, 0.01)
-    with pytest.raises(ConfigError, match="valid scenarios"):
-        load_path("zigzag", 1.5, 0.01)
+        resolved_path("nowhere.csv")
+    (tmp_path / "dir.csv").mkdir()
+    with pytest.raises(ConfigError, match="is a folder"):
+        resolved_path(str(tmp_path / "dir.csv"))
+    with pytest.raises(ConfigError, match="valid are straight"):
+        resolved_path("zigzag")

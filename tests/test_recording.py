@@ -117,9 +117,13 @@ def test_web_viewer_listens_on_this_machine_only():
 
 
 def test_a_normal_run_prints_one_line_and_no_progress_bar_off_a_terminal(capsys):
+    """The result line goes to stdout, unless stdout carries the JSON summary; then to stderr."""
     assert cli.main(["follow", "--plant", "analytic", *SHORT]) == 0
-    err = capsys.readouterr().err.strip().splitlines()
-    assert len(err) == 1 and "reached the end" in err[0]
+    out, err = capsys.readouterr()
+    assert err == "" and len(out.strip().splitlines()) == 1 and "reached the end" in out
+    assert cli.main(["follow", "--plant", "analytic", *SHORT, "--json", "-"]) == 0
+    out, err = capsys.readouterr()
+    assert json.loads(out)["reached_end"] and len(err.strip().splitlines()) == 1 and "reached the end" in err
 
 
 def test_an_interrupted_gait_keeps_its_whole_cycles(tmp_path, monkeypatch):

@@ -17,7 +17,7 @@ import numpy as np
 from scipy.integrate import solve_ivp
 
 from twin.coefficients import COEFFICIENTS, ELEMENT_BODY, element_coefficients
-from twin.errors import SimulationDiverged
+from twin.errors import SimulationDiverged, stop_status
 from twin.mass_properties import planar_bodies
 from twin.params import Params
 from twin.planar import FORMS, planar_terms
@@ -110,7 +110,7 @@ class AnalyticModel:
         except (KeyboardInterrupt, SimulationDiverged) as exc:
             if not keep_partial:
                 raise
-            status = "interrupted" if isinstance(exc, KeyboardInterrupt) else f"diverged: {exc}"
+            status = stop_status(exc)
         n = done * n_per + 1
         out[n - 1] = state  # the end of the last whole cycle
         t_grid, out = t_grid[:n], out[:n]

@@ -3,14 +3,18 @@
 from __future__ import annotations
 
 import argparse
+import contextlib
+import functools
 import json
+import signal
 import sys
 import tomllib
+from pathlib import Path
 
 import numpy as np
 
 from twin import config
-from twin.errors import ConfigError, SimulationDiverged
+from twin.errors import ConfigError, SimulationDiverged, Terminated, stop_status
 
 
 def _parse_setting(text: str) -> tuple[str, object]:
@@ -26,9 +30,10 @@ def _parse_setting(text: str) -> tuple[str, object]:
 
 def _add_param_args(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--preset", default=config.DEFAULT_PRESET,
-                        help=f"named parameter preset (default {config.DEFAULT_PRESET})")
-    parser.add_argument("--params", action="append", default=[], metavar="FILE.toml",
-                        help="TOML file of parameter overrides (repeatable, applied in order)")
+                        help=f"named parameter preset: {', '.join(config.preset_names())}")
+    parser.add_argument("--params", action="append", default=[], metavar="FILE",
+                        help="TOML (or .json) file of parameter overrides, e.g. a run folder's params.toml "
+                        "(repeatable, applied in order)")
     parser.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
                         help="override one parameter by its dotted path, e.g. --set hydro.C_D=1.2")
 
@@ -48,39 +53,92 @@ def cmd_params(args) -> int:
     return 0
 
 
+def _refuse_unless(applies: bool, option: str, why: str) -> None:
+    """An option given where it does not apply is refused, not ignored."""
+    if not applies:
+        raise ConfigError(f"{option} does not apply here: {why}")
+
+
+def _prepare_outputs(args) -> Path | None:
+    """Check every output path of a run (and the viewer's address) before it starts; the --out folder."""
+    from twin import outputs
+    from twin.viewer import check_bind
+
+    out = outputs.prepare(args.out, args.force) if args.out is not None else None
+    if args.json not in (None, "-"):
+        outputs.prepare_file(args.json, "--json")
+    if args.rrd is not None:
+        outputs.prepare_file(args.rrd, "--rrd")
+    _refuse_unless(args.serve or args.bind == DEFAULT_BIND, "--bind", "it is the address of --serve's web viewer")
+    if args.serve:
+        check_bind(args.bind)
+    if args.force and args.out is None:
+        raise ConfigError("--force does not apply here: it replaces a previous run's outputs in --out DIR")
+    return out
+
+
+@contextlib.contextmanager
+def _viewer(args, name: str):
+    """The recording stream and web server a run asked for; the server is stopped however the run ends."""
+    from twin.viewer import ViewerOptions, open_stream
+
+    options = ViewerOptions(rrd=args.rrd, spawn=args.spawn, serve=args.serve, bind=args.bind)
+    stream, server = open_stream(options, name)
+    if server is not None:
+        print(f"purcell-twin: web viewer at {server.url}", file=sys.stderr)
+    try:
+        yield stream, server
+    finally:
+        if server is not None:
+            server.stop()
+
+
+def _say(args, line: str) -> None:
+    """The human result line: on stdout, unless stdout carries the JSON summary (then on stderr)."""
+    print(line, file=sys.stderr if args.json == "-" else sys.stdout)
+
+
 def cmd_gait(args) -> int:
     from controllers.gaits import gait_from_params
     from twin import figures, outputs
-    from twin.runs import run_gait
+    from twin.runs import check_record_fits, run_gait
 
-    extra = {**_gait_overrides(args), "sim.regime": args.regime, "hydro.model": args.hydro}
+    extra = {**_gait_overrides(args), "gait.plant": args.plant, "sim.regime": args.regime,
+             "hydro.model": args.hydro}
     if args.current is not None:
         extra["fluid.current_x_mps"], extra["fluid.current_y_mps"] = args.current
     params = _resolve(args, extra)
+    plant = params.gait.plant
+    _refuse_unless(args.regime is None or plant == "analytic", "--regime",
+                   "it chooses the analytic model's regime, and the plant is the twin")
+    _refuse_unless(args.hydro is None or plant == "twin", "--hydro",
+                   "it chooses the twin's fluid model, and the plant is the analytic model")
     gait_from_params(params)
-    out = outputs.prepare(args.out, args.force) if args.out else None
-    stream, server = _open_viewer(args, "gait")
-    summary, traj = run_gait(params, args.plant)
-    _emit(summary, args.json)
-    series = {"t": traj.t, "pose": traj.pose, "alpha": traj.alpha, "alpha_ref": traj.alpha_ref,
-              **{k: v for k, v in traj.extra.items() if isinstance(v, np.ndarray)}}
-    if stream is not None:
-        from twin.recording import RunRecording
+    check_record_fits("gait.cycles", params.gait.cycles, params.gait.cycles * params.gait.period_s,
+                      params.sim.sample_rate_hz)
+    out = _prepare_outputs(args)
+    with _viewer(args, "gait") as (stream, server):
+        summary, traj = run_gait(params)
+        series = {"t": traj.t, "pose": traj.pose, "alpha": traj.alpha, "alpha_ref": traj.alpha_ref,
+                  **{k: v for k, v in traj.extra.items() if isinstance(v, np.ndarray)}}
+        _emit(summary, args.json)
+        if out:
+            outputs.write_run(out, params, summary, series)
+            figures.trajectory(series, out / "trajectory.png", f"{params.gait.kind} gait on the {plant} plant")
+            figures.joints(series, out / "joints.png", params.gait.period_s)
+        if stream is not None:
+            from twin.recording import RunRecording
 
-        rec = RunRecording(stream, params, frame_xy=traj.pose[:, :2])
-        rec.samples(traj)
-        rec.close()
-    if out:
-        outputs.write_run(out, params, summary, series)
-        figures.trajectory(series, out / "trajectory.png", f"{params.gait.kind} gait on the {args.plant} plant")
-        figures.joints(series, out / "joints.png")
-    pc = summary["per_cycle"]
-    mean_dx = sum(c["dx_m"] for c in pc) / max(len(pc), 1)
-    print(f"{args.plant}: {len(pc)} cycles of {params.gait.kind} ({params.gait.direction}), "
-          f"mean dx per cycle {mean_dx * 1000:.2f} mm, total ({summary['total']['dx_m']:.4f} m, "
-          f"{summary['total']['dy_m']:.4f} m, {summary['total']['dtheta_rad']:.4f} rad), "
-          f"wall {summary['wall_time_s']:.2f} s for {summary['sim_time_s']:.1f} s simulated", file=sys.stderr)
-    return _finish(summary["status"], server)
+            rec = RunRecording(stream, params, frame_xy=traj.pose[:, :2])
+            rec.samples(traj)
+            rec.close()
+        pc = summary["per_cycle"]
+        mean_dx = sum(c["dx_m"] for c in pc) / max(len(pc), 1)
+        _say(args, f"{plant}: {len(pc)} cycles of {params.gait.kind} ({params.gait.direction}), "
+             f"mean dx per cycle {mean_dx * 1000:.2f} mm, total ({summary['total']['dx_m']:.4f} m, "
+             f"{summary['total']['dy_m']:.4f} m, {summary['total']['dtheta_rad']:.4f} rad), "
+             f"wall {summary['wall_time_s']:.2f} s for {summary['sim_time_s']:.1f} s simulated")
+        return _finish(summary["status"], server)
 
 
 def cmd_motor(args) -> int:
@@ -88,68 +146,85 @@ def cmd_motor(args) -> int:
     from twin import figures, outputs
 
     params = _resolve(args)
-    out = outputs.prepare(args.out, args.force) if args.out else None
-    stream, server = _open_viewer(args, "motor")
-    summary, series, tuned = run_motor(params)
-    _emit(summary, args.json)
-    if stream is not None:
-        from twin.recording import log_motor_tests
+    out = _prepare_outputs(args)
+    with _viewer(args, "motor") as (stream, server):
+        summary, series, tuned = run_motor(params)
+        _emit(summary, args.json)
+        if out:
+            flat = {f"{name}_{key}": values for name, s in series.items() for key, values in s.items()}
+            outputs.write_run(out, tuned, summary, flat)
+            for kind in ("step", "ramp"):
+                figures.motor_responses(series, kind, out / f"motor_{kind}.png")
+        if stream is not None:
+            from twin.recording import log_motor_tests
 
-        log_motor_tests(stream, series)
-    if out:
-        flat = {f"{name}_{key}": values for name, s in series.items() for key, values in s.items()}
-        outputs.write_run(out, tuned, summary, flat)
-        for kind in ("step", "ramp"):
-            figures.motor_responses(series, kind, out / f"motor_{kind}.png")
-    ident, d = summary["identification"], summary["design"]
-    steps = ", ".join(f"{j} {summary['twin'][j]['step']['settling_time_s']:.3f} s / "
-                      f"{summary['twin'][j]['step']['overshoot_pct']:.2f} %" for j in ("rear", "front"))
-    print(f"identified K rear {ident['rear']['K_rad_s_per_v']:.4f}, front {ident['front']['K_rad_s_per_v']:.4f} "
-          f"rad/s/V, tau rear {ident['rear']['tau_s'] * 1000:.1f}, front {ident['front']['tau_s'] * 1000:.1f} ms; "
-          f"designed Kp {d['kp_v_per_rad']:.3f} V/rad, Kd {d['kd_v_s_per_rad']:.4f} V s/rad; "
-          f"twin step settling / overshoot: {steps}", file=sys.stderr)
-    return _serve_until_interrupted(server)
+            log_motor_tests(stream, series)
+        ident, d = summary["identification"], summary["design"]
+        steps = ", ".join(f"{j} {summary['twin'][j]['step']['settling_time_s']:.3f} s / "
+                          f"{summary['twin'][j]['step']['overshoot_pct']:.2f} %" for j in ("rear", "front"))
+        _say(args, f"identified K rear {ident['rear']['K_rad_s_per_v']:.4f}, front "
+             f"{ident['front']['K_rad_s_per_v']:.4f} rad/s/V, tau rear {ident['rear']['tau_s'] * 1000:.1f}, front "
+             f"{ident['front']['tau_s'] * 1000:.1f} ms; designed Kp {d['kp_v_per_rad']:.3f} V/rad, Kd "
+             f"{d['kd_v_s_per_rad']:.4f} V s/rad; twin step settling / overshoot: {steps}")
+        return _serve_until_interrupted(server)
 
 
 def cmd_follow(args) -> int:
     from controllers.follow_run import run_follow
+    from controllers.primitives import CHARACTERISATION_CYCLES, candidate_gaits
     from twin import figures, outputs
+    from twin.runs import check_record_fits
 
-    extra = {"follow.path": args.path, "follow.threshold_m": args.threshold, "follow.eval_every": args.eval_every,
-             "follow.open_loop": True if args.open_loop else None, "mocap.rate_hz": args.mocap_rate,
-             "mocap.delay_s": args.mocap_delay, "mocap.noise_m": args.mocap_noise, "mocap.loss": args.mocap_loss,
-             "hydro.model": args.hydro}
+    extra = {"follow.plant": args.plant, "follow.path": args.path, "follow.threshold_m": args.threshold,
+             "follow.eval_every": args.eval_every, "follow.open_loop": True if args.open_loop else None,
+             "mocap.rate_hz": args.mocap_rate, "mocap.delay_s": args.mocap_delay, "mocap.noise_m": args.mocap_noise,
+             "mocap.loss": args.mocap_loss, "mocap.seed": args.seed, "hydro.model": args.hydro}
     params = _resolve(args, extra)
-    out = outputs.prepare(args.out, args.force) if args.out else None
-    stream, server = _open_viewer(args, f"follow-{params.follow.path}")
-    summary, series = run_follow(params, args.plant, args.seed, stream=stream, progress=True)
-    _emit(summary, args.json)
-    if out:
-        outputs.write_run(out, params, summary, series)
-        label = f"{params.follow.path} on the {args.plant} plant"
-        figures.trajectory(series, out / "trajectory.png", label)
-        threshold = None if params.follow.open_loop else params.follow.threshold_m
-        figures.error_band(series, threshold, out / "error.png", f"cross-track error, {label}")
-        figures.joints(series, out / "joints.png")
-    mode = "open loop" if params.follow.open_loop else f"threshold {params.follow.threshold_m:g} m"
-    print(f"{args.plant}: path {params.follow.path}, {mode}: "
-          f"{'reached the end' if summary['reached_end'] else 'did NOT reach the end'} in "
-          f"{summary['sim_time_s']:.0f} s; MSE {summary['mse_m2'] * 1e4:.1f} cm^2, max |e| "
-          f"{summary['max_abs_error_m'] * 100:.1f} cm; {len(summary['events'])} events, "
-          f"{summary['n_translation_primitives']} translation and {summary['n_rotation_primitives']} rotation "
-          f"primitives; wall {summary['wall_time_s']:.1f} s", file=sys.stderr)
-    return _finish(summary["status"], server)
+    f = params.follow
+    _refuse_unless(args.hydro is None or f.plant == "twin", "--hydro",
+                   "it chooses the twin's fluid model, and the plant is the analytic model")
+    _refuse_unless(args.threshold is None or not f.open_loop, "--threshold",
+                   "an open-loop run fires no events")
+    characterisation_s = len(candidate_gaits(f.amplitude_rad, f.period_s)) * CHARACTERISATION_CYCLES * f.period_s
+    check_record_fits("follow.time_limit_s", f.time_limit_s, f.time_limit_s + characterisation_s,
+                      params.sim.sample_rate_hz)
+    out = _prepare_outputs(args)
+    with _viewer(args, f"follow-{f.path}") as (stream, server):
+        summary, series = run_follow(params, stream=stream, progress=True)
+        _emit(summary, args.json)
+        if out:
+            outputs.write_run(out, params, summary, series)
+            label = f"{f.path} on the {f.plant} plant"
+            figures.trajectory(series, out / "trajectory.png", label)
+            if summary["stopped_in"] != "characterisation":
+                figures.error_band(series, None if f.open_loop else f.threshold_m, out / "error.png",
+                                   f"cross-track error, {label}")
+            figures.joints(series, out / "joints.png", f.period_s)
+        mode = "open loop" if f.open_loop else f"threshold {f.threshold_m:g} m"
+        if summary["stopped_in"] == "characterisation":
+            _say(args, f"{f.plant}: stopped while characterising the primitives, before the path")
+        else:
+            outcome = ("reached the end" if summary["reached_end"] else
+                       f"stalled {summary['distance_to_end_m']:.2f} m from the end" if summary["status"] == "stalled"
+                       else f"did NOT reach the end ({summary['distance_to_end_m']:.2f} m from it)")
+            _say(args, f"{f.plant}: path {f.path}, {mode}: {outcome} in {summary['sim_time_s']:.0f} s; MSE "
+                 f"{summary['mse_m2'] * 1e4:.1f} cm^2, max |e| {summary['max_abs_error_m'] * 100:.1f} cm; "
+                 f"{len(summary['events'])} events, {summary['n_translation_primitives']} translation and "
+                 f"{summary['n_rotation_primitives']} rotation primitives; wall {summary['wall_time_s']:.1f} s")
+        return _finish(summary["status"], server)
+
+
+EXIT_CODES = {"interrupted": 130, "terminated": 143}
 
 
 def _finish(status: str, server) -> int:
-    """Exit code of a run that may have been interrupted (130) or diverged (3); its outputs are written."""
-    if status == "completed":
+    """Exit code of a run that may have been stopped (130 Ctrl-C, 143 SIGTERM) or diverged (3); its
+    outputs are written. A completed or stalled run serves its recording on with --serve."""
+    if status in ("completed", "stalled"):
         return _serve_until_interrupted(server)
-    if server:
-        server.stop()
-    if status == "interrupted":
-        print("purcell-twin: interrupted; the outputs hold the run up to then", file=sys.stderr)
-        return 130
+    if status in EXIT_CODES:
+        print(f"purcell-twin: {status}; the outputs hold the run up to then", file=sys.stderr)
+        return EXIT_CODES[status]
     print(f"purcell-twin: simulation {status} (the outputs hold the run up to then)", file=sys.stderr)
     return 3
 
@@ -157,35 +232,39 @@ def _finish(status: str, server) -> int:
 def cmd_compare(args) -> int:
     from twin import figures, outputs
     from twin.compare import compare
+    from twin.runs import check_record_fits
     from twin.trajectory import per_cycle
 
     extra = {**_gait_overrides(args), "hydro.model": args.hydro, "hydro.added_mass_form": args.form}
     params = _resolve(args, extra)
-    out = outputs.prepare(args.out, args.force) if args.out else None
-    stream, server = _open_viewer(args, f"compare-{args.mode}")
-    summary, twin, analytic = compare(params, args.mode)
-    _emit(summary, args.json)
-    if stream is not None:
-        from twin.recording import RunRecording
+    check_record_fits("gait.cycles", params.gait.cycles, params.gait.cycles * params.gait.period_s,
+                      params.pd.rate_hz)
+    out = _prepare_outputs(args)
+    with _viewer(args, f"compare-{args.mode}") as (stream, server):
+        summary, twin, analytic = compare(params, args.mode)
+        _emit(summary, args.json)
+        if out:
+            n = min(len(twin.t), len(analytic.t))
+            series = {"t": twin.t[:n], "twin_pose": twin.pose[:n], "analytic_pose": analytic.pose[:n],
+                      "twin_alpha": twin.alpha[:n], "twin_alpha_ref": twin.alpha_ref[:n],
+                      "analytic_alpha": analytic.alpha[:n]}
+            outputs.write_run(out, params, summary, series)
+            figures.comparison(twin, analytic, per_cycle(twin), per_cycle(analytic), out / "comparison.png",
+                               f"{args.mode}: twin {params.hydro.model} vs analytic ({params.hydro.added_mass_form})")
+        if stream is not None:
+            from twin.recording import RunRecording
 
-        both = np.concatenate([twin.pose[:, :2], analytic.pose[:, :2]])
-        RunRecording(stream, params, both).samples(twin)
-        analytic_rec = RunRecording(stream, params, both, world="world/analytic", plots="plots/analytic",
-                                    trail_rgb=(31, 119, 180))
-        analytic_rec.samples(analytic)
-        analytic_rec.close()
-    if out:
-        n = min(len(twin.t), len(analytic.t))
-        series = {"t": twin.t[:n], "twin_pose": twin.pose[:n], "analytic_pose": analytic.pose[:n],
-                  "twin_alpha": twin.alpha[:n], "twin_alpha_ref": twin.alpha_ref[:n], "analytic_alpha": analytic.alpha[:n]}
-        outputs.write_run(out, params, summary, series)
-        figures.comparison(twin, analytic, per_cycle(twin), per_cycle(analytic), out / "comparison.png",
-                           f"{args.mode}: twin {params.hydro.model} vs analytic ({params.hydro.added_mass_form})")
-    print(f"compare ({args.mode}, twin {params.hydro.model}, analytic {params.hydro.added_mass_form}): "
-          f"net displacement per cycle differs by {100 * summary['rel_diff_displacement']:.2f} % on average; "
-          f"central links {1000 * summary['rms_distance_m']:.2f} mm apart (RMS), "
-          f"{1000 * summary['max_distance_m']:.2f} mm at most", file=sys.stderr)
-    return _serve_until_interrupted(server)
+            both = np.concatenate([twin.pose[:, :2], analytic.pose[:, :2]])
+            RunRecording(stream, params, both).samples(twin)
+            analytic_rec = RunRecording(stream, params, both, world="world/analytic", plots="plots/analytic",
+                                        trail_rgb=(31, 119, 180))
+            analytic_rec.samples(analytic)
+            analytic_rec.close()
+        _say(args, f"compare ({args.mode}, twin {params.hydro.model}, analytic {params.hydro.added_mass_form}): "
+             f"net displacement per cycle differs by {100 * summary['rel_diff_displacement']:.2f} % on average; "
+             f"central links {1000 * summary['rms_distance_m']:.2f} mm apart (RMS), "
+             f"{1000 * summary['max_distance_m']:.2f} mm at most")
+        return _serve_until_interrupted(server)
 
 
 def cmd_reproduce(args) -> int:
@@ -193,25 +272,17 @@ def cmd_reproduce(args) -> int:
     from twin.reproduce import Setting, reproduce
 
     params = _resolve(args)
+    if args.workers is not None and args.workers < 1:
+        raise ConfigError(f"--workers {args.workers}: expected at least 1 worker process")
     out = outputs.prepare(args.out, args.force)
-    (out / "params.toml").write_text(config.dumps(params, "toml"))
+    outputs.write_text(out / "params.toml", config.dumps(params, "toml"))
     report = reproduce(params, out, Setting.quick() if args.quick else Setting(), args.workers)
-    print(f"purcell-twin: report written to {report}", file=sys.stderr)
+    print(f"purcell-twin: report written to {report}")
     return 0
 
 
-def _open_viewer(args, recording_id: str):
-    from twin.viewer import ViewerOptions, open_stream
-
-    options = ViewerOptions(rrd=args.rrd, spawn=args.spawn, serve=args.serve, bind=args.bind)
-    stream, server = open_stream(options, recording_id)
-    if server is not None:
-        print(f"purcell-twin: web viewer at {server.url}", file=sys.stderr)
-    return stream, server
-
-
 def _serve_until_interrupted(server) -> int:
-    """With --serve, keep the web viewer up after the run until Ctrl-C."""
+    """With --serve, keep the web viewer up after the run until Ctrl-C or SIGTERM."""
     if server is None:
         return 0
     print(f"purcell-twin: serving the recording at {server.url} (Ctrl-C to stop)", file=sys.stderr)
@@ -219,8 +290,6 @@ def _serve_until_interrupted(server) -> int:
         server.process.wait()
     except KeyboardInterrupt:
         pass
-    finally:
-        server.stop()
     return 0
 
 
@@ -233,24 +302,62 @@ def _emit(summary: dict, path: str | None) -> None:
         write_json(path, summary)
 
 
+class _Parser(argparse.ArgumentParser):
+    """argparse with one-line errors, and defaults shown in --help where an option has one."""
+
+    def __init__(self, *args, **kwargs):
+        kwargs.setdefault("formatter_class", _DefaultsFormatter)
+        super().__init__(*args, **kwargs)
+
+    def error(self, message: str):
+        self.exit(2, f"{self.prog}: error: {message} (see {self.prog} --help)\n")
+
+
+class _DefaultsFormatter(argparse.RawDescriptionHelpFormatter):
+    def _get_help_string(self, action):
+        text = action.help or ""
+        if action.default not in (None, False, [], argparse.SUPPRESS) and "default" not in text:
+            text += " (default: %(default)s)"
+        return text
+
+
+@functools.cache
+def _default_params():
+    return config.load()
+
+
+def _param_help(text: str, dotted: str) -> str:
+    """An option's help with the parameter it sets and that parameter's unit and default."""
+    meta = config.field_meta(dotted)
+    default = config.get(_default_params(), dotted)
+    unit = "" if meta["unit"] == "-" else f" {meta['unit']}"
+    return f"{text} (sets {dotted}; default {default:g}{unit} in preset {config.DEFAULT_PRESET})" \
+        if isinstance(default, float) else f"{text} (sets {dotted}; default {default} in preset {config.DEFAULT_PRESET})"
+
+
 def build_parser() -> argparse.ArgumentParser:
-    parser = argparse.ArgumentParser(prog="purcell-twin", description="A digital twin of a motor-driven Purcell "
-                                     "three-link swimmer: gaits, motors, path following, twin against model.")
+    parser = _Parser(prog="purcell-twin", description="A digital twin of a motor-driven Purcell three-link swimmer: "
+                     "gaits, motors, path following, twin against model.",
+                     epilog=f"presets: {', '.join(config.preset_names())}. Exit codes: 0 done, 2 bad input, "
+                     "3 diverged, 130 Ctrl-C, 143 SIGTERM.")
+    parser.add_argument("--version", action="version", version=f"%(prog)s {_version()}")
     sub = parser.add_subparsers(dest="command", required=True)
 
     p = sub.add_parser("params", help="print the fully resolved parameter set")
     _add_param_args(p)
     p.add_argument("--format", choices=("toml", "json", "table"), default="toml",
-                   help="toml or json (loadable with --params), or a table with units and provenance")
+                   help="toml or json (both loadable with --params), or a table with units and provenance")
     p.set_defaults(func=cmd_params)
 
     g = sub.add_parser("gait", help="run whole cycles of a gait, open loop, on either plant")
     _add_param_args(g)
-    g.add_argument("--plant", choices=("analytic", "twin"), default="analytic")
-    g.add_argument("--regime", choices=("inertial", "stokes"), help="analytic model regime")
-    g.add_argument("--hydro", choices=("morison", "native_complete", "native"), help="twin fluid model")
+    g.add_argument("--plant", choices=("analytic", "twin"), help=_param_help("plant", "gait.plant"))
+    g.add_argument("--regime", choices=("inertial", "stokes"), help=_param_help("analytic model regime", "sim.regime"))
+    g.add_argument("--hydro", choices=("morison", "native_complete", "native"),
+                   help=_param_help("twin fluid model", "hydro.model"))
     _add_gait_args(g)
-    g.add_argument("--current", type=float, nargs=2, metavar=("VX", "VY"), help="uniform current, m/s")
+    g.add_argument("--current", type=float, nargs=2, metavar=("VX", "VY"),
+                   help="uniform current, m/s (sets fluid.current_x_mps and fluid.current_y_mps)")
     _add_run_args(g)
     g.set_defaults(func=cmd_gait)
 
@@ -263,8 +370,10 @@ def build_parser() -> argparse.ArgumentParser:
     _add_param_args(c)
     c.add_argument("--mode", choices=("replay", "reference"), default="replay",
                    help="replay: the analytic model moves its joints as the twin's did; reference: both from the gait")
-    c.add_argument("--hydro", choices=("morison", "native_complete", "native"), help="twin fluid model")
-    c.add_argument("--form", choices=("kirchhoff", "inertial", "kelasidi"), help="added-mass form of both")
+    c.add_argument("--hydro", choices=("morison", "native_complete", "native"),
+                   help=_param_help("twin fluid model", "hydro.model"))
+    c.add_argument("--form", choices=("kirchhoff", "inertial", "kelasidi"),
+                   help=_param_help("added-mass form of both", "hydro.added_mass_form"))
     _add_gait_args(c)
     _add_run_args(c)
     c.set_defaults(func=cmd_compare)
@@ -272,38 +381,56 @@ def build_parser() -> argparse.ArgumentParser:
     r = sub.add_parser("reproduce", help="regenerate the analogues of the paper's results into DIR/report.md")
     _add_param_args(r)
     r.add_argument("--out", metavar="DIR", required=True, help="folder for report.md, figures, tables, recordings")
-    r.add_argument("--force", action="store_true", help="overwrite an existing --out folder")
+    r.add_argument("--force", action="store_true", help="replace a previous run's outputs in --out (only those)")
     r.add_argument("--quick", action="store_true", help="a reduced study (few cycles, short paths), for tests")
-    r.add_argument("--workers", type=int, metavar="N", help="worker processes (default: one per core)")
+    r.add_argument("--workers", type=int, metavar="N", help="worker processes, at least 1 (default: one per core)")
     r.set_defaults(func=cmd_reproduce)
 
     f = sub.add_parser("follow", help="follow a path with the event-triggered controller (or open loop)")
     _add_param_args(f)
-    f.add_argument("--plant", choices=("twin", "analytic"), default="twin")
-    f.add_argument("--hydro", choices=("morison", "native_complete", "native"), help="twin fluid model")
+    f.add_argument("--plant", choices=("twin", "analytic"), help=_param_help("plant", "follow.plant"))
+    f.add_argument("--hydro", choices=("morison", "native_complete", "native"),
+                   help=_param_help("twin fluid model", "hydro.model"))
     f.add_argument("--path", metavar="straight|inclined|combined|FILE",
-                   help="a scenario, or a .csv/.toml file of waypoints (default: follow.path)")
-    f.add_argument("--threshold", type=float, metavar="M", help="event threshold e_th, m")
-    f.add_argument("--eval-every", type=int, metavar="N", help="evaluate the trigger every N primitives")
+                   help=_param_help("a scenario, or a .csv/.toml file of waypoints in m (e.g. examples/pool_path.csv)",
+                                    "follow.path"))
+    f.add_argument("--threshold", type=float, metavar="M", help=_param_help("event threshold e_th", "follow.threshold_m"))
+    f.add_argument("--eval-every", type=int, metavar="N",
+                   help=_param_help("evaluate the trigger every N translation primitives", "follow.eval_every"))
     f.add_argument("--open-loop", action="store_true", help="translation only, after the initial alignment")
-    f.add_argument("--mocap-rate", type=float, metavar="HZ", help="motion-capture rate")
-    f.add_argument("--mocap-delay", type=float, metavar="S", help="latency from capture to the controller")
-    f.add_argument("--mocap-noise", type=float, metavar="M", help="standard deviation of the position noise")
-    f.add_argument("--mocap-loss", type=float, metavar="P", help="probability that a sample is lost")
-    f.add_argument("--seed", type=int, default=0, help="seed of the motion-capture noise and losses")
+    f.add_argument("--mocap-rate", type=float, metavar="HZ", help=_param_help("motion-capture rate", "mocap.rate_hz"))
+    f.add_argument("--mocap-delay", type=float, metavar="S",
+                   help=_param_help("latency from capture to the controller", "mocap.delay_s"))
+    f.add_argument("--mocap-noise", type=float, metavar="M",
+                   help=_param_help("standard deviation of the position noise", "mocap.noise_m"))
+    f.add_argument("--mocap-loss", type=float, metavar="P",
+                   help=_param_help("probability that a sample is lost", "mocap.loss"))
+    f.add_argument("--seed", type=int, metavar="N", help=_param_help("seed of the motion-capture noise and losses",
+                                                                     "mocap.seed"))
     _add_run_args(f)
     f.set_defaults(func=cmd_follow)
     return parser
 
 
+def _version() -> str:
+    from importlib.metadata import PackageNotFoundError, version
+
+    try:
+        return version("purcell-twin")
+    except PackageNotFoundError:
+        return "(not installed)"
+
+
 def _add_gait_args(parser: argparse.ArgumentParser) -> None:
     """The gait options of ``gait`` and ``compare`` (each overrides its ``gait.*`` parameter)."""
-    parser.add_argument("--gait", choices=("square", "bisquare", "circle", "polygon"))
-    parser.add_argument("--corners", help="polygon corners 'a1,a2;a1,a2;...' in rad")
-    parser.add_argument("--direction", choices=("cw", "ccw"))
-    parser.add_argument("--amplitude", type=float, metavar="RAD")
-    parser.add_argument("--period", type=float, metavar="S")
-    parser.add_argument("--cycles", type=int, metavar="N")
+    parser.add_argument("--gait", choices=("square", "bisquare", "circle", "polygon"),
+                        help=_param_help("gait in shape space", "gait.kind"))
+    parser.add_argument("--corners", metavar="A1,A2;A1,A2;...",
+                        help="polygon corners in rad, with --gait polygon (sets gait.corners)")
+    parser.add_argument("--direction", choices=("cw", "ccw"), help=_param_help("sense of traversal", "gait.direction"))
+    parser.add_argument("--amplitude", type=float, metavar="RAD", help=_param_help("amplitude", "gait.amplitude_rad"))
+    parser.add_argument("--period", type=float, metavar="S", help=_param_help("period", "gait.period_s"))
+    parser.add_argument("--cycles", type=int, metavar="N", help=_param_help("whole cycles", "gait.cycles"))
 
 
 def _gait_overrides(args) -> dict:
@@ -313,26 +440,40 @@ def _gait_overrides(args) -> dict:
     extra = {"gait.kind": args.gait, "gait.direction": args.direction, "gait.amplitude_rad": args.amplitude,
              "gait.period_s": args.period, "gait.cycles": args.cycles}
     if args.corners is not None:
+        kind = args.gait or config.get(_resolve(args), "gait.kind")
+        _refuse_unless(kind == "polygon", "--corners", f"it gives a polygon gait's corners, and the gait is {kind} "
+                       "(add --gait polygon)")
         extra["gait.corners"] = parse_corners(args.corners)
     return extra
 
 
+DEFAULT_BIND = "127.0.0.1"
+
+
 def _add_run_args(parser: argparse.ArgumentParser) -> None:
     """The summary, run outputs and rerun viewing, shared by every command that simulates."""
-    parser.add_argument("--json", metavar="PATH", help="write the JSON summary here ('-' for stdout)")
-    parser.add_argument("--out", metavar="DIR", help="write params.toml, summary.json, series.npz and figures")
-    parser.add_argument("--force", action="store_true", help="overwrite an existing --out folder")
+    parser.add_argument("--json", metavar="PATH", help="write the JSON summary here ('-' for stdout; an existing "
+                        "file is replaced only if it is a previous summary)")
+    parser.add_argument("--out", metavar="DIR", help="write params.toml, summary.json, series.npz and figures "
+                        "into this folder (new or empty)")
+    parser.add_argument("--force", action="store_true", help="let --out be a folder holding a previous run's "
+                        "outputs (only those), and replace them")
     view = parser.add_argument_group("rerun (headless unless one of these is given)")
     view.add_argument("--rrd", metavar="PATH", help="save the rerun recording to this .rrd file")
     view.add_argument("--spawn", action="store_true", help="stream to a native rerun viewer (needs a display)")
     view.add_argument("--serve", action="store_true", help="serve a web viewer and print its URL; after the "
                       "run it keeps serving until Ctrl-C")
-    view.add_argument("--bind", default="127.0.0.1", metavar="ADDR",
-                      help="address the web viewer listens on (default 127.0.0.1: this machine only)")
+    view.add_argument("--bind", default=DEFAULT_BIND, metavar="ADDR",
+                      help="address --serve's web viewer listens on (127.0.0.1: this machine only)")
+
+
+def _raise_terminated(signum, frame):
+    raise Terminated()
 
 
 def main(argv: list[str] | None = None) -> int:
     args = build_parser().parse_args(argv)
+    previous = signal.signal(signal.SIGTERM, _raise_terminated)  # SIGTERM stops a run as Ctrl-C does
     try:
         return args.func(args)
     except ConfigError as exc:
@@ -341,9 +482,12 @@ def main(argv: list[str] | None = None) -> int:
     except SimulationDiverged as exc:
         print(f"purcell-twin: simulation diverged: {exc}", file=sys.stderr)
         return 3
-    except KeyboardInterrupt:
-        print("purcell-twin: interrupted", file=sys.stderr)
-        return 130
+    except KeyboardInterrupt as exc:
+        status = stop_status(exc)
+        print(f"purcell-twin: {status}", file=sys.stderr)
+        return EXIT_CODES[status]
+    finally:
+        signal.signal(signal.SIGTERM, previous)
 
 
 if __name__ == "__main__":

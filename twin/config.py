@@ -10,10 +10,12 @@ from importlib import resources
 from pathlib import Path
 from typing import Any, Mapping
 
+import numpy as np
 import tomli_w
 
 from twin.errors import ConfigError
 from twin.params import Params
+from twin.waypoints import SCENARIOS, check_points, is_waypoint_file, read_waypoints
 
 DEFAULT_PRESET = "prototype"
 
@@ -29,6 +31,29 @@ def _read_toml(text: str, origin: str) -> dict:
         return tomllib.loads(text)
     except tomllib.TOMLDecodeError as exc:
         raise ConfigError(f"{origin}: not valid TOML ({exc})") from None
+
+
+def read_params_file(file: str | Path) -> dict:
+    """The overrides in a parameter file: TOML, or JSON (``.json``, as ``purcell-twin params --format json``
+    prints them)."""
+    path = Path(file)
+    if path.is_dir():
+        raise ConfigError(f"--params {path}: is a folder; give a .toml or .json file")
+    if not path.is_file():
+        raise ConfigError(f"--params {path}: no such file")
+    try:
+        text = path.read_text()
+    except (OSError, UnicodeDecodeError) as exc:
+        raise ConfigError(f"--params {path}: cannot be read ({exc})") from None
+    if path.suffix.lower() != ".json":
+        return _read_toml(text, f"--params {path}")
+    try:
+        table = json.loads(text)
+    except json.JSONDecodeError as exc:
+        raise ConfigError(f"--params {path}: not valid JSON ({exc})") from None
+    if not isinstance(table, dict):
+        raise ConfigError(f"--params {path}: expected a JSON object of parameter sections")
+    return table
 
 
 def preset_table(name: str) -> dict:
@@ -66,19 +91,18 @@ def _check_value(path: str, meta: dict, value: Any) -> Any:
         if value not in meta["options"]:
             raise ConfigError(f"{path} = {value!r}: valid choices are {', '.join(meta['options'])}")
         return value
-    if kind == "corners":
+    if kind == "pairs":
         try:
-            corners = tuple((float(a), float(b)) for a, b in value)
+            pairs = tuple((float(a), float(b)) for a, b in value)
         except (TypeError, ValueError):
-            raise ConfigError(f"{path} = {value!r}: expected a list of [alpha1, alpha2] pairs in rad") from None
-        if not all(math.isfinite(c) for pair in corners for c in pair):
-            raise ConfigError(f"{path}: corners must be finite numbers in rad")
-        return corners
+            raise ConfigError(f"{path} = {value!r}: expected a list of [{meta['names']}] pairs in {meta['unit']}") from None
+        if not all(math.isfinite(c) for pair in pairs for c in pair):
+            raise ConfigError(f"{path}: every value must be a finite number in {meta['unit']}")
+        return pairs
     if kind == "pathspec":
-        from controllers.path import SCENARIOS  # local: controllers depend on params, not the reverse
-
-        if not isinstance(value, str) or not (value in SCENARIOS or value.lower().endswith((".csv", ".toml"))):
-            raise ConfigError(f"{path} = {value!r}: valid are {', '.join(SCENARIOS)}, or a .csv/.toml file")
+        if not isinstance(value, str) or not (value in (*SCENARIOS, "waypoints") or is_waypoint_file(value)):
+            raise ConfigError(f"{path} = {value!r}: valid are {', '.join(SCENARIOS)}, waypoints (follow.waypoints), "
+                              "or a .csv/.toml file")
         return value
     raise AssertionError(kind)
 
@@ -131,11 +155,17 @@ def load(preset: str = DEFAULT_PRESET, files: list[str | Path] = (), dotted: Map
     """Resolve a parameter set: defaults, then the preset, then each TOML file, then dotted overrides."""
     params = _merge(Params(), preset_table(preset), "")
     for f in files:
-        path = Path(f)
-        if not path.is_file():
-            raise ConfigError(f"--params {path}: no such file")
-        params = _merge(params, _read_toml(path.read_text(), str(path)), "")
-    return apply(params, dotted=dotted)
+        params = _merge(params, read_params_file(f), "")
+    return resolve_waypoints(apply(params, dotted=dotted))
+
+
+def resolve_waypoints(params: Params) -> Params:
+    """A waypoint file named by ``follow.path`` read into ``follow.waypoints`` (``follow.path = "waypoints"``),
+    so that the resolved parameters hold the path itself, not a file name."""
+    if not is_waypoint_file(params.follow.path):
+        return params
+    points = tuple(map(tuple, read_waypoints(params.follow.path).tolist()))
+    return apply(params, dotted={"follow.path": "waypoints", "follow.waypoints": points})
 
 
 def validate(params: Params) -> None:
@@ -145,6 +175,8 @@ def validate(params: Params) -> None:
     from controllers.gaits import commandable_limit
 
     steps_per_control(params)
+    if params.follow.path == "waypoints":
+        check_points(np.asarray(params.follow.waypoints, dtype=float).reshape(-1, 2), "follow.waypoints")
     gait_from_params(params)  # rejects amplitudes and corners beyond the joint range
     limit = commandable_limit(params)
     if params.follow.amplitude_rad > limit + 1e-12:
@@ -160,6 +192,16 @@ def steps_per_control(params: Params) -> int:
         raise ConfigError(f"sim.timestep_s = {params.sim.timestep_s:g} s must divide the PD period "
                           f"1/pd.rate_hz = {period:g} s into a whole number of steps")
     return round(ratio)
+
+
+def field_meta(path: str) -> Mapping[str, Any]:
+    """The metadata (kind, unit, provenance, doc, range) of the parameter at a dotted path."""
+    *sections, leaf = path.split(".")
+    node: Any = get(Params(), ".".join(sections)) if sections else Params()
+    by_name = {f.name: f for f in dataclasses.fields(node)}
+    if leaf not in by_name:
+        raise ConfigError(f"unknown parameter {path!r}")
+    return by_name[leaf].metadata
 
 
 def get(params: Params, path: str) -> Any:

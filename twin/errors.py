@@ -14,3 +14,16 @@ class SimulationDiverged(RuntimeError):
         super().__init__(f"{message} at t = {time_s:.4f} s")
         self.time_s = time_s
         self.state = state
+
+
+class Terminated(KeyboardInterrupt):
+    """SIGTERM (``timeout``, a scheduler, a container stop): stops a run as Ctrl-C does, status ``terminated``."""
+
+
+def stop_status(exc: BaseException) -> str:
+    """The status of a run stopped by ``exc``: ``terminated``, ``interrupted`` or ``diverged: ...``."""
+    if isinstance(exc, Terminated):
+        return "terminated"
+    if isinstance(exc, KeyboardInterrupt):
+        return "interrupted"
+    return f"diverged: {exc}"

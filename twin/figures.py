@@ -12,9 +12,14 @@ import matplotlib.pyplot as plt  # noqa: E402  (the backend is chosen first)
 
 def _save(fig, path: Path) -> Path:
     fig.tight_layout()
-    fig.savefig(path, dpi=120)
+    fig.savefig(path, dpi=120, bbox_inches="tight")  # "tight" keeps the legends beside the axes in the image
     plt.close(fig)
     return path
+
+
+def _legend(ax, **kwargs) -> None:
+    """The legend beside the axes, right of them, never over the data."""
+    ax.legend(loc="upper left", bbox_to_anchor=(1.02, 1.0), borderaxespad=0.0, fontsize=8, **kwargs)
 
 
 def motor_responses(series: dict, kind: str, path: Path) -> Path:
@@ -30,7 +35,7 @@ def motor_responses(series: dict, kind: str, path: Path) -> Path:
     axes[1].set_xlabel("time (s)")
     axes[0].set_title(f"{kind} response on the twin")
     for ax in axes:
-        ax.legend(loc="best")
+        _legend(ax)
         ax.grid(alpha=0.3)
     return _save(fig, path)
 
@@ -72,11 +77,11 @@ def error_bands(runs: dict[str, dict], thresholds: dict[str, float], path: Path,
             th = thresholds[label]
             ax.axhline(th, color=colour, linewidth=0.8, linestyle="--")
             ax.axhline(-th, color=colour, linewidth=0.8, linestyle="--")
-    ax.set_xlabel("t / t_f")
-    ax.set_ylabel("e (m); dashed: +-e_th")
+    ax.set_xlabel("normalised time t / t_f (-)")
+    ax.set_ylabel("cross-track error e (m); dashed: +-e_th")
     ax.set_title(title)
     ax.grid(alpha=0.3)
-    ax.legend(loc="best", fontsize=8)
+    _legend(ax)
     return _save(fig, path)
 
 
@@ -85,17 +90,25 @@ def error_band(series: dict, threshold_m: float | None, path: Path, title: str) 
     return error_bands({"true": series}, {} if threshold_m is None else {"true": threshold_m}, path, title)
 
 
-def joints(series: dict, path: Path) -> Path:
-    """Reference and true joint angles against time."""
-    fig, ax = plt.subplots(figsize=(7, 3.5))
+JOINT_WINDOW_CYCLES = 3
+
+
+def joints(series: dict, path: Path, period_s: float) -> Path:
+    """Reference and true joint angles against time over the last few cycles of the run (a long run's
+    whole record would be a solid band)."""
+    t = series["t"]
+    shown = t >= t[-1] - JOINT_WINDOW_CYCLES * period_s - 1e-9
+    fig, ax = plt.subplots(figsize=(8, 3.5))
     for j, (joint, colour) in enumerate((("rear", "tab:blue"), ("front", "tab:orange"))):
-        ax.plot(series["t"], series["alpha"][:, j], color=colour, linewidth=1, label=f"{joint} (true)")
-        ax.plot(series["t"], series["alpha_ref"][:, j], color=colour, linewidth=0.7, linestyle="--",
+        ax.plot(t[shown], series["alpha"][shown, j], color=colour, linewidth=1, label=f"{joint} (true)")
+        ax.plot(t[shown], series["alpha_ref"][shown, j], color=colour, linewidth=0.7, linestyle="--",
                 label=f"{joint} reference")
     ax.set_xlabel("time (s)")
     ax.set_ylabel("joint angle (rad)")
+    ax.set_title(f"joints, the last {JOINT_WINDOW_CYCLES} periods of {period_s:g} s" if shown.sum() < len(t)
+                 else "joints")
     ax.grid(alpha=0.3)
-    ax.legend(loc="best", fontsize=8, ncol=2)
+    _legend(ax)
     return _save(fig, path)
 
 
@@ -114,7 +127,7 @@ def comparison(twin, analytic, twin_cycles: list[dict], analytic_cycles: list[di
         axis.set_xlabel("cycle")
         axis.set_ylabel(label)
         axis.grid(alpha=0.3, axis="y")
-    bars.legend(loc="best", fontsize=8)
+    _legend(turns)
     return _save(fig, path)
 
 
@@ -124,7 +137,7 @@ def _planar(ax, title: str) -> None:
     ax.set_ylabel("y (m)")
     ax.set_title(title)
     ax.grid(alpha=0.3)
-    ax.legend(loc="best", fontsize=8)
+    _legend(ax)
 
 
 def trajectories(poses: dict, path: Path, title: str) -> Path:
@@ -147,33 +160,47 @@ def xy_against_time(runs: dict[str, dict], path: Path) -> Path:
     axes[1].set_xlabel("time (s)")
     for ax in axes:
         ax.grid(alpha=0.3)
-        ax.legend(loc="best", fontsize=8)
+    _legend(axes[0])
     return _save(fig, path)
 
 
 def primitives(runs: dict[tuple, dict], path: Path) -> Path:
-    """Displacement and rotation of the central link against time for each primitive (paper Figure 12)."""
-    fig, axes = plt.subplots(len(runs), 1, figsize=(7, 2.2 * len(runs)), sharex=True)
-    for ax, ((plant, sense), run) in zip(axes, runs.items()):
+    """Displacement (m) and rotation (rad) of the central link against time for each primitive, on axes of
+    their own (paper Figure 12)."""
+    fig, axes = plt.subplots(len(runs), 2, figsize=(10, 2.2 * len(runs)), sharex=True, squeeze=False)
+    for (move, turn), ((plant, sense), run) in zip(axes, runs.items()):
         pose = run["pose"] - run["pose"][0]
-        ax.plot(run["t"], pose[:, 0], label="x (m)")
-        ax.plot(run["t"], pose[:, 1], label="y (m)")
-        ax.plot(run["t"], pose[:, 2], label="theta (rad)")
-        ax.set_title(f"{sense} ({plant})", fontsize=9)
-        ax.grid(alpha=0.3)
-        ax.legend(loc="upper left", fontsize=7, ncol=3)
-    axes[-1].set_xlabel("time (s)")
+        move.plot(run["t"], pose[:, 0], label="x")
+        move.plot(run["t"], pose[:, 1], label="y")
+        turn.plot(run["t"], pose[:, 2], color="tab:green", label="theta")
+        move.set_ylabel("displacement (m)")
+        turn.set_ylabel("rotation (rad)")
+        move.set_title(f"{sense} ({plant})", fontsize=9)
+        for ax in (move, turn):
+            ax.grid(alpha=0.3)
+    _legend(axes[0, 1], handles=[*axes[0, 0].get_lines(), *axes[0, 1].get_lines()])
+    for ax in axes[-1]:
+        ax.set_xlabel("time (s)")
     return _save(fig, path)
 
 
 def follow_runs(runs: dict[str, dict], path: Path, title: str) -> Path:
-    """Trajectories of several path-following runs over their path, with the events (paper Figure 13)."""
-    fig, ax = plt.subplots(figsize=(7, 5.5))
-    first = next(iter(runs.values()))["series"]
-    ax.plot(first["path_points"][:, 0], first["path_points"][:, 1], color="tab:green", linewidth=2, label="path")
-    for (label, run), colour in zip(runs.items(), ("tab:orange", "tab:blue", "tab:red")):
+    """Trajectories of path-following runs over their path with their events, one panel per run; the
+    closed-loop panels share their axes (paper Figure 13)."""
+    fig, axes = plt.subplots(1, len(runs), figsize=(5 * len(runs), 5), squeeze=False)
+    closed = [ax for ax, label in zip(axes[0], runs) if label != "open loop"]
+    for ax in closed[1:]:
+        ax.sharex(closed[0])
+        ax.sharey(closed[0])
+    for ax, ((label, run), colour) in zip(axes[0], zip(runs.items(), ("tab:orange", "tab:blue", "tab:red"))):
         s = run["series"]
-        ax.plot(s["pose"][:, 0], s["pose"][:, 1], color=colour, linewidth=0.8, label=label)
-        _events(ax, s, colour)
-    _planar(ax, title)
+        ax.plot(s["path_points"][:, 0], s["path_points"][:, 1], color="tab:green", linewidth=2, label="path")
+        ax.plot(s["pose"][:, 0], s["pose"][:, 1], color=colour, linewidth=0.8, label="central link")
+        _events(ax, s, "tab:purple")
+        ax.set_aspect("equal", adjustable="box" if ax in closed else "datalim")  # shared axes keep one box
+        ax.set_xlabel("x (m)")
+        ax.set_ylabel("y (m)")
+        ax.set_title(f"{title}: {label}", fontsize=9)
+        ax.grid(alpha=0.3)
+    _legend(axes[0, -1])
     return _save(fig, path)

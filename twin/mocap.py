@@ -12,9 +12,9 @@ from twin.params import Mocap
 class MotionCapture:
     """Samples the recorded pose of a plant at k / rate; each sample arrives ``delay_s`` later, or never."""
 
-    def __init__(self, settings: Mocap, seed: int):
+    def __init__(self, settings: Mocap):
         self.settings = settings
-        self.rng = np.random.default_rng(seed)
+        self.rng = np.random.default_rng(settings.seed)
         self._next = 0  # index k of the next capture time k / rate
         self.capture_t: list[float] = []
         self.pose: list[np.ndarray] = []

@@ -37,9 +37,9 @@ def choice(default, options, doc):
                                                 options=tuple(options)))
 
 
-def corner_list(doc):
-    """A list of (alpha1, alpha2) shape-space corners in radians."""
-    return field(default=(), metadata=dict(kind="corners", unit="rad", prov="option", doc=doc))
+def pair_list(names, unit, doc):
+    """A list of pairs of numbers: (alpha1, alpha2) shape-space corners in rad, (x, y) waypoints in m."""
+    return field(default=(), metadata=dict(kind="pairs", names=names, unit=unit, prov="option", doc=doc))
 
 
 def optional_num(unit, doc):
@@ -49,7 +49,8 @@ def optional_num(unit, doc):
 
 
 def path_spec(default, doc):
-    """A path: a built-in scenario name, or a .csv/.toml waypoint file."""
+    """A path: a built-in scenario name, ``waypoints`` (the list follow.waypoints), or a .csv/.toml waypoint
+    file (read into follow.waypoints when the parameters are resolved)."""
     return field(default=default, metadata=dict(kind="pathspec", unit="-", prov="option", doc=doc))
 
 
@@ -206,7 +207,8 @@ class Gait:
                           "edge profile: piecewise linear (paper) or (1 - cos)/2 with finite acceleration")
     ellipse_ratio: float = num(1.0, "-", "option", "circle gait: alpha2 amplitude over alpha1 amplitude",
                                0.0, 10.0, lo_open=True)
-    corners: tuple = corner_list("polygon gait corners ((alpha1, alpha2), ...) in traversal order")
+    corners: tuple = pair_list("alpha1, alpha2", "rad", "polygon gait corners ((alpha1, alpha2), ...) in traversal order")
+    plant: str = choice("analytic", ("analytic", "twin"), "plant of a gait run")
 
 
 @dataclass(frozen=True)
@@ -243,7 +245,10 @@ class Sim:
 class Follow:
     """The event-triggered path follower and its primitives (DESIGN section 5)."""
 
-    path: str = path_spec("combined", "scenario straight, inclined or combined, or a .csv/.toml waypoint file")
+    plant: str = choice("twin", ("twin", "analytic"), "plant of a path-following run")
+    path: str = path_spec("combined", "scenario straight, inclined or combined; waypoints (follow.waypoints); or "
+                          "a .csv/.toml waypoint file, read into follow.waypoints")
+    waypoints: tuple = pair_list("x, y", "m", "the path's waypoints ((x, y), ...) when follow.path = waypoints")
     path_length_m: float = num(1.5, "m", "paper", "length of the built-in scenario paths (about 1.5 m)",
                                0.1, 100.0)
     tolerance_m: float = num(0.01, "m", "option", "largest distance of a curve or waypoint from its straight "
@@ -263,6 +268,9 @@ class Follow:
     max_rotations: int = integer(80, "option", "most rotation primitives for one event", 1, 10000)
     time_limit_s: float = num(400.0, "s", "option", "a run stops here if the path's end is not reached",
                               1.0, 1e6)
+    stall_primitives: int = integer(40, "option", "a run stops as stalled when its progress along the path "
+                                    "(estimated) has not grown by follow.tolerance_m over this many primitives",
+                                    4, 100000)
     open_loop: bool = flag(False, "translation only after the initial alignment, no events")
 
 
@@ -276,6 +284,7 @@ class Mocap:
     noise_m: float = num(0.002, "m", "estimate", "standard deviation of the position noise", 0.0, 1.0)
     noise_rad: float = num(0.01, "rad", "estimate", "standard deviation of the yaw noise", 0.0, 1.0)
     loss: float = num(0.0, "-", "option", "probability that a sample never arrives", 0.0, 0.95)
+    seed: int = integer(0, "option", "seed of the noise and the losses", 0, 2 ** 63 - 1)
 
 
 @dataclass(frozen=True)

@@ -6,9 +6,11 @@ from __future__ import annotations
 
 import csv
 import math
+import multiprocessing
 import os
+import signal
+import sys
 import time
-from concurrent.futures import ProcessPoolExecutor, as_completed
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -75,23 +77,30 @@ def job_primitives(params: Params, plant_name: str, repetitions: int) -> dict:
     return runs
 
 
-def job_follow(params: Params, plant: str, rrd: str | None) -> dict:
+def job_follow(params: Params, rrd: str | None) -> dict:
+    """One path-following run; its recording is written under a temporary name and renamed when whole."""
     import rerun as rr
 
     from controllers.follow_run import run_follow
+    from twin.viewer import new_stream
 
     stream = None
     if rrd:
-        stream = rr.RecordingStream("purcell-twin", recording_id=Path(rrd).stem)
-        stream.set_sinks(rr.FileSink(rrd))
-    summary, series = run_follow(params, plant, seed=0, stream=stream)
+        stream = new_stream(Path(rrd).stem)
+        stream.set_sinks(rr.FileSink(rrd + PARTIAL))
+    summary, series = run_follow(params, stream=stream)
+    if rrd:
+        os.replace(rrd + PARTIAL, rrd)
     keep = ("t", "pose", "error_m", "event_xy", "event_kind", "event_t", "path_points")
     return {"summary": summary, "series": {k: series[k] for k in keep}}
 
 
+PARTIAL = ".partial"
+
+
 # -- the study ------------------------------------------------------------------------------------------
-def _follow_params(base: Params, path: str, mode: str, setting: Setting) -> Params:
-    dotted = {"follow.path": path}
+def _follow_params(base: Params, plant: str, path: str, mode: str, setting: Setting) -> Params:
+    dotted = {"follow.plant": plant, "follow.path": path}
     if mode == "open loop":
         dotted["follow.open_loop"] = True
     else:
@@ -120,13 +129,56 @@ def run_study(base: Params, out: Path, setting: Setting, workers: int | None = N
         for path in ("straight", "inclined", "combined"):
             for mode in ("case 1", "case 2", "open loop"):
                 rrd = str(out / "recordings" / f"follow_{path}_{mode.replace(' ', '')}.rrd") if plant == "twin" else None
-                jobs[("follow", plant, path, mode)] = (job_follow, _follow_params(base, path, mode, setting), plant, rrd)
+                jobs[("follow", plant, path, mode)] = (job_follow, _follow_params(base, plant, path, mode, setting), rrd)
     (out / "recordings").mkdir(parents=True, exist_ok=True)
-    with ProcessPoolExecutor(max_workers=workers or os.cpu_count()) as pool:
-        futures = {pool.submit(fn, *args): key for key, (fn, *args) in jobs.items()}
-        done = tqdm(as_completed(futures), total=len(futures), desc="runs", unit="run", delay=2.0, leave=False,
-                    disable=None)  # off when stderr is not a terminal
-        return {futures[fut]: fut.result() for fut in done}
+    recordings = out / "recordings"
+
+    def remove_partial_recordings() -> None:
+        for f in recordings.glob(f"*{PARTIAL}"):
+            f.unlink(missing_ok=True)
+
+    return run_pool(jobs, workers, on_stop=remove_partial_recordings)
+
+
+def _worker_init() -> None:
+    """Workers leave Ctrl-C to the parent (which ends them), die with SIGTERM, and on Linux are sent
+    SIGTERM if the parent dies, so that none is left orphaned."""
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+    signal.signal(signal.SIGTERM, signal.SIG_DFL)
+    if sys.platform.startswith("linux"):
+        import ctypes
+
+        PR_SET_PDEATHSIG = 1
+        ctypes.CDLL(None, use_errno=True).prctl(PR_SET_PDEATHSIG, signal.SIGTERM)
+
+
+def _call(item: tuple) -> tuple:
+    key, (fn, *args) = item
+    return key, fn(*args)
+
+
+def run_pool(jobs: dict, workers: int | None, on_stop=None) -> dict:
+    """Run ``{key: (function, *args)}`` on a pool of worker processes; the results by key. On Ctrl-C,
+    SIGTERM or a failed job the queued jobs are dropped and the workers ended at once; then ``on_stop()``
+    (remove what they had half written), and the exception goes on."""
+    n = max(1, min(workers or os.cpu_count() or 1, len(jobs)))
+    pool = multiprocessing.get_context("fork" if sys.platform.startswith("linux") else "spawn").Pool(
+        n, initializer=_worker_init)
+    results = {}
+    try:
+        done = pool.imap_unordered(_call, jobs.items())
+        for key, result in tqdm(done, total=len(jobs), desc="runs", unit="run", delay=2.0, leave=False,
+                                disable=None):  # off when stderr is not a terminal
+            results[key] = result
+        pool.close()
+    except BaseException:
+        pool.terminate()
+        pool.join()
+        if on_stop is not None:
+            on_stop()
+        raise
+    pool.join()
+    return results
 
 
 # -- tables ---------------------------------------------------------------------------------------------

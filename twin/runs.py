@@ -2,10 +2,13 @@
 
 from __future__ import annotations
 
+import os
+
 from tqdm import tqdm
 
 from controllers.gaits import gait_from_params
 from twin import config
+from twin.errors import ConfigError
 from twin.params import Params
 from twin.trajectory import Trajectory, gait_summary
 
@@ -37,9 +40,10 @@ def simulate_gait(params: Params, plant: str, keep_partial: bool = False) -> Tra
         return TwinPlant(params).run_gait(gait, cycles, on_cycle=on_cycle, keep_partial=keep_partial)
 
 
-def run_gait(params: Params, plant: str) -> tuple[dict, Trajectory]:
-    """The gait JSON of one run (per-cycle metrics, totals, plant statistics, the resolved parameters)
-    and its trajectory; an interrupted or diverged run is summarised as far as it got (``status``)."""
+def run_gait(params: Params) -> tuple[dict, Trajectory]:
+    """The gait JSON of one run on ``gait.plant`` (per-cycle metrics, totals, plant statistics, the resolved
+    parameters) and its trajectory; a stopped or diverged run is summarised up to its last whole cycle."""
+    plant = params.gait.plant
     traj = simulate_gait(params, plant, keep_partial=True)
     summary = {"status": traj.extra.get("status", "completed"), "plant": plant}
     if plant == "analytic":
@@ -61,3 +65,26 @@ def make_plant(params: Params, plant: str):
     from twin.twin_plant import TwinPlant
 
     return TwinPlant(params)
+
+
+RECORD_FLOATS_PER_SAMPLE = 15  # t, pose, velocity, joints and their references, motor voltages and currents
+RECORD_COPIES = 3  # the record, the trajectory joined from it, and the series written from that
+
+
+def memory_budget_bytes() -> int:
+    """Half the memory free now (Linux), else 8 GiB: what a run's record may take."""
+    try:
+        return os.sysconf("SC_AVPHYS_PAGES") * os.sysconf("SC_PAGE_SIZE") // 2
+    except (ValueError, OSError, AttributeError):
+        return 8 << 30
+
+
+def check_record_fits(field: str, value, duration_s: float, rate_hz: float) -> None:
+    """Refuse, before it starts, a run whose record of ``duration_s`` at ``rate_hz`` would not fit in memory;
+    ``field`` and ``value`` name the setting that makes it long."""
+    need = duration_s * rate_hz * RECORD_FLOATS_PER_SAMPLE * 8 * RECORD_COPIES
+    budget = memory_budget_bytes()
+    if need > budget:
+        raise ConfigError(f"{field} = {value:g}: the run's record ({duration_s:g} s at {rate_hz:g} Hz) would take "
+                          f"about {need / 1e9:.1f} GB, more than the {budget / 1e9:.1f} GB it may use (half the "
+                          "free memory); shorten the run or lower sim.sample_rate_hz")

@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 
 import numpy as np
 
@@ -22,6 +22,14 @@ class Trajectory:
     cycles: int
     wall_time_s: float
     extra: dict = field(default_factory=dict)  # plant-specific series, e.g. motor voltage and current
+
+    def until(self, t_end_s: float) -> "Trajectory":
+        """The samples up to ``t_end_s`` (the end of the last whole cycle of a stopped run)."""
+        keep = self.t <= t_end_s + 1e-9
+        extra = {k: v[keep] if isinstance(v, np.ndarray) and len(v) == len(self.t) else v
+                 for k, v in self.extra.items()}
+        return replace(self, t=self.t[keep], pose=self.pose[keep], velocity=self.velocity[keep],
+                       alpha=self.alpha[keep], alpha_ref=self.alpha_ref[keep], extra=extra)
 
 
 def per_cycle(traj: Trajectory) -> list[dict]:

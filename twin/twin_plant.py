@@ -8,7 +8,7 @@ import mujoco
 import numpy as np
 
 from twin import config, hydro
-from twin.errors import SimulationDiverged
+from twin.errors import SimulationDiverged, stop_status
 from twin.mjcf import compile_model
 from twin.params import Params
 from twin.plant import whole_periods
@@ -34,7 +34,6 @@ class TwinPlant:
         self.steps_per_control = config.steps_per_control(params)
         self.qpos_adr = np.array([self.model.joint(f"{j}_joint").qposadr[0] for j in JOINTS])
         self.act = np.array([self.model.actuator(f"{j}_joint").id for j in JOINTS])
-        self.gear = self.model.actuator_gear[self.act, 0]
         self.motorconst = self.model.actuator_gainprm[self.act, 1]
         self.encoder = Encoder(params)
         self.zero = joint_zeros(params)
@@ -125,8 +124,8 @@ class TwinPlant:
             if not keep_partial:
                 raise
             done -= 1
-            status = "interrupted" if isinstance(exc, KeyboardInterrupt) else f"diverged: {exc}"
-        traj = self.trajectory(gait.period_s, done, time.perf_counter() - start)
+            status = stop_status(exc)
+        traj = self.trajectory(gait.period_s, done, time.perf_counter() - start).until(done * gait.period_s)
         traj.extra["statistics"] = run_statistics(traj, self.params.motor.voltage_v)
         traj.extra["status"] = status
         return traj
@@ -165,7 +164,7 @@ class TwinPlant:
         following = self.reference is not None and self.voltage_override is None
         chunk["alpha_ref"][row] = self._ref + self.zero if following else alpha  # true-angle reference
         chunk["voltage"][row] = d.ctrl[self.act]
-        chunk["current"][row] = d.actuator_force[self.act] / (self.gear * self.motorconst)
+        chunk["current"][row] = d.actuator_force[self.act] / self.motorconst  # motor-side torque / K
 
 
 def run_statistics(traj: Trajectory, v_max: float) -> dict:

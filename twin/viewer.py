@@ -10,6 +10,7 @@ import socket
 import subprocess
 import sys
 import time
+import uuid
 from dataclasses import dataclass
 from pathlib import Path
 from urllib.parse import quote
@@ -106,19 +107,34 @@ class WebViewerServer:
         self.stop()
 
 
-def open_stream(options: ViewerOptions, recording_id: str) -> tuple[rr.RecordingStream | None, WebViewerServer | None]:
-    """A recording stream with the sinks the options ask for (None when headless), and the web server."""
+def check_bind(address: str) -> None:
+    """Refuse an address this machine cannot listen on, before the run."""
+    try:
+        with socket.socket(socket.AF_INET6 if ":" in address else socket.AF_INET) as s:
+            s.bind((address, 0))
+    except (OSError, UnicodeError) as exc:
+        raise ConfigError(f"--bind {address}: this machine cannot listen on that address "
+                          f"({getattr(exc, 'strerror', None) or exc}); e.g. 127.0.0.1 (this machine only) or 0.0.0.0") from None
+
+
+def new_stream(name: str) -> rr.RecordingStream:
+    """A recording stream of its own: ``name`` and a fresh UUID as its recording id, so that recordings
+    opened together never merge."""
+    return rr.RecordingStream(APPLICATION_ID, recording_id=f"{name}-{uuid.uuid4()}")
+
+
+def open_stream(options: ViewerOptions, name: str) -> tuple[rr.RecordingStream | None, WebViewerServer | None]:
+    """A recording stream with the sinks the options ask for (None when headless), and the web server.
+    The caller has checked ``options.rrd`` and ``options.bind``."""
     if options.headless:
         return None, None
-    rec = rr.RecordingStream(APPLICATION_ID, recording_id=recording_id)
+    rec = new_stream(name)
     sinks, server = [], None
     if options.rrd:
-        path = Path(options.rrd)
-        path.parent.mkdir(parents=True, exist_ok=True)
-        sinks.append(rr.FileSink(str(path)))
+        sinks.append(rr.FileSink(str(options.rrd)))
     if options.spawn:
         port = _free_port("127.0.0.1")
-        rr.spawn(port=port, connect=False)
+        rec.spawn(port=port, connect=False)  # the stream's own: the global rr.spawn needs a global recording
         sinks.append(rr.GrpcSink(f"rerun+http://127.0.0.1:{port}/proxy"))
     if options.serve:
         server = WebViewerServer(options.bind)
