@@ -17,6 +17,7 @@ from twin.errors import SimulationDiverged, stop_status
 from twin.mocap import MotionCapture
 from twin.params import Params
 from twin.runs import make_plant
+from twin.trajectory import Trajectory
 
 
 def true_errors(path: Path, log: FollowLog, t: np.ndarray, pose: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -30,6 +31,13 @@ def true_errors(path: Path, log: FollowLog, t: np.ndarray, pose: np.ndarray) -> 
         mask = segment == i
         error[mask] = path.segment_error(int(i), pose[mask, :2])
     return error, segment
+
+
+def at_rest(pose) -> Trajectory:
+    """The one sample of a run stopped before its plant was built: the swimmer at its start."""
+    return Trajectory(t=np.zeros(1), pose=np.array([pose], dtype=float), velocity=np.zeros((1, 3)),
+                      alpha=np.zeros((1, 2)), alpha_ref=np.zeros((1, 2)), cycle_period_s=0.0, cycles=0,
+                      wall_time_s=0.0)
 
 
 class _Watcher:
@@ -73,16 +81,17 @@ def run_follow(params: Params, stream=None, progress: bool = False) -> tuple[dic
 
     f = params.follow
     path = load_path(f)
-    plant = make_plant(params, f.plant)
     start_clock = time.perf_counter()
     mocap = MotionCapture(params.mocap)
     recording = None
-    if stream is not None:
-        recording = RunRecording(stream, params, frame_xy=path.points)
-        recording.path(path.points, None if f.open_loop else f.threshold_m)
     watcher = _Watcher(path, recording, progress)
-    follower, primitives, status, stage = None, {}, "completed", "characterisation"
+    plant, follower, primitives, status, stage = None, None, {}, "completed", "setup"
     try:
+        plant = make_plant(params, f.plant)
+        stage = "characterisation"
+        if stream is not None:
+            recording = watcher.recording = RunRecording(stream, params, frame_xy=path.points)
+            recording.path(path.points, None if f.open_loop else f.threshold_m)
         primitives = library(plant, f.amplitude_rad, f.period_s)
         stage = "path"
         follower = EventTriggeredFollower(f, path, primitives, mocap, observer=watcher)
@@ -92,13 +101,13 @@ def run_follow(params: Params, stream=None, progress: bool = False) -> tuple[dic
         status = stop_status(exc)
     finally:
         watcher.close()
-    if recording is not None:
+    if recording is not None and plant is not None:
         watcher(follower, plant, final=True)  # everything not sent yet, also of an interrupted primitive
         recording.close()
     log = follower.log if follower is not None else FollowLog()
     if log.stalled and status == "completed":
         status = "stalled"
-    traj = plant.trajectory()
+    traj = plant.trajectory() if plant is not None else at_rest((*path.points[0], 0.0))
     wall = time.perf_counter() - start_clock
     if follower is not None:
         error, segment = true_errors(path, log, traj.t, traj.pose)

@@ -95,3 +95,26 @@ def test_an_unreachable_settling_time_is_a_one_line_error(prototype):
     pd = config.apply(prototype, dotted={"pd.settling_time_s": 0.05}).pd
     with pytest.raises(ConfigError, match="pd.settling_time_s = 0.05 s: no PD settles"):
         design(2.03, 0.029, pd, prototype.motor.voltage_v, 2.9)
+
+
+def test_the_recorded_motor_current_is_the_dc_motor_current(prototype):
+    """i = (V - K G alpha_dot) / R. From rest, in a single physics step, that is V / R exactly (round-off);
+    over a gait the recorded current matches it with alpha_dot from central differences of the 5 ms
+    samples, within 10 % of its peak (the differences' O(h^2) error and MuJoCo evaluating the force at
+    the start of the last 1 ms step; a current off by the gear ratio would be 100 times off)."""
+    from controllers.gaits import gait_from_params
+    from twin.motor import motor_constants
+    from twin.twin_plant import TwinPlant
+
+    one_step = TwinPlant(config.apply(prototype, dotted={"sim.timestep_s": 0.005}))
+    one_step.set_voltage([6.0, -6.0])
+    one_step.advance(0.005, record_every=1)
+    _, resistance = motor_constants(prototype.motor)
+    np.testing.assert_allclose(one_step.trajectory().extra["current"][-1], [6.0 / resistance, -6.0 / resistance],
+                               rtol=1e-9)
+    plant = TwinPlant(prototype)
+    traj = plant.run_gait(gait_from_params(prototype), 1, record_every=1)
+    current, voltage = traj.extra["current"], traj.extra["voltage"]
+    alpha_dot = np.gradient(traj.alpha, traj.t, axis=0)
+    predicted = (voltage - plant.motorconst * prototype.motor.gear_ratio * alpha_dot) / resistance
+    assert np.max(np.abs(current - predicted)) < 0.1 * np.max(np.abs(current))

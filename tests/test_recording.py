@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+import os
 
 import numpy as np
 import psutil
@@ -144,3 +145,42 @@ def test_an_interrupted_gait_keeps_its_whole_cycles(tmp_path, monkeypatch):
     assert summary["status"] == "interrupted" and len(summary["per_cycle"]) == 2
     series = np.load(out / "series.npz")
     assert series["t"][-1] == pytest.approx(2 * 4.0)
+
+
+def test_every_run_gets_a_recording_of_its_own(tmp_path):
+    """Two runs of the same command: distinct recording ids, so that opened together they do not merge."""
+    ids = []
+    for k in range(2):
+        assert cli.main(["follow", "--plant", "analytic", *SHORT, "--rrd", str(tmp_path / f"r{k}.rrd")]) == 0
+        ids += [r.recording_id for r in RrdReader(str(tmp_path / f"r{k}.rrd")).recordings()]
+    assert len(ids) == 2 and ids[0] != ids[1] and all(i.startswith("follow-straight-") for i in ids)
+
+
+FAKE_VIEWER = """#!/bin/sh
+# Stands in for the native viewer: notes how it was started, then serves gRPC headless on the port asked.
+echo "$$ $@" >> "{log}"
+[ "$1" = "--version" ] && exec "{rerun}" --version
+for a in "$@"; do case "$a" in --port=*) port="${{a#--port=}}";; esac; done
+exec "{rerun}" --serve-grpc --port "$port" > /dev/null 2>&1
+"""
+
+
+def test_spawn_starts_the_native_viewer_and_streams_to_it(tmp_path, monkeypatch):
+    from twin.viewer import _rerun_executable
+
+    log = tmp_path / "viewer.log"
+    fake = tmp_path / "bin" / "rerun"
+    fake.parent.mkdir()
+    fake.write_text(FAKE_VIEWER.format(log=log, rerun=_rerun_executable()))
+    fake.chmod(0o755)
+    monkeypatch.setenv("PATH", f"{fake.parent}{os.pathsep}{os.environ['PATH']}")
+    try:
+        assert cli.main(["follow", "--plant", "analytic", *SHORT, "--spawn", "--out", str(tmp_path / "out")]) == 0
+        started = [line.split() for line in log.read_text().splitlines() if "--version" not in line]
+        assert len(started) == 1 and any(a.startswith("--port=") for a in started[0])
+        assert json.loads((tmp_path / "out" / "summary.json").read_text())["reached_end"]
+    finally:
+        for line in log.read_text().splitlines() if log.exists() else []:
+            pid = int(line.split()[0])
+            if psutil.pid_exists(pid):
+                psutil.Process(pid).kill()

@@ -196,13 +196,13 @@ def cmd_follow(args) -> int:
             outputs.write_run(out, params, summary, series)
             label = f"{f.path} on the {f.plant} plant"
             figures.trajectory(series, out / "trajectory.png", label)
-            if summary["stopped_in"] != "characterisation":
+            if summary["mse_m2"] is not None:
                 figures.error_band(series, None if f.open_loop else f.threshold_m, out / "error.png",
                                    f"cross-track error, {label}")
             figures.joints(series, out / "joints.png", f.period_s)
         mode = "open loop" if f.open_loop else f"threshold {f.threshold_m:g} m"
-        if summary["stopped_in"] == "characterisation":
-            _say(args, f"{f.plant}: stopped while characterising the primitives, before the path")
+        if summary["mse_m2"] is None:
+            _say(args, f"{f.plant}: stopped in the {summary['stopped_in']}, before the path")
         else:
             outcome = ("reached the end" if summary["reached_end"] else
                        f"stalled {summary['distance_to_end_m']:.2f} m from the end" if summary["status"] == "stalled"
