@@ -187,3 +187,17 @@ def test_same_seed_same_result():
     for key in a[1]:
         np.testing.assert_array_equal(a[1][key], b[1][key])
     assert a[0]["mocap"] != c[0]["mocap"] or not np.array_equal(a[1]["mocap_pose"], c[1]["mocap_pose"])
+
+
+def test_the_true_error_counts_the_distance_past_a_segments_end():
+    """A swimmer carried along the line far past the end of the path is far from it, not on it."""
+    from controllers.follow_run import true_errors
+    from controllers.follower import FollowLog
+
+    path = scenario("straight", 1.0)
+    log = FollowLog(primitives=[{"name": "translate", "t_start_s": 0.0, "t_end_s": 2.0, "segment": 0}])
+    t = np.array([0.0, 1.0, 2.0])
+    pose = np.array([[0.5, 0.1, 0.0], [1.0, 0.0, 0.0], [795.0, 0.0, 0.0]])
+    error, segment = true_errors(path, log, t, pose)
+    np.testing.assert_allclose(error, [0.1, 0.0, 794.0])
+    assert list(segment) == [0, 0, 0]

@@ -14,6 +14,7 @@ import numpy as np
 import tomli_w
 
 from twin.errors import ConfigError
+from twin.input_files import read_input
 from twin.params import Params
 from twin.waypoints import SCENARIOS, check_points, is_waypoint_file, read_waypoints
 
@@ -37,14 +38,7 @@ def read_params_file(file: str | Path) -> dict:
     """The overrides in a parameter file: TOML, or JSON (``.json``, as ``purcell-twin params --format json``
     prints them)."""
     path = Path(file)
-    if path.is_dir():
-        raise ConfigError(f"--params {path}: is a folder; give a .toml or .json file")
-    if not path.is_file():
-        raise ConfigError(f"--params {path}: no such file")
-    try:
-        text = path.read_text()
-    except (OSError, UnicodeDecodeError) as exc:
-        raise ConfigError(f"--params {path}: cannot be read ({exc})") from None
+    text = read_input(path, f"--params {path}", "a .toml or .json file")
     if path.suffix.lower() != ".json":
         return _read_toml(text, f"--params {path}")
     try:

@@ -10,6 +10,7 @@ from pathlib import Path
 import numpy as np
 
 from twin.errors import ConfigError
+from twin.input_files import read_input
 
 SCENARIOS = ("straight", "inclined", "combined")
 FILE_SUFFIXES = (".csv", ".toml")
@@ -22,14 +23,7 @@ def is_waypoint_file(spec: str) -> bool:
 def read_waypoints(file: str | Path) -> np.ndarray:
     """Waypoints (n, 2) in m from a CSV file (two columns x, y, optional header row) or a TOML file."""
     path = Path(file)
-    if path.is_dir():
-        raise ConfigError(f"path file {path}: is a folder; give a .csv or .toml file")
-    if not path.is_file():
-        raise ConfigError(f"path file {path}: no such file")
-    try:
-        text = path.read_text()
-    except (OSError, UnicodeDecodeError) as exc:
-        raise ConfigError(f"path file {path}: cannot be read ({exc})") from None
+    text = read_input(path, f"path file {path}", "a .csv or .toml file")
     if path.suffix.lower() == ".toml":
         try:
             table = tomllib.loads(text)
