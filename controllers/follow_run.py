@@ -77,8 +77,6 @@ def run_follow(params: Params, stream=None, progress: bool = False) -> tuple[dic
     (heading along world x, as the swimmer is put in the pool), and score the run on the true trajectory.
     A run stopped by Ctrl-C, SIGTERM or a divergence, in the characterisation or on the path, is summarised
     up to then (``status``, ``stopped_in``); one that makes no progress ends early as ``stalled``."""
-    from twin.recording import RunRecording
-
     f = params.follow
     path = load_path(f)
     start_clock = time.perf_counter()
@@ -90,6 +88,8 @@ def run_follow(params: Params, stream=None, progress: bool = False) -> tuple[dic
         plant = make_plant(params, f.plant)
         stage = "characterisation"
         if stream is not None:
+            from twin.recording import RunRecording  # rerun and its blueprints load only when recording
+
             recording = watcher.recording = RunRecording(stream, params, frame_xy=path.points)
             recording.path(path.points, None if f.open_loop else f.threshold_m)
         primitives = library(plant, f.amplitude_rad, f.period_s)
