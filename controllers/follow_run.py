@@ -12,7 +12,7 @@ from tqdm import tqdm
 from controllers.follower import EventTriggeredFollower, FollowLog
 from controllers.path import Path, load_path
 from controllers.primitives import CHARACTERISATION_CYCLES, candidate_gaits, library
-from twin import config
+from twin import config, stop
 from twin.errors import SimulationDiverged, stop_status
 from twin.mocap import MotionCapture
 from twin.params import Params
@@ -54,6 +54,8 @@ class _Watcher:
 
     def __call__(self, follower: EventTriggeredFollower | None, plant, final: bool = False) -> None:
         """``follower`` is None while the primitives are characterised (samples only, no error)."""
+        if not final:
+            stop.check()  # a SIGTERM whose exception was swallowed stops the run here
         if follower is not None:
             self.bar.update(round(follower.progress_m(), 2) - self.bar.n)
         if self.recording is not None and (final or time.perf_counter() - self.last_flush >= self.flush_s):

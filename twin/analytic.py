@@ -16,6 +16,7 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.integrate import solve_ivp
 
+from twin import stop
 from twin.coefficients import COEFFICIENTS, ELEMENT_BODY, element_coefficients
 from twin.errors import SimulationDiverged, stop_status
 from twin.mass_properties import planar_bodies
@@ -100,6 +101,7 @@ class AnalyticModel:
         done, status = 0, "completed"
         try:
             for k in range(cycles):
+                stop.check()
                 rows = slice(k * n_per, (k + 1) * n_per + (k == cycles - 1))
                 mine = edges[(edges >= k * period - 1e-12) & (edges <= (k + 1) * period + 1e-12)]
                 out[rows], state = self.integrate(gait, mine, t_grid[rows], state, regime,

@@ -6,15 +6,15 @@ import argparse
 import contextlib
 import functools
 import json
-import signal
 import sys
+import time
 import tomllib
 from pathlib import Path
 
 import numpy as np
 
-from twin import config
-from twin.errors import ConfigError, SimulationDiverged, Terminated, stop_status
+from twin import config, stop
+from twin.errors import ConfigError, SimulationDiverged, stop_status
 
 
 def _parse_setting(text: str) -> tuple[str, object]:
@@ -83,6 +83,8 @@ def _viewer(args, name: str):
     from twin.viewer import ViewerOptions, open_stream
 
     options = ViewerOptions(rrd=args.rrd, spawn=args.spawn, serve=args.serve, bind=args.bind)
+    if not options.headless:
+        import twin.recording  # noqa: F401  (mujoco and rerun load now, not in the middle of the run)
     stream, server = open_stream(options, name)
     if server is not None:
         print(f"purcell-twin: web viewer at {server.url}", file=sys.stderr)
@@ -287,7 +289,9 @@ def _serve_until_interrupted(server) -> int:
         return 0
     print(f"purcell-twin: serving the recording at {server.url} (Ctrl-C to stop)", file=sys.stderr)
     try:
-        server.process.wait()
+        while server.process.poll() is None:
+            stop.check()
+            time.sleep(0.1)
     except KeyboardInterrupt:
         pass
     return 0
@@ -467,13 +471,9 @@ def _add_run_args(parser: argparse.ArgumentParser) -> None:
                       help="address --serve's web viewer listens on (127.0.0.1: this machine only)")
 
 
-def _raise_terminated(signum, frame):
-    raise Terminated()
-
-
 def main(argv: list[str] | None = None) -> int:
     args = build_parser().parse_args(argv)
-    previous = signal.signal(signal.SIGTERM, _raise_terminated)  # SIGTERM stops a run as Ctrl-C does
+    previous = stop.install()  # Ctrl-C and SIGTERM: stop requests, raised at the run's check points
     try:
         return args.func(args)
     except ConfigError as exc:
@@ -487,7 +487,7 @@ def main(argv: list[str] | None = None) -> int:
         print(f"purcell-twin: {status}", file=sys.stderr)
         return EXIT_CODES[status]
     finally:
-        signal.signal(signal.SIGTERM, previous)
+        stop.uninstall(previous)
 
 
 if __name__ == "__main__":

@@ -7,6 +7,7 @@ from typing import Protocol
 
 import numpy as np
 
+from twin import stop
 from twin.analytic import AnalyticModel
 from twin.errors import ConfigError
 from twin.params import Params
@@ -101,6 +102,7 @@ class AnalyticPlant:
     def advance(self, duration_s: float) -> None:
         """Integrate a whole number of control periods, the joints on the reference (or held still)."""
         whole_periods(duration_s, self.control_period_s)
+        stop.check()
         a, b = self._t, self._t + duration_s
         if self.reference is None:
             raise ConfigError("set_reference() before advance() on the analytic plant")

@@ -17,7 +17,7 @@ from pathlib import Path
 import numpy as np
 from tqdm import tqdm
 
-from twin import config
+from twin import config, stop
 from twin.params import Params
 
 PAPER = {  # what the paper's text states (its tables and most figures were lost)
@@ -167,9 +167,16 @@ def run_pool(jobs: dict, workers: int | None, on_stop=None) -> dict:
     results = {}
     try:
         done = pool.imap_unordered(_call, jobs.items())
-        for key, result in tqdm(done, total=len(jobs), desc="runs", unit="run", delay=2.0, leave=False,
-                                disable=None):  # off when stderr is not a terminal
-            results[key] = result
+        with tqdm(total=len(jobs), desc="runs", unit="run", delay=2.0, leave=False,
+                  disable=None) as bar:  # off when stderr is not a terminal
+            while len(results) < len(jobs):
+                stop.check()
+                try:
+                    key, result = done.next(timeout=0.2)
+                except multiprocessing.TimeoutError:
+                    continue
+                results[key] = result
+                bar.update()
         pool.close()
     except BaseException:
         pool.terminate()

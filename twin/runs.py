@@ -7,7 +7,7 @@ import os
 from tqdm import tqdm
 
 from controllers.gaits import gait_from_params
-from twin import config
+from twin import config, stop
 from twin.errors import ConfigError
 from twin.params import Params
 from twin.trajectory import Trajectory, gait_summary
@@ -27,6 +27,7 @@ def simulate_gait(params: Params, plant: str, keep_partial: bool = False) -> Tra
     with tqdm(total=cycles, desc="gait", unit="cycle", delay=2.0, leave=False, disable=None) as bar:
         def on_cycle(done: int) -> None:
             bar.update(done - bar.n)
+            stop.check()
 
         if plant == "analytic":
             from twin.analytic import AnalyticModel

@@ -7,7 +7,7 @@ import time
 import mujoco
 import numpy as np
 
-from twin import config, hydro
+from twin import config, hydro, stop
 from twin.errors import SimulationDiverged, stop_status
 from twin.mjcf import compile_model
 from twin.params import Params
@@ -79,6 +79,7 @@ class TwinPlant:
         chunk, filled = self._empty_chunk(n // every), 0
         try:
             for k in range(n):
+                stop.check()
                 self._control_period()
                 if (k + 1) % every == 0:
                     self._record_into(chunk, filled)
