@@ -9,6 +9,7 @@ import numpy as np
 from numba import njit
 
 from twin.errors import ConfigError
+from twin.shape_space import check_gait_shape, commandable_limit
 
 
 @njit(cache=True)
@@ -106,7 +107,7 @@ def bisquare_corners(a: float) -> np.ndarray:
     return np.array([[0, 0], [a, 0], [a, a], [0, a], [0, 0], [0, -a], [-a, -a], [-a, 0]], dtype=float)
 
 
-def _reverse(corners: np.ndarray) -> np.ndarray:
+def reverse(corners: np.ndarray) -> np.ndarray:
     """The same closed polygon traversed the other way, from the same start corner."""
     return np.concatenate([corners[:1], corners[:0:-1]])
 
@@ -115,31 +116,14 @@ def make_gait(kind: str, amplitude_rad: float, period_s: float, direction: str =
               profile: str = "linear", corners=(), ellipse_ratio: float = 1.0,
               joint_limit_rad: float = math.pi / 2):
     """Build a gait and check it against the joint range; bad input raises a one-line ConfigError."""
+    check_gait_shape(kind, amplitude_rad, corners, ellipse_ratio, joint_limit_rad)
     if kind == "circle":
-        gait = EllipseGait(amplitude_rad, ellipse_ratio, period_s, 1.0 if direction == "ccw" else -1.0)
-        peak = amplitude_rad * max(1.0, ellipse_ratio)
+        return EllipseGait(amplitude_rad, ellipse_ratio, period_s, 1.0 if direction == "ccw" else -1.0)
+    if kind == "polygon":
+        pts = np.asarray(corners, dtype=float).reshape(-1, 2)
     else:
-        if kind == "square":
-            pts = square_corners(amplitude_rad)
-        elif kind == "bisquare":
-            pts = bisquare_corners(amplitude_rad)
-        else:
-            pts = np.asarray(corners, dtype=float).reshape(-1, 2) if len(corners) else np.zeros((0, 2))
-            distinct = {tuple(np.round(p, 12)) for p in pts}
-            if len(distinct) < 3:
-                raise ConfigError(f"gait.corners: a polygon gait needs at least 3 distinct corners, "
-                                  f"got {len(distinct)}")
-            if np.any(np.linalg.norm(np.roll(pts, -1, axis=0) - pts, axis=1) == 0):
-                raise ConfigError("gait.corners: two consecutive corners are equal")
-        if direction == "cw":
-            pts = _reverse(pts)
-        gait = PolygonGait(pts, period_s, profile)
-        peak = float(np.max(np.abs(pts)))
-    if peak > joint_limit_rad + 1e-12:
-        field = "gait.corners" if kind == "polygon" else "gait.amplitude_rad"
-        raise ConfigError(f"{field}: the gait reaches |alpha| = {peak:.4f} rad, beyond the joint range "
-                          f"+-{joint_limit_rad:.4f} rad (geometry.joint_limit_rad less the joint zero offsets)")
-    return gait
+        pts = square_corners(amplitude_rad) if kind == "square" else bisquare_corners(amplitude_rad)
+    return PolygonGait(reverse(pts) if direction == "cw" else pts, period_s, profile)
 
 
 def gait_from_params(params, **changes):
@@ -149,12 +133,6 @@ def gait_from_params(params, **changes):
                 profile=g.profile, corners=g.corners, ellipse_ratio=g.ellipse_ratio)
     spec.update(changes)
     return make_gait(joint_limit_rad=commandable_limit(params), **spec)
-
-
-def commandable_limit(params) -> float:
-    """The largest joint command (rad) that keeps both true joint angles inside the mechanism's range."""
-    g = params.geometry
-    return g.joint_limit_rad - max(abs(g.rear_joint_zero_rad), abs(g.front_joint_zero_rad))
 
 
 def parse_corners(text: str) -> tuple:

@@ -9,7 +9,7 @@ import numpy as np
 from scipy.optimize import least_squares
 from scipy.signal import cont2discrete, dlsim
 
-from controllers.gaits import commandable_limit
+from twin.shape_space import commandable_limit
 from twin.params import Params
 
 JOINTS = ("rear", "front")  # alpha1, alpha2; the twin's actuator order

@@ -11,7 +11,7 @@ from scipy.optimize import brentq
 from scipy.signal import cont2discrete
 
 from controllers.motor_id import discrete_motor
-from controllers.pd import JointPD
+from twin.firmware import JointPD
 from twin.errors import ConfigError
 from twin.params import PD
 

@@ -8,7 +8,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from controllers.gaits import PolygonGait, bisquare_corners, make_gait
+from controllers.gaits import PolygonGait, bisquare_corners, make_gait, reverse
 from twin.se2 import relative
 
 CHARACTERISATION_CYCLES = 2  # the last of these (steady, not started from rest) is the primitive's profile
@@ -58,7 +58,7 @@ def candidate_gaits(amplitude_rad: float, period_s: float) -> dict[str, PolygonG
     return {"square_ccw": make_gait("square", amplitude_rad, period_s, "ccw"),
             "square_cw": make_gait("square", amplitude_rad, period_s, "cw"),
             "bisquare_a": PolygonGait(rotation, period_s),
-            "bisquare_b": PolygonGait(np.concatenate([rotation[:1], rotation[:0:-1]]), period_s)}
+            "bisquare_b": PolygonGait(reverse(rotation), period_s)}
 
 
 def characterise(plant, gait: PolygonGait) -> tuple[np.ndarray, np.ndarray]:

@@ -66,7 +66,7 @@ def follow_rows(repeats: int) -> list[tuple[str, float, float]]:
 
     import rerun as rr
 
-    from controllers.follow_run import run_follow
+    from purcell_twin.follow_run import run_follow
 
     params = config.load()
     headless = [run_follow(params)[0] for _ in range(repeats)]

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import json
 
-from twin import cli
+from purcell_twin import cli
 
 FOLLOW_KEYS = {"mse_m2", "max_abs_error_m", "events", "n_translation_primitives", "n_rotation_primitives",
                "reached_end", "sim_time_s", "wall_time_s"}

@@ -6,8 +6,9 @@ import json
 
 import pytest
 
-from twin import cli, config
-from twin.compare import compare
+from twin import config
+from purcell_twin import cli
+from purcell_twin.compare import compare
 
 
 @pytest.mark.parametrize("form", ["kirchhoff", "inertial", "kelasidi"])

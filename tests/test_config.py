@@ -7,7 +7,8 @@ import sys
 
 import pytest
 
-from twin import config, cli
+from twin import config
+from purcell_twin import cli
 from twin.errors import ConfigError
 from twin.params import Params
 
@@ -86,7 +87,7 @@ def test_file_errors(tmp_path):
 
 
 def test_cli_reports_one_line_without_traceback():
-    out = subprocess.run([sys.executable, "-m", "twin.cli", "gait", "--set", "hydro.C_D=-1"],
+    out = subprocess.run([sys.executable, "-m", "purcell_twin.cli", "gait", "--set", "hydro.C_D=-1"],
                          capture_output=True, text=True)
     assert out.returncode == 2
     assert out.stderr.strip().splitlines() == [

@@ -9,7 +9,7 @@ import math
 import numpy as np
 import pytest
 
-from controllers.follow_run import run_follow
+from purcell_twin.follow_run import run_follow
 from controllers.follower import EventTriggeredFollower, deviation_event, estimate_end_pose
 from controllers.path import scenario
 from controllers.primitives import candidate_gaits, library
@@ -191,7 +191,7 @@ def test_same_seed_same_result():
 
 def test_the_true_error_counts_the_distance_past_a_segments_end():
     """A swimmer carried along the line far past the end of the path is far from it, not on it."""
-    from controllers.follow_run import true_errors
+    from purcell_twin.follow_run import true_errors
     from controllers.follower import FollowLog
 
     path = scenario("straight", 1.0)

@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from controllers.motor_id import Experiment, fit, identify, response
-from controllers.motor_tuning import run_motor
+from purcell_twin.motor_tuning import run_motor
 from controllers.pd_design import closed_loop_poles, design
 from twin import config
 from twin.sensors import Encoder

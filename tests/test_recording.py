@@ -10,9 +10,9 @@ import psutil
 import pytest
 from rerun.chunk import RrdReader
 
-from twin import cli, outputs
+from purcell_twin import cli, outputs
 from twin.twin_plant import TwinPlant
-from twin.viewer import ViewerOptions, WebViewerServer, open_stream
+from purcell_twin.viewer import ViewerOptions, WebViewerServer, open_stream
 
 SHORT = ["--path", "straight", "--set", "follow.path_length_m=0.3"]
 ENTITIES = ["/world/swimmer/central_link", "/world/swimmer/float", "/world/swimmer/rear_link",
@@ -166,7 +166,7 @@ exec "{rerun}" --serve-grpc --port "$port" > /dev/null 2>&1
 
 
 def test_spawn_starts_the_native_viewer_and_streams_to_it(tmp_path, monkeypatch):
-    from twin.viewer import _rerun_executable
+    from purcell_twin.viewer import _rerun_executable
 
     log = tmp_path / "viewer.log"
     fake = tmp_path / "bin" / "rerun"

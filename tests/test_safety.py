@@ -16,7 +16,7 @@ import psutil
 import pytest
 from rerun.chunk import RrdReader
 
-from twin import cli
+from purcell_twin import cli
 
 SHORT = ["--plant", "analytic", "--path", "straight", "--set", "follow.path_length_m=0.3"]
 
@@ -215,7 +215,7 @@ def start(argv: list[str], cwd: Path) -> subprocess.Popen:
         signal.signal(signal.SIGINT, signal.SIG_DFL)
         os.setpgrp()
 
-    return subprocess.Popen([sys.executable, "-m", "twin.cli", *argv], cwd=cwd, preexec_fn=child,
+    return subprocess.Popen([sys.executable, "-m", "purcell_twin.cli", *argv], cwd=cwd, preexec_fn=child,
                             stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
 
 

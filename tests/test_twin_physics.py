@@ -132,7 +132,7 @@ def test_advance_needs_whole_control_periods(prototype):
 def test_twin_gait_json_has_the_common_schema_and_motor_statistics(tmp_path):
     import json
 
-    from twin import cli
+    from purcell_twin import cli
 
     path = tmp_path / "twin.json"
     assert cli.main(["gait", "--plant", "twin", "--cycles", "1", "--period", "2", "--json", str(path)]) == 0

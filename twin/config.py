@@ -16,6 +16,7 @@ import tomli_w
 from twin.errors import ConfigError
 from twin.input_files import read_input
 from twin.params import Params
+from twin.shape_space import check_gait_shape, commandable_limit
 from twin.waypoints import SCENARIOS, check_points, is_waypoint_file, read_waypoints
 
 DEFAULT_PRESET = "prototype"
@@ -164,15 +165,12 @@ def resolve_waypoints(params: Params) -> Params:
 
 def validate(params: Params) -> None:
     """Cross-field checks that no single range can express."""
-    from controllers.gaits import gait_from_params  # local: gaits depend on params, not the reverse
-
-    from controllers.gaits import commandable_limit
-
     steps_per_control(params)
     if params.follow.path == "waypoints":
         check_points(np.asarray(params.follow.waypoints, dtype=float).reshape(-1, 2), "follow.waypoints")
-    gait_from_params(params)  # rejects amplitudes and corners beyond the joint range
     limit = commandable_limit(params)
+    g = params.gait
+    check_gait_shape(g.kind, g.amplitude_rad, g.corners, g.ellipse_ratio, limit)
     if params.follow.amplitude_rad > limit + 1e-12:
         raise ConfigError(f"follow.amplitude_rad = {params.follow.amplitude_rad:g} rad is beyond the joint range "
                           f"+-{limit:.4f} rad (geometry.joint_limit_rad less the joint zero offsets)")

@@ -14,7 +14,7 @@ from twin.params import Params
 from twin.plant import whole_periods
 from twin.sensors import Encoder, joint_zeros
 from twin.trajectory import Trajectory
-from controllers.pd import JointPD
+from twin.firmware import JointPD
 
 JOINTS = ("rear", "front")  # alpha1, alpha2
 RECORD_WIDTHS = {"t": 1, "pose": 3, "velocity": 3, "alpha": 2, "alpha_ref": 2, "voltage": 2, "current": 2}

@@ -45,7 +45,7 @@ class Setting:
 
 # -- jobs (top-level functions: they run in worker processes) ---------------------------------------------
 def job_gait(params: Params, plant: str) -> dict:
-    from twin.runs import simulate_gait
+    from purcell_twin.runs import simulate_gait
     from twin.trajectory import per_cycle
 
     traj = simulate_gait(params, plant)
@@ -57,7 +57,7 @@ def job_primitives(params: Params, plant_name: str, repetitions: int) -> dict:
     reverse), ``rotate+``/``-`` (the bi-square that turns counter-clockwise, and its reverse); sense ->
     times and poses. The primitives are characterised once, as the follower does."""
     from controllers.primitives import candidate_gaits, library
-    from twin.runs import make_plant
+    from purcell_twin.runs import make_plant
 
     f = params.follow
     plant = make_plant(params, plant_name)
@@ -81,8 +81,8 @@ def job_follow(params: Params, rrd: str | None) -> dict:
     """One path-following run; its recording is written under a temporary name and renamed when whole."""
     import rerun as rr
 
-    from controllers.follow_run import run_follow
-    from twin.viewer import new_stream
+    from purcell_twin.follow_run import run_follow
+    from purcell_twin.viewer import new_stream
 
     stream = None
     if rrd:
@@ -223,7 +223,7 @@ def gait_metrics(result: dict) -> dict:
 
 def report(results: dict, out: Path, setting: Setting, wall_s: float, base: Params) -> Path:
     """report.md, the CSV tables and the figures."""
-    from twin import figures
+    from purcell_twin import figures
 
     fig_dir = out / "figures"
     fig_dir.mkdir(exist_ok=True)

@@ -8,7 +8,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from controllers.gaits import commandable_limit
+from twin.shape_space import commandable_limit
 from controllers.motor_id import JOINTS, identify
 from controllers.pd_design import Design, design, step_metrics
 from twin import config

@@ -61,8 +61,8 @@ def _refuse_unless(applies: bool, option: str, why: str) -> None:
 
 def _prepare_outputs(args) -> Path | None:
     """Check every output path of a run (and the viewer's address) before it starts; the --out folder."""
-    from twin import outputs
-    from twin.viewer import check_bind
+    from purcell_twin import outputs
+    from purcell_twin.viewer import check_bind
 
     out = outputs.prepare(args.out, args.force) if args.out is not None else None
     if args.json not in (None, "-"):
@@ -80,11 +80,11 @@ def _prepare_outputs(args) -> Path | None:
 @contextlib.contextmanager
 def _viewer(args, name: str):
     """The recording stream and web server a run asked for; the server is stopped however the run ends."""
-    from twin.viewer import ViewerOptions, open_stream
+    from purcell_twin.viewer import ViewerOptions, open_stream
 
     options = ViewerOptions(rrd=args.rrd, spawn=args.spawn, serve=args.serve, bind=args.bind)
     if not options.headless:
-        import twin.recording  # noqa: F401  (mujoco and rerun load now, not in the middle of the run)
+        import purcell_twin.recording  # noqa: F401  (mujoco and rerun load now, not in the middle of the run)
     stream, server = open_stream(options, name)
     if server is not None:
         print(f"purcell-twin: web viewer at {server.url}", file=sys.stderr)
@@ -102,8 +102,8 @@ def _say(args, line: str) -> None:
 
 def cmd_gait(args) -> int:
     from controllers.gaits import gait_from_params
-    from twin import figures, outputs
-    from twin.runs import check_record_fits, run_gait
+    from purcell_twin import figures, outputs
+    from purcell_twin.runs import check_record_fits, run_gait
 
     extra = {**_gait_overrides(args), "gait.plant": args.plant, "sim.regime": args.regime,
              "hydro.model": args.hydro}
@@ -129,7 +129,7 @@ def cmd_gait(args) -> int:
             figures.trajectory(series, out / "trajectory.png", f"{params.gait.kind} gait on the {plant} plant")
             figures.joints(series, out / "joints.png", params.gait.period_s)
         if stream is not None:
-            from twin.recording import RunRecording
+            from purcell_twin.recording import RunRecording
 
             rec = RunRecording(stream, params, frame_xy=traj.pose[:, :2])
             rec.samples(traj)
@@ -144,8 +144,8 @@ def cmd_gait(args) -> int:
 
 
 def cmd_motor(args) -> int:
-    from controllers.motor_tuning import run_motor
-    from twin import figures, outputs
+    from purcell_twin.motor_tuning import run_motor
+    from purcell_twin import figures, outputs
 
     params = _resolve(args)
     out = _prepare_outputs(args)
@@ -158,7 +158,7 @@ def cmd_motor(args) -> int:
             for kind in ("step", "ramp"):
                 figures.motor_responses(series, kind, out / f"motor_{kind}.png")
         if stream is not None:
-            from twin.recording import log_motor_tests
+            from purcell_twin.recording import log_motor_tests
 
             log_motor_tests(stream, series)
         ident, d = summary["identification"], summary["design"]
@@ -172,10 +172,10 @@ def cmd_motor(args) -> int:
 
 
 def cmd_follow(args) -> int:
-    from controllers.follow_run import run_follow
+    from purcell_twin.follow_run import run_follow
     from controllers.primitives import CHARACTERISATION_CYCLES, candidate_gaits
-    from twin import figures, outputs
-    from twin.runs import check_record_fits
+    from purcell_twin import figures, outputs
+    from purcell_twin.runs import check_record_fits
 
     extra = {"follow.plant": args.plant, "follow.path": args.path, "follow.threshold_m": args.threshold,
              "follow.eval_every": args.eval_every, "follow.open_loop": True if args.open_loop else None,
@@ -232,9 +232,9 @@ def _finish(status: str, server) -> int:
 
 
 def cmd_compare(args) -> int:
-    from twin import figures, outputs
-    from twin.compare import compare
-    from twin.runs import check_record_fits
+    from purcell_twin import figures, outputs
+    from purcell_twin.compare import compare
+    from purcell_twin.runs import check_record_fits
     from twin.trajectory import per_cycle
 
     extra = {**_gait_overrides(args), "hydro.model": args.hydro, "hydro.added_mass_form": args.form}
@@ -254,7 +254,7 @@ def cmd_compare(args) -> int:
             figures.comparison(twin, analytic, per_cycle(twin), per_cycle(analytic), out / "comparison.png",
                                f"{args.mode}: twin {params.hydro.model} vs analytic ({params.hydro.added_mass_form})")
         if stream is not None:
-            from twin.recording import RunRecording
+            from purcell_twin.recording import RunRecording
 
             both = np.concatenate([twin.pose[:, :2], analytic.pose[:, :2]])
             RunRecording(stream, params, both).samples(twin)
@@ -270,8 +270,8 @@ def cmd_compare(args) -> int:
 
 
 def cmd_reproduce(args) -> int:
-    from twin import outputs
-    from twin.reproduce import Setting, reproduce
+    from purcell_twin import outputs
+    from purcell_twin.reproduce import Setting, reproduce
 
     params = _resolve(args)
     if args.workers is not None and args.workers < 1:
@@ -298,7 +298,7 @@ def _serve_until_interrupted(server) -> int:
 
 
 def _emit(summary: dict, path: str | None) -> None:
-    from twin.outputs import write_json
+    from purcell_twin.outputs import write_json
 
     if path == "-":
         print(json.dumps(summary, indent=2))

@@ -16,7 +16,7 @@ from twin import config, stop
 from twin.errors import SimulationDiverged, stop_status
 from twin.mocap import MotionCapture
 from twin.params import Params
-from twin.runs import make_plant
+from purcell_twin.runs import make_plant
 from twin.trajectory import Trajectory
 
 
@@ -90,7 +90,7 @@ def run_follow(params: Params, stream=None, progress: bool = False) -> tuple[dic
         plant = make_plant(params, f.plant)
         stage = "characterisation"
         if stream is not None:
-            from twin.recording import RunRecording  # rerun and its blueprints load only when recording
+            from purcell_twin.recording import RunRecording  # rerun and its blueprints load only when recording
 
             recording = watcher.recording = RunRecording(stream, params, frame_xy=path.points)
             recording.path(path.points, None if f.open_loop else f.threshold_m)
