@@ -10,9 +10,9 @@ from scipy.optimize import least_squares
 from scipy.signal import cont2discrete, dlsim
 
 from twin.shape_space import commandable_limit
+from twin.mjcf import JOINTS
 from twin.params import Params
 
-JOINTS = ("rear", "front")  # alpha1, alpha2; the twin's actuator order
 
 
 @dataclass(frozen=True)

@@ -9,7 +9,8 @@ from dataclasses import dataclass
 import numpy as np
 
 from twin.shape_space import commandable_limit
-from controllers.motor_id import JOINTS, identify
+from controllers.motor_id import identify
+from twin.mjcf import JOINTS
 from controllers.pd_design import Design, design, step_metrics
 from twin import config
 from twin.params import Params

@@ -13,12 +13,11 @@ import numpy as np
 import rerun as rr
 import rerun.blueprint as rrb
 
-from twin.mjcf import compile_model
+from twin.mjcf import JOINTS, Addresses, compile_model
 from twin.params import Params
 
 TIMELINE = "sim_time"
 BODIES = ("central_link", "float", "rear_link", "front_link")
-JOINTS = ("rear", "front")
 
 
 def blueprint(centre_xy=(0.75, 0.4), span_m: float = 2.0) -> rrb.Blueprint:
@@ -75,7 +74,8 @@ class RunRecording:
         self.rec, self.params, self.world, self.plots = stream, params, world, plots
         self.model = compile_model(params)
         self.data = mujoco.MjData(self.model)
-        self.qpos_adr = np.array([self.model.joint(f"{j}_joint").qposadr[0] for j in JOINTS])
+        where = Addresses(self.model)
+        self.pose_qpos, self.qpos_adr = where.pose_qpos, where.joint_qpos
         self.body_ids = [self.model.body(b).id for b in BODIES]
         self.sent = 0
         self.events_sent = 0
@@ -173,7 +173,7 @@ class RunRecording:
         n = len(pose)
         pos, quat = np.empty((n, len(BODIES), 3)), np.empty((n, len(BODIES), 4))
         for i in range(n):
-            d.qpos[:3] = pose[i]
+            d.qpos[self.pose_qpos] = pose[i]
             d.qpos[self.qpos_adr] = alpha[i]
             mujoco.mj_kinematics(m, d)
             pos[i] = d.xpos[self.body_ids]

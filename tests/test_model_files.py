@@ -76,14 +76,16 @@ def test_buoyancy_balances_the_weight(prototype):
 def test_twin_and_analytic_kinematics_agree(prototype):
     """The planar kinematics used for the fluid loads put every element where MuJoCo has its geom."""
     from twin.coefficients import ELEMENT_BODY
-    from twin.hydro import FLUID_GEOMS, Q_TO_DOF
+    from twin.hydro import FLUID_GEOMS
+    from twin.mjcf import Addresses
     from twin.planar import point_kinematics
 
     plant = TwinPlant(prototype)
     d = plant.data
-    d.qpos[:] = [0.1, -0.2, 0.7, 0.4, -0.9]
+    q_qpos = Addresses(plant.model).qpos
+    d.qpos[q_qpos] = [0.1, -0.2, 0.7, -0.9, 0.4]  # x, y, theta, rear, front
     mujoco.mj_forward(plant.model, d)
-    pos, heading, *_ = point_kinematics(d.qpos[Q_TO_DOF], np.zeros(5), plant.hook.half,
+    pos, heading, *_ = point_kinematics(d.qpos[q_qpos], np.zeros(5), plant.hook.half,
                                         ELEMENT_BODY.astype(np.int64), np.zeros((4, 2)))
     for e, geom in enumerate(FLUID_GEOMS):
         np.testing.assert_allclose(pos[e], d.geom_xpos[plant.model.geom(geom).id][:2], atol=1e-12)

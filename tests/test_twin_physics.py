@@ -9,8 +9,8 @@ import pytest
 from controllers.gaits import make_gait
 from twin import config
 from twin.errors import ConfigError, SimulationDiverged
-from twin.hydro import Q_TO_DOF
 from twin.mass_properties import planar_bodies
+from twin.mjcf import Addresses
 from twin.trajectory import per_cycle
 from twin.twin_plant import TwinPlant
 
@@ -19,7 +19,7 @@ NO_DRAG = {"hydro.linear_drag": False, "hydro.quadratic_drag": False, "hydro.flo
 
 def _lateral_push(params, accel=0.5):
     """Straight swimmer at rest, each body pushed sideways by accel x (its mass + its added mass):
-    returns the resulting qacc (MuJoCo dof order)."""
+    returns the resulting accelerations of q = (x, y, theta, rear, front)."""
     plant = TwinPlant(params)
     m, d = plant.model, plant.data
     m.opt.disableflags |= mujoco.mjtDisableBit.mjDSBL_ACTUATION
@@ -30,7 +30,7 @@ def _lateral_push(params, accel=0.5):
         body = m.body(name).id
         d.xfrc_applied[body, 1] = accel * (m.body_mass[body] + added[name])
     (plant.hook.step if plant.hook else mujoco.mj_step)(m, d)
-    return d.qacc.copy(), bodies
+    return d.qacc[Addresses(m).dof], bodies
 
 
 @pytest.mark.parametrize("model", ["morison", "native_complete"])
@@ -51,7 +51,8 @@ def _kinetic_energy(plant):
     full = np.zeros((m.nv, m.nv))
     mujoco.mj_fullM(m, d, full)
     added, _ = plant.hook.terms(d)
-    full[np.ix_(Q_TO_DOF, Q_TO_DOF)] += added
+    q_dof = Addresses(m).dof
+    full[np.ix_(q_dof, q_dof)] += added
     return 0.5 * d.qvel @ full @ d.qvel
 
 
@@ -60,7 +61,7 @@ def test_kirchhoff_added_mass_conserves_energy_of_body_and_fluid(symmetric):
     plant = TwinPlant(config.apply(symmetric, dotted={**NO_DRAG, "hydro.added_mass_form": "kirchhoff"}))
     plant.model.opt.disableflags |= mujoco.mjtDisableBit.mjDSBL_ACTUATION
     plant.reset(shape=(0.3, -0.2), velocity=(0.02, -0.015, 0.3))
-    plant.data.qvel[3:] = [0.15, -0.1]
+    plant.data.qvel[Addresses(plant.model).dof[3:]] = [-0.1, 0.15]  # rear, front
     start = _kinetic_energy(plant)
     for _ in range(2000):
         plant.hook.step(plant.model, plant.data)
@@ -142,3 +143,33 @@ def test_twin_gait_json_has_the_common_schema_and_motor_statistics(tmp_path):
             "motors"} <= set(out)
     assert out["sim_time_s"] == pytest.approx(2.0)
     assert 0 < out["motors"]["max_abs_voltage_v"][0] <= 6.0
+
+
+def test_the_compiled_scene_states_the_fluid_of_its_hydro_model(prototype):
+    """morison switches MuJoCo's fluid off in the model itself (no change after compilation); the native
+    models keep the water's density and viscosity."""
+    from twin.mjcf import compile_model
+
+    for model, density in (("morison", 0.0), ("native", 1000.0), ("native_complete", 1000.0)):
+        compiled = compile_model(config.apply(prototype, dotted={"hydro.model": model}))
+        assert compiled.opt.density == density
+        assert compiled.opt.viscosity == (0.0 if model == "morison" else 1e-3)
+
+
+def test_building_the_links_in_the_other_order_changes_nothing(prototype, monkeypatch):
+    """Every address is looked up by joint name: with the rear link added first (so the dof order of
+    the two lateral joints swaps), a gait on the twin gives the same trajectory to round-off."""
+    from controllers.gaits import gait_from_params
+    from twin import mjcf
+    from twin.twin_plant import TwinPlant
+
+    gait = gait_from_params(prototype)
+    runs = []
+    for order in (("front", "rear"), ("rear", "front")):
+        monkeypatch.setattr(mjcf, "LATERAL_BUILD_ORDER", order)
+        plant = TwinPlant(prototype)
+        runs.append((plant.model.joint("rear_joint").dofadr[0], plant.run_gait(gait, 1)))
+    (dof_a, a), (dof_b, b) = runs
+    assert dof_a != dof_b
+    np.testing.assert_allclose(b.pose, a.pose, rtol=0, atol=1e-9)
+    np.testing.assert_allclose(b.alpha, a.alpha, rtol=0, atol=1e-9)

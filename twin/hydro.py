@@ -11,15 +11,13 @@ from __future__ import annotations
 
 import mujoco
 import numpy as np
-
-from twin.coefficients import COEFFICIENTS, ELEMENT_BODY, ELEMENTS, element_coefficients
-from twin.params import Params
 from numba import njit
 
+from twin.coefficients import COEFFICIENTS, ELEMENT_BODY, ELEMENTS, element_coefficients
+from twin.mjcf import Addresses
+from twin.params import Params
 from twin.planar import FORMS, LAMBDA1, MU_N, MU_T, planar_terms
 
-# MuJoCo dof order is (root_x, root_y, root_yaw, front_joint, rear_joint); q is (x, y, theta, rear, front)
-Q_TO_DOF = np.array([0, 1, 2, 4, 3])
 FLUID_GEOMS = ("central_link", "rear_link", "front_link", "float_wetted")
 
 
@@ -53,8 +51,10 @@ class AddedMassHook:
         self.inertia = self.table[[MU_T, MU_N, LAMBDA1]]
         self.loaded = np.ones(len(ELEMENTS), dtype=bool)
         self.current = np.array([params.fluid.current_x_mps, params.fluid.current_y_mps])
+        where = Addresses(model)
+        self.q_qpos, self.q_dof = where.qpos, where.dof  # q = (x, y, theta, alpha1, alpha2)
         # CSR lower-triangle entries of data.M, as (row, col) indices of the 5x5 matrix in q order
-        dof_to_q = np.argsort(Q_TO_DOF)
+        dof_to_q = np.argsort(self.q_dof)
         rows = np.repeat(np.arange(model.nv), model.M_rownnz)
         cols = model.M_colind[np.concatenate([np.arange(a, a + n) for a, n in zip(model.M_rowadr,
                                                                                      model.M_rownnz)])]
@@ -64,12 +64,12 @@ class AddedMassHook:
         """Keep views of the arrays the hook reads and writes (they live as long as ``data``)."""
         self._views = (data.qpos, data.qvel, data.M, data.qfrc_applied)
         scratch = tuple(np.zeros_like(a) for a in self._views)  # compile now, at start-up
-        _augment(*scratch, self.m_rows, self.m_cols, self.half, self.body, self.offset, self.inertia,
-                 self.table, self.loaded, self.current, self.form)
+        _augment(*scratch, self.q_qpos, self.q_dof, self.m_rows, self.m_cols, self.half, self.body, self.offset,
+                 self.inertia, self.table, self.loaded, self.current, self.form)
 
     def terms(self, data: mujoco.MjData):
         """Added mass (5x5, q order) and generalised fluid load minus its velocity-product part (5,)."""
-        q, qd = data.qpos[Q_TO_DOF], data.qvel[Q_TO_DOF]
+        q, qd = data.qpos[self.q_qpos], data.qvel[self.q_dof]
         mass, bias, load = planar_terms(q, qd, self.half, self.body, self.offset, self.inertia, self.table,
                                         self.loaded, self.current, self.form)
         return mass, load - bias
@@ -77,29 +77,29 @@ class AddedMassHook:
     def step(self, model: mujoco.MjModel, data: mujoco.MjData) -> None:
         """One physics step with the added mass inside the mass matrix."""
         mujoco.mj_step1(model, data)
-        _augment(*self._views, self.m_rows, self.m_cols, self.half, self.body, self.offset, self.inertia,
-                 self.table, self.loaded, self.current, self.form)
+        _augment(*self._views, self.q_qpos, self.q_dof, self.m_rows, self.m_cols, self.half, self.body,
+                 self.offset, self.inertia, self.table, self.loaded, self.current, self.form)
         mujoco.mj_factorM(model, data)
         mujoco.mj_step2(model, data)
 
 
 @njit(cache=True)
-def _augment(qpos, qvel, csr, qfrc, m_rows, m_cols, half, body, offset, inertia, table, loaded, current, form):
+def _augment(qpos, qvel, csr, qfrc, q_qpos, q_dof, m_rows, m_cols, half, body, offset, inertia, table, loaded,
+             current, form):
     """In place: data.M += added mass (CSR entries), data.qfrc_applied = fluid load - velocity products."""
     q, qd = np.empty(5), np.empty(5)
     for i in range(5):
-        q[i], qd[i] = qpos[Q_TO_DOF[i]], qvel[Q_TO_DOF[i]]
+        q[i], qd[i] = qpos[q_qpos[i]], qvel[q_dof[i]]
     mass, bias, load = planar_terms(q, qd, half, body, offset, inertia, table, loaded, current, form)
     for k in range(csr.shape[0]):
         csr[k] += mass[m_rows[k], m_cols[k]]
     for i in range(5):
-        qfrc[Q_TO_DOF[i]] = load[i] - bias[i]
+        qfrc[q_dof[i]] = load[i] - bias[i]
 
 
 def configure(model: mujoco.MjModel, params: Params) -> AddedMassHook | None:
-    """Set MuJoCo's own fluid for the chosen model; return the per-step hook, or None for ``native``."""
-    if params.hydro.model == "morison":
-        model.opt.density = model.opt.viscosity = 0.0  # MuJoCo's fluid off: every force is ours
+    """The per-step hook of the chosen model, or None for ``native`` (the compiled scene already states
+    the fluid it uses: ``twin.mjcf.scene_spec``)."""
     if params.hydro.model == "native":
         return None
     return AddedMassHook(model, params)

@@ -23,6 +23,32 @@ ROBOT_FILE, SCENE_FILE, MESH_DIR = "purcell_swimmer.xml", "scene.xml", "assets"
 INTEGRATORS = {"implicitfast": mujoco.mjtIntegrator.mjINT_IMPLICITFAST,
                "implicit": mujoco.mjtIntegrator.mjINT_IMPLICIT, "euler": mujoco.mjtIntegrator.mjINT_EULER}
 POOL_DEPTH_M = 0.3
+ROOT_JOINTS = ("root_x", "root_y", "root_yaw")  # the central link's pose (x, y, theta)
+JOINTS = ("rear", "front")  # the lateral joints alpha1, alpha2; each joint and its actuator is "<name>_joint"
+LATERAL_BUILD_ORDER = ("front", "rear")  # the order the links are added in; nothing may depend on it
+
+
+class Addresses:
+    """Where a compiled model keeps the swimmer's coordinates, looked up by joint and actuator name:
+    ``q`` = (x, y, theta, alpha1, alpha2) in qpos, their velocities in qvel, and the two motors."""
+
+    def __init__(self, model: mujoco.MjModel):
+        names = [*ROOT_JOINTS, *(f"{j}_joint" for j in JOINTS)]
+        self.qpos = np.array([model.joint(n).qposadr[0] for n in names])
+        self.dof = np.array([model.joint(n).dofadr[0] for n in names])
+        self.actuators = np.array([model.actuator(f"{j}_joint").id for j in JOINTS])
+
+    @property
+    def pose_qpos(self) -> np.ndarray:
+        return self.qpos[:3]
+
+    @property
+    def pose_dof(self) -> np.ndarray:
+        return self.dof[:3]
+
+    @property
+    def joint_qpos(self) -> np.ndarray:
+        return self.qpos[3:]
 BOX, MESH, ELLIPSOID = mujoco.mjtGeom.mjGEOM_BOX, mujoco.mjtGeom.mjGEOM_MESH, mujoco.mjtGeom.mjGEOM_ELLIPSOID
 PLA_RGBA, FOAM_RGBA, HOUSING_RGBA = [0.9, 0.9, 0.85, 1], [1.0, 0.55, 0.1, 1], [0.2, 0.3, 0.4, 1]
 
@@ -89,8 +115,10 @@ def robot_spec(p: Params) -> mujoco.MjSpec:
                          mass=p.motor.mass_kg, rgba=[0.6, 0.6, 0.65, 1])
     central.add_site(name="central_centre", size=[0.003, 0, 0])
     _float_body(spec, central, p)
-    _lateral_link(spec, central, "front", g.front_length_m, p, +1.0)
-    _lateral_link(spec, central, "rear", g.rear_length_m, p, -1.0)
+    links = {"front": (g.front_length_m, +1.0), "rear": (g.rear_length_m, -1.0)}
+    for name in LATERAL_BUILD_ORDER:
+        length, side = links[name]
+        _lateral_link(spec, central, name, length, p, side)
     _actuators_and_sensors(spec, p)
     return spec
 
@@ -146,8 +174,9 @@ def scene_spec(p: Params, with_robot: bool) -> mujoco.MjSpec:
     o.timestep = p.sim.timestep_s
     o.integrator = INTEGRATORS[p.sim.integrator]
     o.gravity = [0, 0, 0]  # weight balanced by buoyancy; the planar joints hold the depth anyway
-    o.density = p.fluid.density_kg_m3
-    o.viscosity = p.fluid.viscosity_pa_s
+    native = p.hydro.model != "morison"  # morison: MuJoCo's fluid off, every fluid force is ours
+    o.density = p.fluid.density_kg_m3 if native else 0.0
+    o.viscosity = p.fluid.viscosity_pa_s if native else 0.0
     o.wind = [p.fluid.current_x_mps, p.fluid.current_y_mps, 0]
     spec.worldbody.add_light(name="sun", pos=[0, 0, 2], dir=[0, 0, -1], type=mujoco.mjtLightType.mjLIGHT_DIRECTIONAL)
     spec.worldbody.add_camera(name="top", pos=[0, 0, 1.6])

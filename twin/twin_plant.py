@@ -9,14 +9,15 @@ import numpy as np
 
 from twin import config, hydro, stop
 from twin.errors import SimulationDiverged, stop_status
-from twin.mjcf import compile_model
+from twin.firmware import JointPD
+from twin.mjcf import JOINTS, Addresses, compile_model
 from twin.params import Params
 from twin.plant import whole_periods
 from twin.sensors import Encoder, joint_zeros
 from twin.trajectory import Trajectory
-from twin.firmware import JointPD
 
-JOINTS = ("rear", "front")  # alpha1, alpha2
+INSTABILITY_WARNINGS = (mujoco.mjtWarning.mjWARN_BADQPOS, mujoco.mjtWarning.mjWARN_BADQVEL,
+                        mujoco.mjtWarning.mjWARN_BADQACC)
 RECORD_WIDTHS = {"t": 1, "pose": 3, "velocity": 3, "alpha": 2, "alpha_ref": 2, "voltage": 2, "current": 2}
 
 
@@ -32,8 +33,9 @@ class TwinPlant:
             self.hook.bind(self.data)
         self.control_period_s = 1.0 / params.pd.rate_hz
         self.steps_per_control = config.steps_per_control(params)
-        self.qpos_adr = np.array([self.model.joint(f"{j}_joint").qposadr[0] for j in JOINTS])
-        self.act = np.array([self.model.actuator(f"{j}_joint").id for j in JOINTS])
+        where = Addresses(self.model)
+        self.pose_qpos, self.pose_dof, self.qpos_adr, self.act = (where.pose_qpos, where.pose_dof, where.joint_qpos,
+                                                                  where.actuators)
         self.motorconst = self.model.actuator_gainprm[self.act, 1]
         self.encoder = Encoder(params)
         self.zero = joint_zeros(params)
@@ -47,8 +49,8 @@ class TwinPlant:
         """Place the swimmer at rest (or moving with ``velocity``) with the encoders reading ``shape``; clear
         the record and the reference (the PD holds the shape)."""
         mujoco.mj_resetData(self.model, self.data)
-        self.data.qpos[:3] = pose
-        self.data.qvel[:3] = velocity
+        self.data.qpos[self.pose_qpos] = pose
+        self.data.qvel[self.pose_dof] = velocity
         self.data.qpos[self.qpos_adr] = np.asarray(shape, dtype=float) + self.zero
         mujoco.mj_forward(self.model, self.data)
         self.pd.reset(self.encoder.read(self.joint_angles()))
@@ -92,7 +94,7 @@ class TwinPlant:
 
     def pose(self) -> np.ndarray:
         """Central link (x, y, theta), world frame."""
-        return self.data.qpos[:3].copy()
+        return self.data.qpos[self.pose_qpos]  # fancy indexing: a copy
 
     def joint_angles(self) -> np.ndarray:
         """True joint angles (alpha1, alpha2), rad."""
@@ -139,17 +141,20 @@ class TwinPlant:
         else:
             voltage = self.pd.update(self._ref, self.encoder.read(d.qpos[self.qpos_adr]))
         d.ctrl[self.act] = voltage
-        t_start = d.time
+        t_start, warnings_before = d.time, self._instability_warnings()
         step = mujoco.mj_step if self.hook is None else self.hook.step
         for _ in range(self.steps_per_control):
             step(self.model, d)
-        # MuJoCo resets the state (time back to 0) on a bad position, velocity or acceleration
-        if d.time < t_start + 0.5 * self.control_period_s:
+        if self._instability_warnings() > warnings_before:  # MuJoCo has also reset the state
             state = {"qpos": d.qpos.copy(), "qvel": d.qvel.copy()}
-            raise SimulationDiverged("twin diverged (non-finite or huge position, velocity or acceleration)",
-                                     t_start + self.control_period_s, state)
+            raise SimulationDiverged("twin diverged (MuJoCo's warning of a non-finite or huge position, velocity "
+                                     "or acceleration)", t_start + self.control_period_s, state)
         if self.reference is not None:  # for the next period, and for a sample taken now
             self._ref = self.reference(np.array(d.time - self.time_offset))[0]
+
+    def _instability_warnings(self) -> int:
+        """MuJoCo's count of bad positions, velocities and accelerations in this data (its own signal)."""
+        return sum(int(self.data.warning[w].number) for w in INSTABILITY_WARNINGS)
 
     @staticmethod
     def _empty_chunk(n: int) -> dict[str, np.ndarray]:
@@ -158,8 +163,8 @@ class TwinPlant:
     def _record_into(self, chunk: dict[str, np.ndarray], row: int) -> None:
         d = self.data
         chunk["t"][row] = d.time
-        chunk["pose"][row] = d.qpos[:3]
-        chunk["velocity"][row] = d.qvel[:3]
+        chunk["pose"][row] = d.qpos[self.pose_qpos]
+        chunk["velocity"][row] = d.qvel[self.pose_dof]
         alpha = d.qpos[self.qpos_adr]
         chunk["alpha"][row] = alpha
         following = self.reference is not None and self.voltage_override is None
