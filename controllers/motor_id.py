@@ -9,10 +9,9 @@ import numpy as np
 from scipy.optimize import least_squares
 from scipy.signal import cont2discrete, dlsim
 
-from twin.shape_space import commandable_limit
 from twin.mjcf import JOINTS
 from twin.params import Params
-
+from twin.shape_space import commandable_limit
 
 
 @dataclass(frozen=True)

@@ -11,8 +11,8 @@ from scipy.optimize import brentq
 from scipy.signal import cont2discrete
 
 from controllers.motor_id import discrete_motor
-from twin.firmware import JointPD
 from twin.errors import ConfigError
+from twin.firmware import JointPD
 from twin.params import PD
 
 BAND = 0.02  # settling band, fraction of the step

@@ -144,8 +144,8 @@ def cmd_gait(args) -> int:
 
 
 def cmd_motor(args) -> int:
-    from purcell_twin.motor_tuning import run_motor
     from purcell_twin import figures, outputs
+    from purcell_twin.motor_tuning import run_motor
 
     params = _resolve(args)
     out = _prepare_outputs(args)
@@ -172,9 +172,9 @@ def cmd_motor(args) -> int:
 
 
 def cmd_follow(args) -> int:
-    from purcell_twin.follow_run import run_follow
     from controllers.primitives import CHARACTERISATION_CYCLES, candidate_gaits
     from purcell_twin import figures, outputs
+    from purcell_twin.follow_run import run_follow
     from purcell_twin.runs import check_record_fits
 
     extra = {"follow.plant": args.plant, "follow.path": args.path, "follow.threshold_m": args.threshold,
@@ -339,6 +339,14 @@ def _param_help(text: str, dotted: str) -> str:
         if isinstance(default, float) else f"{text} (sets {dotted}; default {default} in preset {config.DEFAULT_PRESET})"
 
 
+def _param_option(parser, flag: str, dotted: str, text: str, **kwargs) -> None:
+    """An option that sets one parameter; its choices, unit and default come from the parameter itself."""
+    meta = config.field_meta(dotted)
+    if meta["kind"] == "choice":
+        kwargs["choices"] = meta["options"]
+    parser.add_argument(flag, help=_param_help(text, dotted), **kwargs)
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = _Parser(prog="purcell-twin", description="A digital twin of a motor-driven Purcell three-link swimmer: "
                      "gaits, motors, path following, twin against model.",
@@ -355,10 +363,9 @@ def build_parser() -> argparse.ArgumentParser:
 
     g = sub.add_parser("gait", help="run whole cycles of a gait, open loop, on either plant")
     _add_param_args(g)
-    g.add_argument("--plant", choices=("analytic", "twin"), help=_param_help("plant", "gait.plant"))
-    g.add_argument("--regime", choices=("inertial", "stokes"), help=_param_help("analytic model regime", "sim.regime"))
-    g.add_argument("--hydro", choices=("morison", "native_complete", "native"),
-                   help=_param_help("twin fluid model", "hydro.model"))
+    _param_option(g, "--plant", "gait.plant", "plant")
+    _param_option(g, "--regime", "sim.regime", "analytic model regime")
+    _param_option(g, "--hydro", "hydro.model", "twin fluid model")
     _add_gait_args(g)
     g.add_argument("--current", type=float, nargs=2, metavar=("VX", "VY"),
                    help="uniform current, m/s (sets fluid.current_x_mps and fluid.current_y_mps)")
@@ -374,10 +381,8 @@ def build_parser() -> argparse.ArgumentParser:
     _add_param_args(c)
     c.add_argument("--mode", choices=("replay", "reference"), default="replay",
                    help="replay: the analytic model moves its joints as the twin's did; reference: both from the gait")
-    c.add_argument("--hydro", choices=("morison", "native_complete", "native"),
-                   help=_param_help("twin fluid model", "hydro.model"))
-    c.add_argument("--form", choices=("kirchhoff", "inertial", "kelasidi"),
-                   help=_param_help("added-mass form of both", "hydro.added_mass_form"))
+    _param_option(c, "--hydro", "hydro.model", "twin fluid model")
+    _param_option(c, "--form", "hydro.added_mass_form", "added-mass form of both")
     _add_gait_args(c)
     _add_run_args(c)
     c.set_defaults(func=cmd_compare)
@@ -392,25 +397,19 @@ def build_parser() -> argparse.ArgumentParser:
 
     f = sub.add_parser("follow", help="follow a path with the event-triggered controller (or open loop)")
     _add_param_args(f)
-    f.add_argument("--plant", choices=("twin", "analytic"), help=_param_help("plant", "follow.plant"))
-    f.add_argument("--hydro", choices=("morison", "native_complete", "native"),
-                   help=_param_help("twin fluid model", "hydro.model"))
+    _param_option(f, "--plant", "follow.plant", "plant")
+    _param_option(f, "--hydro", "hydro.model", "twin fluid model")
     f.add_argument("--path", metavar="straight|inclined|combined|FILE",
                    help=_param_help("a scenario, or a .csv/.toml file of waypoints in m (e.g. examples/pool_path.csv)",
                                     "follow.path"))
-    f.add_argument("--threshold", type=float, metavar="M", help=_param_help("event threshold e_th", "follow.threshold_m"))
-    f.add_argument("--eval-every", type=int, metavar="N",
-                   help=_param_help("evaluate the trigger every N translation primitives", "follow.eval_every"))
+    _param_option(f, "--threshold", "follow.threshold_m", "event threshold e_th", type=float, metavar="M")
+    _param_option(f, "--eval-every", "follow.eval_every", "evaluate the trigger every N translation primitives", type=int, metavar="N")
     f.add_argument("--open-loop", action="store_true", help="translation only, after the initial alignment")
-    f.add_argument("--mocap-rate", type=float, metavar="HZ", help=_param_help("motion-capture rate", "mocap.rate_hz"))
-    f.add_argument("--mocap-delay", type=float, metavar="S",
-                   help=_param_help("latency from capture to the controller", "mocap.delay_s"))
-    f.add_argument("--mocap-noise", type=float, metavar="M",
-                   help=_param_help("standard deviation of the position noise", "mocap.noise_m"))
-    f.add_argument("--mocap-loss", type=float, metavar="P",
-                   help=_param_help("probability that a sample is lost", "mocap.loss"))
-    f.add_argument("--seed", type=int, metavar="N", help=_param_help("seed of the motion-capture noise and losses",
-                                                                     "mocap.seed"))
+    _param_option(f, "--mocap-rate", "mocap.rate_hz", "motion-capture rate", type=float, metavar="HZ")
+    _param_option(f, "--mocap-delay", "mocap.delay_s", "latency from capture to the controller", type=float, metavar="S")
+    _param_option(f, "--mocap-noise", "mocap.noise_m", "standard deviation of the position noise", type=float, metavar="M")
+    _param_option(f, "--mocap-loss", "mocap.loss", "probability that a sample is lost", type=float, metavar="P")
+    _param_option(f, "--seed", "mocap.seed", "seed of the motion-capture noise and losses", type=int, metavar="N")
     _add_run_args(f)
     f.set_defaults(func=cmd_follow)
     return parser
@@ -427,14 +426,13 @@ def _version() -> str:
 
 def _add_gait_args(parser: argparse.ArgumentParser) -> None:
     """The gait options of ``gait`` and ``compare`` (each overrides its ``gait.*`` parameter)."""
-    parser.add_argument("--gait", choices=("square", "bisquare", "circle", "polygon"),
-                        help=_param_help("gait in shape space", "gait.kind"))
+    _param_option(parser, "--gait", "gait.kind", "gait in shape space")
     parser.add_argument("--corners", metavar="A1,A2;A1,A2;...",
                         help="polygon corners in rad, with --gait polygon (sets gait.corners)")
-    parser.add_argument("--direction", choices=("cw", "ccw"), help=_param_help("sense of traversal", "gait.direction"))
-    parser.add_argument("--amplitude", type=float, metavar="RAD", help=_param_help("amplitude", "gait.amplitude_rad"))
-    parser.add_argument("--period", type=float, metavar="S", help=_param_help("period", "gait.period_s"))
-    parser.add_argument("--cycles", type=int, metavar="N", help=_param_help("whole cycles", "gait.cycles"))
+    _param_option(parser, "--direction", "gait.direction", "sense of traversal")
+    _param_option(parser, "--amplitude", "gait.amplitude_rad", "amplitude", type=float, metavar="RAD")
+    _param_option(parser, "--period", "gait.period_s", "period", type=float, metavar="S")
+    _param_option(parser, "--cycles", "gait.cycles", "whole cycles", type=int, metavar="N")
 
 
 def _gait_overrides(args) -> dict:

@@ -10,10 +10,10 @@ import numpy as np
 from scipy.interpolate import CubicSpline
 
 from controllers.gaits import gait_from_params
+from purcell_twin.runs import swimmer_length
 from twin.analytic import AnalyticModel
 from twin.params import Params
 from twin.plant import Shifted
-from purcell_twin.runs import swimmer_length
 from twin.sensors import joint_zeros
 from twin.trajectory import Trajectory, gait_summary, per_cycle
 from twin.twin_plant import TwinPlant

@@ -12,11 +12,11 @@ from tqdm import tqdm
 from controllers.follower import EventTriggeredFollower, FollowLog
 from controllers.path import Path, load_path
 from controllers.primitives import CHARACTERISATION_CYCLES, candidate_gaits, library
+from purcell_twin.runs import make_plant
 from twin import config, stop
 from twin.errors import SimulationDiverged, stop_status
 from twin.mocap import MotionCapture
 from twin.params import Params
-from purcell_twin.runs import make_plant
 from twin.trajectory import Trajectory
 
 

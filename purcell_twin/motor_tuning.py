@@ -8,12 +8,12 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from twin.shape_space import commandable_limit
 from controllers.motor_id import identify
-from twin.mjcf import JOINTS
 from controllers.pd_design import Design, design, step_metrics
 from twin import config
+from twin.mjcf import JOINTS
 from twin.params import Params
+from twin.shape_space import commandable_limit
 
 STEP_FRACTION = 0.95  # the step spans this fraction of the commandable range, keeping clear of the stops
 T_BEFORE_S = 0.2  # time held before the step or ramp starts

@@ -39,7 +39,7 @@ class Setting:
     time_limit_s: float | None = None
 
     @classmethod
-    def quick(cls) -> "Setting":
+    def quick(cls) -> Setting:
         return cls(gait_cycles=2, repetitions=3, directions=8, path_length_m=0.3, time_limit_s=60.0)
 
 

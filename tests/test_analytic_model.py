@@ -8,11 +8,11 @@ import numpy as np
 import pytest
 
 from controllers.gaits import make_gait
+from tests.conftest import HoldShape
 from twin import config
 from twin.analytic import AnalyticModel
 from twin.planar import point_kinematics
 from twin.trajectory import per_cycle
-from tests.conftest import HoldShape
 
 TIGHT = {"sim.rtol": 1e-10, "sim.atol": 1e-13}
 

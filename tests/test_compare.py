@@ -6,9 +6,9 @@ import json
 
 import pytest
 
-from twin import config
 from purcell_twin import cli
 from purcell_twin.compare import compare
+from twin import config
 
 
 @pytest.mark.parametrize("form", ["kirchhoff", "inertial", "kelasidi"])

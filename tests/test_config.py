@@ -7,8 +7,8 @@ import sys
 
 import pytest
 
-from twin import config
 from purcell_twin import cli
+from twin import config
 from twin.errors import ConfigError
 from twin.params import Params
 

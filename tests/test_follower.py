@@ -9,10 +9,10 @@ import math
 import numpy as np
 import pytest
 
-from purcell_twin.follow_run import run_follow
 from controllers.follower import EventTriggeredFollower, deviation_event, estimate_end_pose
 from controllers.path import scenario
 from controllers.primitives import candidate_gaits, library
+from purcell_twin.follow_run import run_follow
 from twin import config
 from twin.mocap import MotionCapture
 from twin.se2 import compose
@@ -191,8 +191,8 @@ def test_same_seed_same_result():
 
 def test_the_true_error_counts_the_distance_past_a_segments_end():
     """A swimmer carried along the line far past the end of the path is far from it, not on it."""
-    from purcell_twin.follow_run import true_errors
     from controllers.follower import FollowLog
+    from purcell_twin.follow_run import true_errors
 
     path = scenario("straight", 1.0)
     log = FollowLog(primitives=[{"name": "translate", "t_start_s": 0.0, "t_end_s": 2.0, "segment": 0}])

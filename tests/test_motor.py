@@ -6,8 +6,8 @@ import numpy as np
 import pytest
 
 from controllers.motor_id import Experiment, fit, identify, response
-from purcell_twin.motor_tuning import run_motor
 from controllers.pd_design import closed_loop_poles, design
+from purcell_twin.motor_tuning import run_motor
 from twin import config
 from twin.sensors import Encoder
 

@@ -11,8 +11,8 @@ import pytest
 from rerun.chunk import RrdReader
 
 from purcell_twin import cli, outputs
-from twin.twin_plant import TwinPlant
 from purcell_twin.viewer import ViewerOptions, WebViewerServer, open_stream
+from twin.twin_plant import TwinPlant
 
 SHORT = ["--path", "straight", "--set", "follow.path_length_m=0.3"]
 ENTITIES = ["/world/swimmer/central_link", "/world/swimmer/float", "/world/swimmer/rear_link",

@@ -13,8 +13,14 @@ from pathlib import Path
 import mujoco
 import numpy as np
 
-from twin.mass_properties import (MOTOR_SIZE_M, float_mesh, float_part, housing_cover_z, housing_outer_mesh,
-                                  motor_centres)
+from twin.mass_properties import (
+    MOTOR_SIZE_M,
+    float_mesh,
+    float_part,
+    housing_cover_z,
+    housing_outer_mesh,
+    motor_centres,
+)
 from twin.motor import motor_constants
 from twin.params import Params
 

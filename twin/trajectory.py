@@ -23,7 +23,7 @@ class Trajectory:
     wall_time_s: float
     extra: dict = field(default_factory=dict)  # plant-specific series, e.g. motor voltage and current
 
-    def until(self, t_end_s: float) -> "Trajectory":
+    def until(self, t_end_s: float) -> Trajectory:
         """The samples up to ``t_end_s`` (the end of the last whole cycle of a stopped run)."""
         keep = self.t <= t_end_s + 1e-9
         extra = {k: v[keep] if isinstance(v, np.ndarray) and len(v) == len(self.t) else v
