@@ -20,8 +20,9 @@ def deviation_event(error_m: float, error_rate_m_s: float, threshold_m: float) -
     return abs(error_m) >= threshold_m and error_m * error_rate_m_s > 0
 
 
-def estimate_end_pose(t_capture: np.ndarray, poses: np.ndarray, t_start: float, primitive: Primitive,
-                      start_guess: np.ndarray) -> np.ndarray:
+def estimate_end_pose(
+    t_capture: np.ndarray, poses: np.ndarray, t_start: float, primitive: Primitive, start_guess: np.ndarray
+) -> np.ndarray:
     """The pose at the end of a primitive from the samples received during it: the start pose that best
     explains the samples given the primitive's measured in-cycle motion (yaw by circular mean, position by
     mean), composed with the primitive's net motion. With no samples, dead reckoning from ``start_guess``."""
@@ -51,8 +52,9 @@ class FollowLog:
 class EventTriggeredFollower:
     """Runs primitives on a plant until the swimmer passes the end of the path or the time limit."""
 
-    def __init__(self, settings: Follow, path: Path, primitives: dict[str, Primitive], mocap: MotionCapture,
-                 observer=None):
+    def __init__(
+        self, settings: Follow, path: Path, primitives: dict[str, Primitive], mocap: MotionCapture, observer=None
+    ):
         """``observer(follower, plant)``, if given, is called after every primitive (progress, live
         recording)."""
         self.settings, self.path, self.primitives, self.mocap = settings, path, primitives, mocap
@@ -81,8 +83,9 @@ class EventTriggeredFollower:
             since_eval = 0
             error = float(path.cross_track(self.segment, self.estimate[:2]))
             rate = self._error_rate(log)
-            log.evaluations.append({"t_s": plant.time_s(), "error_m": error, "error_rate_m_s": rate,
-                                    "segment": self.segment})
+            log.evaluations.append(
+                {"t_s": plant.time_s(), "error_m": error, "error_rate_m_s": rate, "segment": self.segment}
+            )
             if self.segment != evaluated_segment:  # the new segment's heading, toward it if outside the band
                 evaluated_segment = self.segment
                 self._event(log, plant.time_s(), "segment")
@@ -106,8 +109,16 @@ class EventTriggeredFollower:
 
     def _event(self, log: FollowLog, t: float, kind: str) -> None:
         error = float(self.path.cross_track(self.segment, self.estimate[:2]))
-        log.events.append({"t_s": t, "kind": kind, "error_m": error, "segment": self.segment,
-                           "x_m": float(self.estimate[0]), "y_m": float(self.estimate[1])})
+        log.events.append(
+            {
+                "t_s": t,
+                "kind": kind,
+                "error_m": error,
+                "segment": self.segment,
+                "x_m": float(self.estimate[0]),
+                "y_m": float(self.estimate[1]),
+            }
+        )
 
     def _heading(self) -> float:
         """The course a translation primitive started now would take, from the current estimate."""

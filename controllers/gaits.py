@@ -25,14 +25,17 @@ def _polygon(t, t_edge, corners, edges, smooth):
         dt = t_edge[k + 1] - t_edge[k]
         u = (phase - t_edge[k]) / dt
         if smooth:
-            s, ds, dds = (1 - math.cos(math.pi * u)) / 2, math.pi / 2 * math.sin(math.pi * u), \
-                math.pi ** 2 / 2 * math.cos(math.pi * u)
+            s, ds, dds = (
+                (1 - math.cos(math.pi * u)) / 2,
+                math.pi / 2 * math.sin(math.pi * u),
+                math.pi**2 / 2 * math.cos(math.pi * u),
+            )
         else:
             s, ds, dds = u, 1.0, 0.0
         for j in range(2):
             alpha[i, j] = corners[k, j] + edges[k, j] * s
             alpha_dot[i, j] = edges[k, j] * ds / dt
-            alpha_ddot[i, j] = edges[k, j] * dds / dt ** 2
+            alpha_ddot[i, j] = edges[k, j] * dds / dt**2
     return alpha, alpha_dot, alpha_ddot
 
 
@@ -49,8 +52,7 @@ class PolygonGait:
         edges = np.roll(self.corners, -1, axis=0) - self.corners
         lengths = np.linalg.norm(edges, axis=1)
         object.__setattr__(self, "_edges", edges)
-        object.__setattr__(self, "_t_edge", np.concatenate([[0.0], np.cumsum(lengths)]) / lengths.sum()
-                           * self.period_s)
+        object.__setattr__(self, "_t_edge", np.concatenate([[0.0], np.cumsum(lengths)]) / lengths.sum() * self.period_s)
 
     @property
     def start(self) -> np.ndarray:
@@ -64,8 +66,9 @@ class PolygonGait:
     def __call__(self, t):
         """alpha, alpha_dot, alpha_ddot, each of shape t.shape + (2,), in rad, rad/s, rad/s^2."""
         t = np.asarray(t, dtype=float)
-        alpha, alpha_dot, alpha_ddot = _polygon(t.reshape(-1), self._t_edge, self.corners, self._edges,
-                                                self.profile == "smooth")
+        alpha, alpha_dot, alpha_ddot = _polygon(
+            t.reshape(-1), self._t_edge, self.corners, self._edges, self.profile == "smooth"
+        )
         shape = t.shape + (2,)
         return alpha.reshape(shape), alpha_dot.reshape(shape), alpha_ddot.reshape(shape)
 
@@ -94,7 +97,7 @@ class EllipseGait:
         c, s = np.cos(w * t)[..., None], np.sin(w * t)[..., None]
         phase_pos = np.concatenate([c, s], axis=-1)
         phase_vel = np.concatenate([-s, c], axis=-1)
-        return amp * phase_pos, amp * w * phase_vel, -amp * w ** 2 * phase_pos
+        return amp * phase_pos, amp * w * phase_vel, -amp * w**2 * phase_pos
 
 
 def square_corners(a: float) -> np.ndarray:
@@ -112,9 +115,16 @@ def reverse(corners: np.ndarray) -> np.ndarray:
     return np.concatenate([corners[:1], corners[:0:-1]])
 
 
-def make_gait(kind: str, amplitude_rad: float, period_s: float, direction: str = "ccw",
-              profile: str = "linear", corners=(), ellipse_ratio: float = 1.0,
-              joint_limit_rad: float = math.pi / 2):
+def make_gait(
+    kind: str,
+    amplitude_rad: float,
+    period_s: float,
+    direction: str = "ccw",
+    profile: str = "linear",
+    corners=(),
+    ellipse_ratio: float = 1.0,
+    joint_limit_rad: float = math.pi / 2,
+):
     """Build a gait and check it against the joint range; bad input raises a one-line ConfigError."""
     check_gait_shape(kind, amplitude_rad, corners, ellipse_ratio, joint_limit_rad)
     if kind == "circle":
@@ -129,8 +139,15 @@ def make_gait(kind: str, amplitude_rad: float, period_s: float, direction: str =
 def gait_from_params(params, **changes):
     """The gait described by ``params.gait`` (fields may be replaced by keyword)."""
     g = params.gait
-    spec = dict(kind=g.kind, amplitude_rad=g.amplitude_rad, period_s=g.period_s, direction=g.direction,
-                profile=g.profile, corners=g.corners, ellipse_ratio=g.ellipse_ratio)
+    spec = dict(
+        kind=g.kind,
+        amplitude_rad=g.amplitude_rad,
+        period_s=g.period_s,
+        direction=g.direction,
+        profile=g.profile,
+        corners=g.corners,
+        ellipse_ratio=g.ellipse_ratio,
+    )
     spec.update(changes)
     return make_gait(joint_limit_rad=commandable_limit(params), **spec)
 

@@ -36,15 +36,27 @@ class MotorFit:
     samples: int
 
     def as_dict(self) -> dict:
-        return {"K_rad_s_per_v": self.K_rad_s_per_v, "tau_s": self.tau_s,
-                "rms_residual_rad": self.rms_residual_rad, "samples": self.samples}
+        return {
+            "K_rad_s_per_v": self.K_rad_s_per_v,
+            "tau_s": self.tau_s,
+            "rms_residual_rad": self.rms_residual_rad,
+            "samples": self.samples,
+        }
 
 
 def discrete_motor(K: float, tau: float, period_s: float):
     """K / (s (tau s + 1)) held over each period (ZOH), state (angle, speed), output the angle: the
     discrete system (A, B, C, D, dt) of scipy.signal."""
-    return cont2discrete((np.array([[0.0, 1.0], [0.0, -1.0 / tau]]), np.array([[0.0], [K / tau]]),
-                          np.array([[1.0, 0.0]]), np.array([[0.0]])), period_s, method="zoh")
+    return cont2discrete(
+        (
+            np.array([[0.0, 1.0], [0.0, -1.0 / tau]]),
+            np.array([[0.0], [K / tau]]),
+            np.array([[1.0, 0.0]]),
+            np.array([[0.0]]),
+        ),
+        period_s,
+        method="zoh",
+    )
 
 
 def response(K: float, tau: float, voltage_v: np.ndarray, period_s: float, angle0_rad: float) -> np.ndarray:
@@ -58,15 +70,17 @@ def response(K: float, tau: float, voltage_v: np.ndarray, period_s: float, angle
 def fit(experiments: list[Experiment]) -> tuple[float, float, float]:
     """Least-squares K, tau over the experiments (each with its own start angle); returns K, tau and the
     RMS angle residual (rad)."""
+
     def residuals(x):
         K, tau = np.exp(x[:2])
-        return np.concatenate([response(K, tau, e.voltage_v, e.period_s, x0) - e.angle_rad
-                               for e, x0 in zip(experiments, x[2:])])
+        return np.concatenate(
+            [response(K, tau, e.voltage_v, e.period_s, x0) - e.angle_rad for e, x0 in zip(experiments, x[2:])]
+        )
 
     guess = np.concatenate([np.log([2.0, 0.05]), [e.angle_rad[0] for e in experiments]])
     sol = least_squares(residuals, guess, x_scale="jac")
     K, tau = np.exp(sol.x[:2])
-    return float(K), float(tau), float(np.sqrt(np.mean(sol.fun ** 2)))
+    return float(K), float(tau), float(np.sqrt(np.mean(sol.fun**2)))
 
 
 def excitations(params: Params, joint: int) -> list[tuple[str, np.ndarray, np.ndarray]]:
@@ -109,8 +123,10 @@ def run_experiments(params: Params, joint: int) -> list[Experiment]:
         reading = plant.encoder.read(true)[:, joint]
         margin = params.geometry.joint_limit_rad - np.max(np.abs(true[:, joint]))
         if margin < 0.02:
-            raise RuntimeError(f"identification {name} of the {JOINTS[joint]} motor reached the joint stop; "
-                               "the excitation is too strong for these parameters")
+            raise RuntimeError(
+                f"identification {name} of the {JOINTS[joint]} motor reached the joint stop; "
+                "the excitation is too strong for these parameters"
+            )
         out.append(Experiment(joint, name, h, signal.copy(), reading))
     return out
 

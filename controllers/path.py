@@ -89,7 +89,7 @@ def simplify(samples, tolerance_m: float) -> np.ndarray:
         i, j = stack.pop()
         if j <= i + 1:
             continue
-        dist = _departure(pts[i + 1:j], pts[i], pts[j])
+        dist = _departure(pts[i + 1 : j], pts[i], pts[j])
         k = int(np.argmax(dist))
         if dist[k] > tolerance_m:
             keep[i + 1 + k] = True
@@ -133,6 +133,7 @@ def load_path(f: Follow) -> Path:
     elif is_waypoint_file(f.path):
         pts = read_waypoints(f.path)
     else:
-        raise ConfigError(f"follow.path = {f.path!r}: valid are {', '.join(SCENARIOS)}, waypoints, or a .csv/.toml "
-                          "file")
+        raise ConfigError(
+            f"follow.path = {f.path!r}: valid are {', '.join(SCENARIOS)}, waypoints, or a .csv/.toml file"
+        )
     return Path(pts[simplify(pts, f.tolerance_m)])

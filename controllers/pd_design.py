@@ -71,8 +71,9 @@ def closed_loop_poles(K: float, tau: float, kp: float, kd: float, tf: float, h: 
     return np.roots(np.polyadd(np.polymul(pd_, cd), np.polymul(pn, cn)))
 
 
-def simulate_step(K: float, tau: float, gains: PD, v_max: float, step_rad: float, duration_s: float
-                  ) -> tuple[np.ndarray, np.ndarray]:
+def simulate_step(
+    K: float, tau: float, gains: PD, v_max: float, step_rad: float, duration_s: float
+) -> tuple[np.ndarray, np.ndarray]:
     """The identified model under the discrete PD (ZOH, filtered derivative, saturation): a step of
     ``step_rad`` from rest at 0. Returns boundary times and angles."""
     h = 1.0 / gains.rate_hz
@@ -132,15 +133,22 @@ def design(K: float, tau: float, pd: PD, v_max: float, step_rad: float) -> Desig
 
     lo, hi = 1.0, 0.5 * pd.rate_hz  # rad/s; the upper end keeps the pole well inside the sampling band
     if settle(hi) > target:
-        raise ConfigError(f"pd.settling_time_s = {target:g} s: no PD settles a {step_rad:.2f} rad step that fast "
-                          f"with +-{v_max:g} V (K = {K:.3g} rad/s/V, tau = {tau:.3g} s)")
+        raise ConfigError(
+            f"pd.settling_time_s = {target:g} s: no PD settles a {step_rad:.2f} rad step that fast "
+            f"with +-{v_max:g} V (K = {K:.3g} rad/s/V, tau = {tau:.3g} s)"
+        )
     pole = brentq(lambda a: min(settle(a), horizon) - target, lo, hi, xtol=1e-3) if settle(lo) > target else lo
     kp, kd = gains_for_pole(K, tau, pole)
     h = 1.0 / pd.rate_hz
     locus = []
     for scale in np.geomspace(0.1, 10.0, 21):
         z = closed_loop_poles(K, tau, scale * kp, scale * kd, pd.derivative_filter_s, h)
-        locus.append({"gain_scale": float(scale), "max_abs_pole": float(np.max(np.abs(z))),
-                      "min_damping_ratio": min_damping_ratio(z, h),
-                      "poles": [[float(p.real), float(p.imag)] for p in z]})
+        locus.append(
+            {
+                "gain_scale": float(scale),
+                "max_abs_pole": float(np.max(np.abs(z))),
+                "min_damping_ratio": min_damping_ratio(z, h),
+                "poles": [[float(p.real), float(p.imag)] for p in z],
+            }
+        )
     return Design(K, tau, float(pole), kp, kd, step_rad, predicted(pole), locus)

@@ -55,10 +55,12 @@ class Primitive:
 def candidate_gaits(amplitude_rad: float, period_s: float) -> dict[str, PolygonGait]:
     """Both senses of the square and of the bi-square, all starting at (A, A)."""
     rotation = np.roll(bisquare_corners(amplitude_rad), -2, axis=0)  # the figure-eight entered at (A, A)
-    return {"square_ccw": make_gait("square", amplitude_rad, period_s, "ccw"),
-            "square_cw": make_gait("square", amplitude_rad, period_s, "cw"),
-            "bisquare_a": PolygonGait(rotation, period_s),
-            "bisquare_b": PolygonGait(reverse(rotation), period_s)}
+    return {
+        "square_ccw": make_gait("square", amplitude_rad, period_s, "ccw"),
+        "square_cw": make_gait("square", amplitude_rad, period_s, "cw"),
+        "bisquare_a": PolygonGait(rotation, period_s),
+        "bisquare_b": PolygonGait(reverse(rotation), period_s),
+    }
 
 
 def characterise(plant, gait: PolygonGait) -> tuple[np.ndarray, np.ndarray]:
@@ -75,10 +77,14 @@ def characterise(plant, gait: PolygonGait) -> tuple[np.ndarray, np.ndarray]:
 
 def library(plant, amplitude_rad: float, period_s: float) -> dict[str, Primitive]:
     """The square sense that moves forward (+x of the body) and the bi-square senses by the way they turn."""
-    measured = {name: Primitive(name, gait, *characterise(plant, gait))
-                for name, gait in candidate_gaits(amplitude_rad, period_s).items()}
+    measured = {
+        name: Primitive(name, gait, *characterise(plant, gait))
+        for name, gait in candidate_gaits(amplitude_rad, period_s).items()
+    }
     forward = max(("square_ccw", "square_cw"), key=lambda n: measured[n].net[0])
     left = max(("bisquare_a", "bisquare_b"), key=lambda n: measured[n].net[2])
     right = "bisquare_b" if left == "bisquare_a" else "bisquare_a"
-    return {role: dataclasses.replace(measured[n], name=role)
-            for role, n in (("translate", forward), ("rotate_left", left), ("rotate_right", right))}
+    return {
+        role: dataclasses.replace(measured[n], name=role)
+        for role, n in (("translate", forward), ("rotate_left", left), ("rotate_right", right))
+    }

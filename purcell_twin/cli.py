@@ -1,4 +1,4 @@
-"""The ``purcell-twin`` command: ``params``, ``gait``, ``motor``, ``follow``, ``compare``, ``reproduce``; bad input is a one-line error."""
+"""The ``purcell-twin`` command (params, gait, motor, follow, compare, reproduce); bad input is one line."""
 
 from __future__ import annotations
 
@@ -29,13 +29,24 @@ def _parse_setting(text: str) -> tuple[str, object]:
 
 
 def _add_param_args(parser: argparse.ArgumentParser) -> None:
-    parser.add_argument("--preset", default=config.DEFAULT_PRESET,
-                        help=f"named parameter preset: {', '.join(config.preset_names())}")
-    parser.add_argument("--params", action="append", default=[], metavar="FILE",
-                        help="TOML (or .json) file of parameter overrides, e.g. a run folder's params.toml "
-                        "(repeatable, applied in order)")
-    parser.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
-                        help="override one parameter by its dotted path, e.g. --set hydro.C_D=1.2")
+    parser.add_argument(
+        "--preset", default=config.DEFAULT_PRESET, help=f"named parameter preset: {', '.join(config.preset_names())}"
+    )
+    parser.add_argument(
+        "--params",
+        action="append",
+        default=[],
+        metavar="FILE",
+        help="TOML (or .json) file of parameter overrides, e.g. a run folder's params.toml "
+        "(repeatable, applied in order)",
+    )
+    parser.add_argument(
+        "--set",
+        action="append",
+        default=[],
+        metavar="KEY=VALUE",
+        help="override one parameter by its dotted path, e.g. --set hydro.C_D=1.2",
+    )
 
 
 def _resolve(args, extra: dict | None = None):
@@ -105,24 +116,35 @@ def cmd_gait(args) -> int:
     from purcell_twin import figures, outputs
     from purcell_twin.runs import check_record_fits, run_gait
 
-    extra = {**_gait_overrides(args), "gait.plant": args.plant, "sim.regime": args.regime,
-             "hydro.model": args.hydro}
+    extra = {**_gait_overrides(args), "gait.plant": args.plant, "sim.regime": args.regime, "hydro.model": args.hydro}
     if args.current is not None:
         extra["fluid.current_x_mps"], extra["fluid.current_y_mps"] = args.current
     params = _resolve(args, extra)
     plant = params.gait.plant
-    _refuse_unless(args.regime is None or plant == "analytic", "--regime",
-                   "it chooses the analytic model's regime, and the plant is the twin")
-    _refuse_unless(args.hydro is None or plant == "twin", "--hydro",
-                   "it chooses the twin's fluid model, and the plant is the analytic model")
+    _refuse_unless(
+        args.regime is None or plant == "analytic",
+        "--regime",
+        "it chooses the analytic model's regime, and the plant is the twin",
+    )
+    _refuse_unless(
+        args.hydro is None or plant == "twin",
+        "--hydro",
+        "it chooses the twin's fluid model, and the plant is the analytic model",
+    )
     gait_from_params(params)
-    check_record_fits("gait.cycles", params.gait.cycles, params.gait.cycles * params.gait.period_s,
-                      params.sim.sample_rate_hz)
+    check_record_fits(
+        "gait.cycles", params.gait.cycles, params.gait.cycles * params.gait.period_s, params.sim.sample_rate_hz
+    )
     out = _prepare_outputs(args)
     with _viewer(args, "gait") as (stream, server):
         summary, traj = run_gait(params)
-        series = {"t": traj.t, "pose": traj.pose, "alpha": traj.alpha, "alpha_ref": traj.alpha_ref,
-                  **{k: v for k, v in traj.extra.items() if isinstance(v, np.ndarray)}}
+        series = {
+            "t": traj.t,
+            "pose": traj.pose,
+            "alpha": traj.alpha,
+            "alpha_ref": traj.alpha_ref,
+            **{k: v for k, v in traj.extra.items() if isinstance(v, np.ndarray)},
+        }
         _emit(summary, args.json)
         if out:
             outputs.write_run(out, params, summary, series)
@@ -136,10 +158,13 @@ def cmd_gait(args) -> int:
             rec.close()
         pc = summary["per_cycle"]
         mean_dx = sum(c["dx_m"] for c in pc) / max(len(pc), 1)
-        _say(args, f"{plant}: {len(pc)} cycles of {params.gait.kind} ({params.gait.direction}), "
-             f"mean dx per cycle {mean_dx * 1000:.2f} mm, total ({summary['total']['dx_m']:.4f} m, "
-             f"{summary['total']['dy_m']:.4f} m, {summary['total']['dtheta_rad']:.4f} rad), "
-             f"wall {summary['wall_time_s']:.2f} s for {summary['sim_time_s']:.1f} s simulated")
+        _say(
+            args,
+            f"{plant}: {len(pc)} cycles of {params.gait.kind} ({params.gait.direction}), "
+            f"mean dx per cycle {mean_dx * 1000:.2f} mm, total ({summary['total']['dx_m']:.4f} m, "
+            f"{summary['total']['dy_m']:.4f} m, {summary['total']['dtheta_rad']:.4f} rad), "
+            f"wall {summary['wall_time_s']:.2f} s for {summary['sim_time_s']:.1f} s simulated",
+        )
         return _finish(summary["status"], server)
 
 
@@ -162,12 +187,18 @@ def cmd_motor(args) -> int:
 
             log_motor_tests(stream, series)
         ident, d = summary["identification"], summary["design"]
-        steps = ", ".join(f"{j} {summary['twin'][j]['step']['settling_time_s']:.3f} s / "
-                          f"{summary['twin'][j]['step']['overshoot_pct']:.2f} %" for j in ("rear", "front"))
-        _say(args, f"identified K rear {ident['rear']['K_rad_s_per_v']:.4f}, front "
-             f"{ident['front']['K_rad_s_per_v']:.4f} rad/s/V, tau rear {ident['rear']['tau_s'] * 1000:.1f}, front "
-             f"{ident['front']['tau_s'] * 1000:.1f} ms; designed Kp {d['kp_v_per_rad']:.3f} V/rad, Kd "
-             f"{d['kd_v_s_per_rad']:.4f} V s/rad; twin step settling / overshoot: {steps}")
+        steps = ", ".join(
+            f"{j} {summary['twin'][j]['step']['settling_time_s']:.3f} s / "
+            f"{summary['twin'][j]['step']['overshoot_pct']:.2f} %"
+            for j in ("rear", "front")
+        )
+        _say(
+            args,
+            f"identified K rear {ident['rear']['K_rad_s_per_v']:.4f}, front "
+            f"{ident['front']['K_rad_s_per_v']:.4f} rad/s/V, tau rear {ident['rear']['tau_s'] * 1000:.1f}, front "
+            f"{ident['front']['tau_s'] * 1000:.1f} ms; designed Kp {d['kp_v_per_rad']:.3f} V/rad, Kd "
+            f"{d['kd_v_s_per_rad']:.4f} V s/rad; twin step settling / overshoot: {steps}",
+        )
         return _serve_until_interrupted(server)
 
 
@@ -177,19 +208,31 @@ def cmd_follow(args) -> int:
     from purcell_twin.follow_run import run_follow
     from purcell_twin.runs import check_record_fits
 
-    extra = {"follow.plant": args.plant, "follow.path": args.path, "follow.threshold_m": args.threshold,
-             "follow.eval_every": args.eval_every, "follow.open_loop": True if args.open_loop else None,
-             "mocap.rate_hz": args.mocap_rate, "mocap.delay_s": args.mocap_delay, "mocap.noise_m": args.mocap_noise,
-             "mocap.loss": args.mocap_loss, "mocap.seed": args.seed, "hydro.model": args.hydro}
+    extra = {
+        "follow.plant": args.plant,
+        "follow.path": args.path,
+        "follow.threshold_m": args.threshold,
+        "follow.eval_every": args.eval_every,
+        "follow.open_loop": True if args.open_loop else None,
+        "mocap.rate_hz": args.mocap_rate,
+        "mocap.delay_s": args.mocap_delay,
+        "mocap.noise_m": args.mocap_noise,
+        "mocap.loss": args.mocap_loss,
+        "mocap.seed": args.seed,
+        "hydro.model": args.hydro,
+    }
     params = _resolve(args, extra)
     f = params.follow
-    _refuse_unless(args.hydro is None or f.plant == "twin", "--hydro",
-                   "it chooses the twin's fluid model, and the plant is the analytic model")
-    _refuse_unless(args.threshold is None or not f.open_loop, "--threshold",
-                   "an open-loop run fires no events")
+    _refuse_unless(
+        args.hydro is None or f.plant == "twin",
+        "--hydro",
+        "it chooses the twin's fluid model, and the plant is the analytic model",
+    )
+    _refuse_unless(args.threshold is None or not f.open_loop, "--threshold", "an open-loop run fires no events")
     characterisation_s = len(candidate_gaits(f.amplitude_rad, f.period_s)) * CHARACTERISATION_CYCLES * f.period_s
-    check_record_fits("follow.time_limit_s", f.time_limit_s, f.time_limit_s + characterisation_s,
-                      params.sim.sample_rate_hz)
+    check_record_fits(
+        "follow.time_limit_s", f.time_limit_s, f.time_limit_s + characterisation_s, params.sim.sample_rate_hz
+    )
     out = _prepare_outputs(args)
     with _viewer(args, f"follow-{f.path}") as (stream, server):
         summary, series = run_follow(params, stream=stream, progress=True)
@@ -199,20 +242,28 @@ def cmd_follow(args) -> int:
             label = f"{f.path} on the {f.plant} plant"
             figures.trajectory(series, out / "trajectory.png", label)
             if summary["mse_m2"] is not None:
-                figures.error_band(series, None if f.open_loop else f.threshold_m, out / "error.png",
-                                   f"cross-track error, {label}")
+                figures.error_band(
+                    series, None if f.open_loop else f.threshold_m, out / "error.png", f"cross-track error, {label}"
+                )
             figures.joints(series, out / "joints.png", f.period_s)
         mode = "open loop" if f.open_loop else f"threshold {f.threshold_m:g} m"
         if summary["mse_m2"] is None:
             _say(args, f"{f.plant}: stopped in the {summary['stopped_in']}, before the path")
         else:
-            outcome = ("reached the end" if summary["reached_end"] else
-                       f"stalled {summary['distance_to_end_m']:.2f} m from the end" if summary["status"] == "stalled"
-                       else f"did NOT reach the end ({summary['distance_to_end_m']:.2f} m from it)")
-            _say(args, f"{f.plant}: path {f.path}, {mode}: {outcome} in {summary['sim_time_s']:.0f} s; MSE "
-                 f"{summary['mse_m2'] * 1e4:.1f} cm^2, max |e| {summary['max_abs_error_m'] * 100:.1f} cm; "
-                 f"{len(summary['events'])} events, {summary['n_translation_primitives']} translation and "
-                 f"{summary['n_rotation_primitives']} rotation primitives; wall {summary['wall_time_s']:.1f} s")
+            outcome = (
+                "reached the end"
+                if summary["reached_end"]
+                else f"stalled {summary['distance_to_end_m']:.2f} m from the end"
+                if summary["status"] == "stalled"
+                else f"did NOT reach the end ({summary['distance_to_end_m']:.2f} m from it)"
+            )
+            _say(
+                args,
+                f"{f.plant}: path {f.path}, {mode}: {outcome} in {summary['sim_time_s']:.0f} s; MSE "
+                f"{summary['mse_m2'] * 1e4:.1f} cm^2, max |e| {summary['max_abs_error_m'] * 100:.1f} cm; "
+                f"{len(summary['events'])} events, {summary['n_translation_primitives']} translation and "
+                f"{summary['n_rotation_primitives']} rotation primitives; wall {summary['wall_time_s']:.1f} s",
+            )
         return _finish(summary["status"], server)
 
 
@@ -239,33 +290,47 @@ def cmd_compare(args) -> int:
 
     extra = {**_gait_overrides(args), "hydro.model": args.hydro, "hydro.added_mass_form": args.form}
     params = _resolve(args, extra)
-    check_record_fits("gait.cycles", params.gait.cycles, params.gait.cycles * params.gait.period_s,
-                      params.pd.rate_hz)
+    check_record_fits("gait.cycles", params.gait.cycles, params.gait.cycles * params.gait.period_s, params.pd.rate_hz)
     out = _prepare_outputs(args)
     with _viewer(args, f"compare-{args.mode}") as (stream, server):
         summary, twin, analytic = compare(params, args.mode)
         _emit(summary, args.json)
         if out:
             n = min(len(twin.t), len(analytic.t))
-            series = {"t": twin.t[:n], "twin_pose": twin.pose[:n], "analytic_pose": analytic.pose[:n],
-                      "twin_alpha": twin.alpha[:n], "twin_alpha_ref": twin.alpha_ref[:n],
-                      "analytic_alpha": analytic.alpha[:n]}
+            series = {
+                "t": twin.t[:n],
+                "twin_pose": twin.pose[:n],
+                "analytic_pose": analytic.pose[:n],
+                "twin_alpha": twin.alpha[:n],
+                "twin_alpha_ref": twin.alpha_ref[:n],
+                "analytic_alpha": analytic.alpha[:n],
+            }
             outputs.write_run(out, params, summary, series)
-            figures.comparison(twin, analytic, per_cycle(twin), per_cycle(analytic), out / "comparison.png",
-                               f"{args.mode}: twin {params.hydro.model} vs analytic ({params.hydro.added_mass_form})")
+            figures.comparison(
+                twin,
+                analytic,
+                per_cycle(twin),
+                per_cycle(analytic),
+                out / "comparison.png",
+                f"{args.mode}: twin {params.hydro.model} vs analytic ({params.hydro.added_mass_form})",
+            )
         if stream is not None:
             from purcell_twin.recording import RunRecording
 
             both = np.concatenate([twin.pose[:, :2], analytic.pose[:, :2]])
             RunRecording(stream, params, both).samples(twin)
-            analytic_rec = RunRecording(stream, params, both, world="world/analytic", plots="plots/analytic",
-                                        trail_rgb=(31, 119, 180))
+            analytic_rec = RunRecording(
+                stream, params, both, world="world/analytic", plots="plots/analytic", trail_rgb=(31, 119, 180)
+            )
             analytic_rec.samples(analytic)
             analytic_rec.close()
-        _say(args, f"compare ({args.mode}, twin {params.hydro.model}, analytic {params.hydro.added_mass_form}): "
-             f"net displacement per cycle differs by {100 * summary['rel_diff_displacement']:.2f} % on average; "
-             f"central links {1000 * summary['rms_distance_m']:.2f} mm apart (RMS), "
-             f"{1000 * summary['max_distance_m']:.2f} mm at most")
+        _say(
+            args,
+            f"compare ({args.mode}, twin {params.hydro.model}, analytic {params.hydro.added_mass_form}): "
+            f"net displacement per cycle differs by {100 * summary['rel_diff_displacement']:.2f} % on average; "
+            f"central links {1000 * summary['rms_distance_m']:.2f} mm apart (RMS), "
+            f"{1000 * summary['max_distance_m']:.2f} mm at most",
+        )
         return _serve_until_interrupted(server)
 
 
@@ -335,8 +400,11 @@ def _param_help(text: str, dotted: str) -> str:
     meta = config.field_meta(dotted)
     default = config.get(_default_params(), dotted)
     unit = "" if meta["unit"] == "-" else f" {meta['unit']}"
-    return f"{text} (sets {dotted}; default {default:g}{unit} in preset {config.DEFAULT_PRESET})" \
-        if isinstance(default, float) else f"{text} (sets {dotted}; default {default} in preset {config.DEFAULT_PRESET})"
+    return (
+        f"{text} (sets {dotted}; default {default:g}{unit} in preset {config.DEFAULT_PRESET})"
+        if isinstance(default, float)
+        else f"{text} (sets {dotted}; default {default} in preset {config.DEFAULT_PRESET})"
+    )
 
 
 def _param_option(parser, flag: str, dotted: str, text: str, **kwargs) -> None:
@@ -348,17 +416,24 @@ def _param_option(parser, flag: str, dotted: str, text: str, **kwargs) -> None:
 
 
 def build_parser() -> argparse.ArgumentParser:
-    parser = _Parser(prog="purcell-twin", description="A digital twin of a motor-driven Purcell three-link swimmer: "
-                     "gaits, motors, path following, twin against model.",
-                     epilog=f"presets: {', '.join(config.preset_names())}. Exit codes: 0 done, 2 bad input, "
-                     "3 diverged, 130 Ctrl-C, 143 SIGTERM.")
+    parser = _Parser(
+        prog="purcell-twin",
+        description="A digital twin of a motor-driven Purcell three-link swimmer: "
+        "gaits, motors, path following, twin against model.",
+        epilog=f"presets: {', '.join(config.preset_names())}. Exit codes: 0 done, 2 bad input, "
+        "3 diverged, 130 Ctrl-C, 143 SIGTERM.",
+    )
     parser.add_argument("--version", action="version", version=f"%(prog)s {_version()}")
     sub = parser.add_subparsers(dest="command", required=True)
 
     p = sub.add_parser("params", help="print the fully resolved parameter set")
     _add_param_args(p)
-    p.add_argument("--format", choices=("toml", "json", "table"), default="toml",
-                   help="toml or json (both loadable with --params), or a table with units and provenance")
+    p.add_argument(
+        "--format",
+        choices=("toml", "json", "table"),
+        default="toml",
+        help="toml or json (both loadable with --params), or a table with units and provenance",
+    )
     p.set_defaults(func=cmd_params)
 
     g = sub.add_parser("gait", help="run whole cycles of a gait, open loop, on either plant")
@@ -367,8 +442,13 @@ def build_parser() -> argparse.ArgumentParser:
     _param_option(g, "--regime", "sim.regime", "analytic model regime")
     _param_option(g, "--hydro", "hydro.model", "twin fluid model")
     _add_gait_args(g)
-    g.add_argument("--current", type=float, nargs=2, metavar=("VX", "VY"),
-                   help="uniform current, m/s (sets fluid.current_x_mps and fluid.current_y_mps)")
+    g.add_argument(
+        "--current",
+        type=float,
+        nargs=2,
+        metavar=("VX", "VY"),
+        help="uniform current, m/s (sets fluid.current_x_mps and fluid.current_y_mps)",
+    )
     _add_run_args(g)
     g.set_defaults(func=cmd_gait)
 
@@ -379,8 +459,12 @@ def build_parser() -> argparse.ArgumentParser:
 
     c = sub.add_parser("compare", help="the same gait on the twin and on the analytic model, with the differences")
     _add_param_args(c)
-    c.add_argument("--mode", choices=("replay", "reference"), default="replay",
-                   help="replay: the analytic model moves its joints as the twin's did; reference: both from the gait")
+    c.add_argument(
+        "--mode",
+        choices=("replay", "reference"),
+        default="replay",
+        help="replay: the analytic model moves its joints as the twin's did; reference: both from the gait",
+    )
     _param_option(c, "--hydro", "hydro.model", "twin fluid model")
     _param_option(c, "--form", "hydro.added_mass_form", "added-mass form of both")
     _add_gait_args(c)
@@ -399,15 +483,30 @@ def build_parser() -> argparse.ArgumentParser:
     _add_param_args(f)
     _param_option(f, "--plant", "follow.plant", "plant")
     _param_option(f, "--hydro", "hydro.model", "twin fluid model")
-    f.add_argument("--path", metavar="straight|inclined|combined|FILE",
-                   help=_param_help("a scenario, or a .csv/.toml file of waypoints in m (e.g. examples/pool_path.csv)",
-                                    "follow.path"))
+    f.add_argument(
+        "--path",
+        metavar="straight|inclined|combined|FILE",
+        help=_param_help(
+            "a scenario, or a .csv/.toml file of waypoints in m (e.g. examples/pool_path.csv)", "follow.path"
+        ),
+    )
     _param_option(f, "--threshold", "follow.threshold_m", "event threshold e_th", type=float, metavar="M")
-    _param_option(f, "--eval-every", "follow.eval_every", "evaluate the trigger every N translation primitives", type=int, metavar="N")
+    _param_option(
+        f,
+        "--eval-every",
+        "follow.eval_every",
+        "evaluate the trigger every N translation primitives",
+        type=int,
+        metavar="N",
+    )
     f.add_argument("--open-loop", action="store_true", help="translation only, after the initial alignment")
     _param_option(f, "--mocap-rate", "mocap.rate_hz", "motion-capture rate", type=float, metavar="HZ")
-    _param_option(f, "--mocap-delay", "mocap.delay_s", "latency from capture to the controller", type=float, metavar="S")
-    _param_option(f, "--mocap-noise", "mocap.noise_m", "standard deviation of the position noise", type=float, metavar="M")
+    _param_option(
+        f, "--mocap-delay", "mocap.delay_s", "latency from capture to the controller", type=float, metavar="S"
+    )
+    _param_option(
+        f, "--mocap-noise", "mocap.noise_m", "standard deviation of the position noise", type=float, metavar="M"
+    )
     _param_option(f, "--mocap-loss", "mocap.loss", "probability that a sample is lost", type=float, metavar="P")
     _param_option(f, "--seed", "mocap.seed", "seed of the motion-capture noise and losses", type=int, metavar="N")
     _add_run_args(f)
@@ -427,8 +526,9 @@ def _version() -> str:
 def _add_gait_args(parser: argparse.ArgumentParser) -> None:
     """The gait options of ``gait`` and ``compare`` (each overrides its ``gait.*`` parameter)."""
     _param_option(parser, "--gait", "gait.kind", "gait in shape space")
-    parser.add_argument("--corners", metavar="A1,A2;A1,A2;...",
-                        help="polygon corners in rad, with --gait polygon (sets gait.corners)")
+    parser.add_argument(
+        "--corners", metavar="A1,A2;A1,A2;...", help="polygon corners in rad, with --gait polygon (sets gait.corners)"
+    )
     _param_option(parser, "--direction", "gait.direction", "sense of traversal")
     _param_option(parser, "--amplitude", "gait.amplitude_rad", "amplitude", type=float, metavar="RAD")
     _param_option(parser, "--period", "gait.period_s", "period", type=float, metavar="S")
@@ -439,12 +539,20 @@ def _gait_overrides(args) -> dict:
     """The dotted ``gait.*`` overrides of the options added by :func:`_add_gait_args`."""
     from controllers.gaits import parse_corners
 
-    extra = {"gait.kind": args.gait, "gait.direction": args.direction, "gait.amplitude_rad": args.amplitude,
-             "gait.period_s": args.period, "gait.cycles": args.cycles}
+    extra = {
+        "gait.kind": args.gait,
+        "gait.direction": args.direction,
+        "gait.amplitude_rad": args.amplitude,
+        "gait.period_s": args.period,
+        "gait.cycles": args.cycles,
+    }
     if args.corners is not None:
         kind = args.gait or config.get(_resolve(args), "gait.kind")
-        _refuse_unless(kind == "polygon", "--corners", f"it gives a polygon gait's corners, and the gait is {kind} "
-                       "(add --gait polygon)")
+        _refuse_unless(
+            kind == "polygon",
+            "--corners",
+            f"it gives a polygon gait's corners, and the gait is {kind} (add --gait polygon)",
+        )
         extra["gait.corners"] = parse_corners(args.corners)
     return extra
 
@@ -454,19 +562,36 @@ DEFAULT_BIND = "127.0.0.1"
 
 def _add_run_args(parser: argparse.ArgumentParser) -> None:
     """The summary, run outputs and rerun viewing, shared by every command that simulates."""
-    parser.add_argument("--json", metavar="PATH", help="write the JSON summary here ('-' for stdout; an existing "
-                        "file is replaced only if it is a previous summary)")
-    parser.add_argument("--out", metavar="DIR", help="write params.toml, summary.json, series.npz and figures "
-                        "into this folder (new or empty)")
-    parser.add_argument("--force", action="store_true", help="let --out be a folder holding a previous run's "
-                        "outputs (only those), and replace them")
+    parser.add_argument(
+        "--json",
+        metavar="PATH",
+        help="write the JSON summary here ('-' for stdout; an existing "
+        "file is replaced only if it is a previous summary)",
+    )
+    parser.add_argument(
+        "--out",
+        metavar="DIR",
+        help="write params.toml, summary.json, series.npz and figures into this folder (new or empty)",
+    )
+    parser.add_argument(
+        "--force",
+        action="store_true",
+        help="let --out be a folder holding a previous run's outputs (only those), and replace them",
+    )
     view = parser.add_argument_group("rerun (headless unless one of these is given)")
     view.add_argument("--rrd", metavar="PATH", help="save the rerun recording to this .rrd file")
     view.add_argument("--spawn", action="store_true", help="stream to a native rerun viewer (needs a display)")
-    view.add_argument("--serve", action="store_true", help="serve a web viewer and print its URL; after the "
-                      "run it keeps serving until Ctrl-C")
-    view.add_argument("--bind", default=DEFAULT_BIND, metavar="ADDR",
-                      help="address --serve's web viewer listens on (127.0.0.1: this machine only)")
+    view.add_argument(
+        "--serve",
+        action="store_true",
+        help="serve a web viewer and print its URL; after the run it keeps serving until Ctrl-C",
+    )
+    view.add_argument(
+        "--bind",
+        default=DEFAULT_BIND,
+        metavar="ADDR",
+        help="address --serve's web viewer listens on (127.0.0.1: this machine only)",
+    )
 
 
 def main(argv: list[str] | None = None) -> int:

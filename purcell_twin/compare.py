@@ -54,8 +54,10 @@ def distances(a: Trajectory, b: Trajectory) -> np.ndarray:
 
 def rel_diff_displacement(twin: list[dict], analytic: list[dict]) -> float:
     """Mean over cycles of | |d_twin| - |d_analytic| | / |d_analytic|, d the net displacement per cycle."""
-    diffs = [abs(np.hypot(t["dx_m"], t["dy_m"]) - np.hypot(a["dx_m"], a["dy_m"])) / np.hypot(a["dx_m"], a["dy_m"])
-             for t, a in zip(twin, analytic)]
+    diffs = [
+        abs(np.hypot(t["dx_m"], t["dy_m"]) - np.hypot(a["dx_m"], a["dy_m"])) / np.hypot(a["dx_m"], a["dy_m"])
+        for t, a in zip(twin, analytic)
+    ]
     return float(np.mean(diffs))
 
 
@@ -78,7 +80,7 @@ def compare(params: Params, mode: str = "replay") -> tuple[dict, Trajectory, Tra
         "added_mass_form": params.hydro.added_mass_form,
         "twin": {**gait_summary(twin, length), **twin.extra["statistics"]},
         "analytic": gait_summary(analytic, length),
-        "rms_distance_m": float(np.sqrt(np.mean(d ** 2))),
+        "rms_distance_m": float(np.sqrt(np.mean(d**2))),
         "max_distance_m": float(np.max(d)),
         "rel_diff_displacement": rel_diff_displacement(per_cycle(twin), per_cycle(analytic)),
     }

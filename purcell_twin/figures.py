@@ -63,8 +63,7 @@ def _events(ax, series: dict, colour="tab:purple") -> None:
     for kind, marker in (("segment", "s"), ("deviation", "o")):
         sel = series["event_kind"] == kind
         if sel.any():
-            ax.plot(xy[sel, 0], xy[sel, 1], marker, color=colour, fillstyle="none", markersize=9,
-                    label=f"{kind} event")
+            ax.plot(xy[sel, 0], xy[sel, 1], marker, color=colour, fillstyle="none", markersize=9, label=f"{kind} event")
 
 
 def error_bands(runs: dict[str, dict], thresholds: dict[str, float], path: Path, title: str) -> Path:
@@ -101,12 +100,19 @@ def joints(series: dict, path: Path, period_s: float) -> Path:
     fig, ax = plt.subplots(figsize=(8, 3.5))
     for j, (joint, colour) in enumerate((("rear", "tab:blue"), ("front", "tab:orange"))):
         ax.plot(t[shown], series["alpha"][shown, j], color=colour, linewidth=1, label=f"{joint} (true)")
-        ax.plot(t[shown], series["alpha_ref"][shown, j], color=colour, linewidth=0.7, linestyle="--",
-                label=f"{joint} reference")
+        ax.plot(
+            t[shown],
+            series["alpha_ref"][shown, j],
+            color=colour,
+            linewidth=0.7,
+            linestyle="--",
+            label=f"{joint} reference",
+        )
     ax.set_xlabel("time (s)")
     ax.set_ylabel("joint angle (rad)")
-    ax.set_title(f"joints, the last {JOINT_WINDOW_CYCLES} periods of {period_s:g} s" if shown.sum() < len(t)
-                 else "joints")
+    ax.set_title(
+        f"joints, the last {JOINT_WINDOW_CYCLES} periods of {period_s:g} s" if shown.sum() < len(t) else "joints"
+    )
     ax.grid(alpha=0.3)
     _legend(ax)
     return _save(fig, path)
@@ -120,10 +126,16 @@ def comparison(twin, analytic, twin_cycles: list[dict], analytic_cycles: list[di
     _planar(ax, title)
     k = range(1, len(twin_cycles) + 1)
     for axis, key, label in ((bars, "dx_m", "dx per cycle (mm)"), (turns, "dtheta_rad", "dtheta per cycle (mrad)")):
-        axis.bar([i - 0.2 for i in k], [1000 * c[key] for c in twin_cycles], width=0.4, color="tab:orange",
-                 label="twin")
-        axis.bar([i + 0.2 for i in k], [1000 * c[key] for c in analytic_cycles], width=0.4, color="tab:blue",
-                 label="analytic")
+        axis.bar(
+            [i - 0.2 for i in k], [1000 * c[key] for c in twin_cycles], width=0.4, color="tab:orange", label="twin"
+        )
+        axis.bar(
+            [i + 0.2 for i in k],
+            [1000 * c[key] for c in analytic_cycles],
+            width=0.4,
+            color="tab:blue",
+            label="analytic",
+        )
         axis.set_xlabel("cycle")
         axis.set_ylabel(label)
         axis.grid(alpha=0.3, axis="y")

@@ -35,9 +35,16 @@ def true_errors(path: Path, log: FollowLog, t: np.ndarray, pose: np.ndarray) -> 
 
 def at_rest(pose) -> Trajectory:
     """The one sample of a run stopped before its plant was built: the swimmer at its start."""
-    return Trajectory(t=np.zeros(1), pose=np.array([pose], dtype=float), velocity=np.zeros((1, 3)),
-                      alpha=np.zeros((1, 2)), alpha_ref=np.zeros((1, 2)), cycle_period_s=0.0, cycles=0,
-                      wall_time_s=0.0)
+    return Trajectory(
+        t=np.zeros(1),
+        pose=np.array([pose], dtype=float),
+        velocity=np.zeros((1, 3)),
+        alpha=np.zeros((1, 2)),
+        alpha_ref=np.zeros((1, 2)),
+        cycle_period_s=0.0,
+        cycles=0,
+        wall_time_s=0.0,
+    )
 
 
 class _Watcher:
@@ -48,9 +55,15 @@ class _Watcher:
         self.recording, self.flush_s = recording, flush_s
         self.last_flush = time.perf_counter()
         total = float(np.sum([path.length(i) for i in range(path.n_segments)]))
-        self.bar = tqdm(total=round(total, 2), unit="m", desc="path", delay=2.0, leave=False,
-                        disable=None if show_progress else True,
-                        bar_format="{desc} {percentage:3.0f}%|{bar}| {n:.2f}/{total:.2f} m [{elapsed}]")
+        self.bar = tqdm(
+            total=round(total, 2),
+            unit="m",
+            desc="path",
+            delay=2.0,
+            leave=False,
+            disable=None if show_progress else True,
+            bar_format="{desc} {percentage:3.0f}%|{bar}| {n:.2f}/{total:.2f} m [{elapsed}]",
+        )
 
     def __call__(self, follower: EventTriggeredFollower | None, plant, final: bool = False) -> None:
         """``follower`` is None while the primitives are characterised (samples only, no error)."""
@@ -127,7 +140,7 @@ def run_follow(params: Params, stream=None, progress: bool = False) -> tuple[dic
         "eval_every": f.eval_every,
         "open_loop": f.open_loop,
         "seed": params.mocap.seed,
-        "mse_m2": float(np.mean(error ** 2)) if scored else None,
+        "mse_m2": float(np.mean(error**2)) if scored else None,
         "max_abs_error_m": float(np.max(np.abs(error))) if scored else None,
         "events": log.events,
         "n_translation_primitives": names.count("translate"),
@@ -136,24 +149,38 @@ def run_follow(params: Params, stream=None, progress: bool = False) -> tuple[dic
         "final_pose": traj.pose[-1].tolist(),
         "distance_to_end_m": path.distance_to_end(traj.pose[-1, :2]) if follower is not None else None,
         "primitives": {name: p.summary() for name, p in primitives.items()},
-        "mocap": {"rate_hz": params.mocap.rate_hz, "delay_s": params.mocap.delay_s,
-                  "noise_m": params.mocap.noise_m, "noise_rad": params.mocap.noise_rad,
-                  "loss": params.mocap.loss, **mocap.statistics()},
+        "mocap": {
+            "rate_hz": params.mocap.rate_hz,
+            "delay_s": params.mocap.delay_s,
+            "noise_m": params.mocap.noise_m,
+            "noise_rad": params.mocap.noise_rad,
+            "loss": params.mocap.loss,
+            **mocap.statistics(),
+        },
         "sim_time_s": float(traj.t[-1]) if follower is not None else 0.0,
-        "characterisation_sim_time_s": len(candidate_gaits(f.amplitude_rad, f.period_s)) * CHARACTERISATION_CYCLES
+        "characterisation_sim_time_s": len(candidate_gaits(f.amplitude_rad, f.period_s))
+        * CHARACTERISATION_CYCLES
         * f.period_s,
         "wall_time_s": wall,
         "params": config.to_dict(params),
     }
-    series = {"t": traj.t, "pose": traj.pose, "alpha": traj.alpha, "alpha_ref": traj.alpha_ref,
-              "error_m": error, "segment": segment,
-              "mocap_t": np.asarray(mocap.capture_t), "mocap_pose": np.asarray(mocap.pose).reshape(-1, 3),
-              "mocap_arrived": np.asarray(mocap.arrived, dtype=bool),
-              "event_t": np.array([e["t_s"] for e in log.events]),
-              "event_kind": np.array([e["kind"] for e in log.events], dtype=str),
-              "event_error_m": np.array([e["error_m"] for e in log.events]),
-              "event_xy": np.array([[e["x_m"], e["y_m"]] for e in log.events]).reshape(-1, 2),
-              "primitive_start_t": np.array([p["t_start_s"] for p in log.primitives]),
-              "primitive_name": np.array(names, dtype=str), "path_points": path.points}
+    series = {
+        "t": traj.t,
+        "pose": traj.pose,
+        "alpha": traj.alpha,
+        "alpha_ref": traj.alpha_ref,
+        "error_m": error,
+        "segment": segment,
+        "mocap_t": np.asarray(mocap.capture_t),
+        "mocap_pose": np.asarray(mocap.pose).reshape(-1, 3),
+        "mocap_arrived": np.asarray(mocap.arrived, dtype=bool),
+        "event_t": np.array([e["t_s"] for e in log.events]),
+        "event_kind": np.array([e["kind"] for e in log.events], dtype=str),
+        "event_error_m": np.array([e["error_m"] for e in log.events]),
+        "event_xy": np.array([[e["x_m"], e["y_m"]] for e in log.events]).reshape(-1, 2),
+        "primitive_start_t": np.array([p["t_start_s"] for p in log.primitives]),
+        "primitive_name": np.array(names, dtype=str),
+        "path_points": path.points,
+    }
     series.update({k: v for k, v in traj.extra.items() if isinstance(v, np.ndarray)})
     return summary, series

@@ -40,10 +40,16 @@ def bench_signals(params: Params) -> dict[str, tuple[np.ndarray, np.ndarray, flo
     s = STEP_FRACTION * commandable_limit(params)
     speed = 8 * params.gait.amplitude_rad / params.gait.period_s  # rad/s along a square gait's edge
     t_ramp = 2 * s / speed
-    step = (np.array([0.0, T_BEFORE_S, T_BEFORE_S + 1e-9, 10.0]), np.array([-s, -s, s, s]),
-            T_BEFORE_S + 4 * params.pd.settling_time_s)
-    ramp = (np.array([0.0, T_BEFORE_S, T_BEFORE_S + t_ramp, 100.0]), np.array([-s, -s, s, s]),
-            T_BEFORE_S + t_ramp + 2 * params.pd.settling_time_s)
+    step = (
+        np.array([0.0, T_BEFORE_S, T_BEFORE_S + 1e-9, 10.0]),
+        np.array([-s, -s, s, s]),
+        T_BEFORE_S + 4 * params.pd.settling_time_s,
+    )
+    ramp = (
+        np.array([0.0, T_BEFORE_S, T_BEFORE_S + t_ramp, 100.0]),
+        np.array([-s, -s, s, s]),
+        T_BEFORE_S + t_ramp + 2 * params.pd.settling_time_s,
+    )
     return {"step": step, "ramp": ramp}
 
 
@@ -67,18 +73,24 @@ def responses(params: Params) -> tuple[dict, dict]:
             traj = plant.trajectory()
             y = traj.alpha[:, j] - plant.zero[j]  # the joint as commanded (encoder frame), unquantised
             ref = traj.alpha_ref[:, j] - plant.zero[j]
-            series[f"{name}_{joint}"] = {"t": traj.t, "reference": ref, "angle": y,
-                                         "voltage": traj.extra["voltage"][:, j]}
+            series[f"{name}_{joint}"] = {
+                "t": traj.t,
+                "reference": ref,
+                "angle": y,
+                "voltage": traj.extra["voltage"][:, j],
+            }
             if name == "step":
                 m = step_metrics(traj.t, y, angles[0], angles[-1], T_BEFORE_S).as_dict()
             else:
                 during = (traj.t > T_BEFORE_S) & (traj.t <= times[2])
                 err = ref - y
                 second_half = during & (traj.t > 0.5 * (T_BEFORE_S + times[2]))
-                m = {"speed_rad_s": float((angles[2] - angles[1]) / (times[2] - times[1])),
-                     "rms_tracking_error_rad": float(np.sqrt(np.mean(err[during] ** 2))),
-                     "max_abs_tracking_error_rad": float(np.max(np.abs(err[during]))),
-                     "steady_lag_rad": float(np.mean(err[second_half]))}
+                m = {
+                    "speed_rad_s": float((angles[2] - angles[1]) / (times[2] - times[1])),
+                    "rms_tracking_error_rad": float(np.sqrt(np.mean(err[during] ** 2))),
+                    "max_abs_tracking_error_rad": float(np.max(np.abs(err[during]))),
+                    "steady_lag_rad": float(np.mean(err[second_half])),
+                }
             metrics.setdefault(joint, {})[name] = m
     return metrics, series
 
@@ -97,8 +109,9 @@ def run_motor(params: Params) -> tuple[dict, dict, Params]:
     the designed gains."""
     start = time.perf_counter()
     fits, result = tune(params)
-    tuned = config.apply(params, dotted={"pd.kp_v_per_rad": result.kp_v_per_rad,
-                                         "pd.kd_v_s_per_rad": result.kd_v_s_per_rad})
+    tuned = config.apply(
+        params, dotted={"pd.kp_v_per_rad": result.kp_v_per_rad, "pd.kd_v_s_per_rad": result.kd_v_s_per_rad}
+    )
     metrics, series = responses(tuned)
     speed = metrics[JOINTS[0]]["ramp"]["speed_rad_s"]
     design_out = result.as_dict()
@@ -112,4 +125,3 @@ def run_motor(params: Params) -> tuple[dict, dict, Params]:
         "wall_time_s": time.perf_counter() - start,
     }
     return summary, series, tuned
-

@@ -17,10 +17,22 @@ from twin.params import Params
 
 # Every name a purcell-twin run writes into its --out folder (the union over the commands); --force
 # replaces these and nothing else.
-RUN_OUTPUTS = ("params.toml", "summary.json", "series.npz", "trajectory.png", "joints.png", "error.png",
-               "comparison.png", "motor_step.png", "motor_ramp.png", "report.md", "table*.csv",
-               "figures/*.png", "recordings/*.rrd",
-               "recordings/*.rrd.partial")
+RUN_OUTPUTS = (
+    "params.toml",
+    "summary.json",
+    "series.npz",
+    "trajectory.png",
+    "joints.png",
+    "error.png",
+    "comparison.png",
+    "motor_step.png",
+    "motor_ramp.png",
+    "report.md",
+    "table*.csv",
+    "figures/*.png",
+    "recordings/*.rrd",
+    "recordings/*.rrd.partial",
+)
 RUN_SUBFOLDERS = ("figures", "recordings")
 RRD_MAGIC = b"RRF2"
 
@@ -35,8 +47,11 @@ def _foreign(folder: Path) -> list[str]:
     found = []
     for entry in sorted(folder.iterdir()):
         if entry.name in RUN_SUBFOLDERS and entry.is_dir() and not entry.is_symlink():
-            found += [f"{entry.name}/{e.name}" for e in sorted(entry.iterdir())
-                      if e.is_symlink() or not e.is_file() or not is_run_output(f"{entry.name}/{e.name}")]
+            found += [
+                f"{entry.name}/{e.name}"
+                for e in sorted(entry.iterdir())
+                if e.is_symlink() or not e.is_file() or not is_run_output(f"{entry.name}/{e.name}")
+            ]
         elif entry.is_symlink() or not entry.is_file() or not is_run_output(entry.name):
             found.append(entry.name)
     return found
@@ -83,19 +98,25 @@ def prepare(directory: str | Path, force: bool = False, option: str = "--out") -
         raise ConfigError(f"{option} {path}: exists and is not a folder")
     if path.is_dir() and any(path.iterdir()):
         if not force:
-            raise ConfigError(f"{option} {path}: the folder exists and is not empty (use --force to replace a "
-                              "previous run's outputs in it)")
+            raise ConfigError(
+                f"{option} {path}: the folder exists and is not empty (use --force to replace a "
+                "previous run's outputs in it)"
+            )
         if path.is_symlink():
-            raise ConfigError(f"{option} {path}: is a symbolic link; --force replaces files only in a real "
-                              f"folder (give {path.resolve()})")
+            raise ConfigError(
+                f"{option} {path}: is a symbolic link; --force replaces files only in a real "
+                f"folder (give {path.resolve()})"
+            )
         reason = _protected(path)
         if reason:
             raise ConfigError(f"{option} {path}: {reason}; --force never replaces anything there")
         foreign = _foreign(path)
         if foreign:
             shown = ", ".join(foreign[:3]) + (f" and {len(foreign) - 3} more" if len(foreign) > 3 else "")
-            raise ConfigError(f"{option} {path}: holds files that are not a run's outputs ({shown}); --force "
-                              "replaces only a previous run's outputs: choose another folder")
+            raise ConfigError(
+                f"{option} {path}: holds files that are not a run's outputs ({shown}); --force "
+                "replaces only a previous run's outputs: choose another folder"
+            )
         for entry in path.iterdir():
             if entry.is_dir():
                 for inner in entry.iterdir():

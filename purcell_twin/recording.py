@@ -23,18 +23,29 @@ BODIES = ("central_link", "float", "rear_link", "front_link")
 def blueprint(centre_xy=(0.75, 0.4), span_m: float = 2.0) -> rrb.Blueprint:
     """Top-down pool view (the trajectory so far), the error plot, joint and motor plots, the event log."""
     cx, cy = centre_xy
-    so_far = rrb.VisibleTimeRange(TIMELINE, start=rrb.TimeRangeBoundary.infinite(),
-                                  end=rrb.TimeRangeBoundary.cursor_relative())
-    pool = rrb.Spatial3DView(origin="/world", name="pool (top-down)", time_ranges=so_far,
-                             eye_controls=rrb.EyeControls3D(position=[cx, cy, 1.2 * span_m],
-                                                            look_target=[cx, cy, 0.0], eye_up=[0.0, 1.0, 0.0]))
+    so_far = rrb.VisibleTimeRange(
+        TIMELINE, start=rrb.TimeRangeBoundary.infinite(), end=rrb.TimeRangeBoundary.cursor_relative()
+    )
+    pool = rrb.Spatial3DView(
+        origin="/world",
+        name="pool (top-down)",
+        time_ranges=so_far,
+        eye_controls=rrb.EyeControls3D(
+            position=[cx, cy, 1.2 * span_m], look_target=[cx, cy, 0.0], eye_up=[0.0, 1.0, 0.0]
+        ),
+    )
     return rrb.Blueprint(
-        rrb.Horizontal(pool, rrb.Vertical(
-            rrb.TimeSeriesView(origin="/plots/error", name="cross-track error (m)"),
-            rrb.TimeSeriesView(origin="/plots/joints", name="joint angles (rad)"),
-            rrb.TimeSeriesView(origin="/plots/motors", name="motors (V, A)"),
-            rrb.TextLogView(origin="/log/events", name="events"))),
-        collapse_panels=True)
+        rrb.Horizontal(
+            pool,
+            rrb.Vertical(
+                rrb.TimeSeriesView(origin="/plots/error", name="cross-track error (m)"),
+                rrb.TimeSeriesView(origin="/plots/joints", name="joint angles (rad)"),
+                rrb.TimeSeriesView(origin="/plots/motors", name="motors (V, A)"),
+                rrb.TextLogView(origin="/log/events", name="events"),
+            ),
+        ),
+        collapse_panels=True,
+    )
 
 
 def _geoms(model: mujoco.MjModel, body: str):
@@ -48,26 +59,48 @@ def _geoms(model: mujoco.MjModel, body: str):
         pos, quat = model.geom_pos[g], model.geom_quat[g]  # quat w, x, y, z
         rgba = (np.clip(model.geom_rgba[g], 0, 1) * 255).astype(np.uint8)
         if model.geom_type[g] == mujoco.mjtGeom.mjGEOM_BOX:
-            out.append((name, rr.Boxes3D(half_sizes=[model.geom_size[g]], centers=[pos],
-                                         quaternions=[rr.Quaternion(xyzw=[*quat[1:], quat[0]])],
-                                         colors=[rgba], fill_mode="solid")))
+            out.append(
+                (
+                    name,
+                    rr.Boxes3D(
+                        half_sizes=[model.geom_size[g]],
+                        centers=[pos],
+                        quaternions=[rr.Quaternion(xyzw=[*quat[1:], quat[0]])],
+                        colors=[rgba],
+                        fill_mode="solid",
+                    ),
+                )
+            )
         elif model.geom_type[g] == mujoco.mjtGeom.mjGEOM_MESH:
             m = model.geom_dataid[g]
             v0, nv = model.mesh_vertadr[m], model.mesh_vertnum[m]
             f0, nf = model.mesh_faceadr[m], model.mesh_facenum[m]
             rot = np.empty(9)
             mujoco.mju_quat2Mat(rot, quat)
-            verts = model.mesh_vert[v0:v0 + nv] @ rot.reshape(3, 3).T + pos
-            out.append((name, rr.Mesh3D(vertex_positions=verts, triangle_indices=model.mesh_face[f0:f0 + nf],
-                                        albedo_factor=rgba)))
+            verts = model.mesh_vert[v0 : v0 + nv] @ rot.reshape(3, 3).T + pos
+            out.append(
+                (
+                    name,
+                    rr.Mesh3D(
+                        vertex_positions=verts, triangle_indices=model.mesh_face[f0 : f0 + nf], albedo_factor=rgba
+                    ),
+                )
+            )
     return out
 
 
 class RunRecording:
     """Logs a run to a recording stream as its samples come in; every call sends only what is new."""
 
-    def __init__(self, stream: rr.RecordingStream, params: Params, frame_xy: np.ndarray,
-                 world: str = "world", plots: str = "plots", trail_rgb=(230, 120, 30)):
+    def __init__(
+        self,
+        stream: rr.RecordingStream,
+        params: Params,
+        frame_xy: np.ndarray,
+        world: str = "world",
+        plots: str = "plots",
+        trail_rgb=(230, 120, 30),
+    ):
         """``frame_xy`` (n, 2) are the points the top-down view must show (the path, or the trajectory).
         ``world`` and ``plots`` root the entity paths (a second swimmer in the same recording, e.g. the
         analytic model next to the twin, goes under ``world/analytic`` and ``plots/analytic``)."""
@@ -89,13 +122,20 @@ class RunRecording:
                 rec.log(f"{world}/swimmer/{body}/{name}", archetype, static=True)
         rec.log(f"{world}/trajectory", rr.Points3D.from_fields(colors=[trail_rgb], radii=[0.004]), static=True)
         for j, colour in zip(JOINTS, ([31, 119, 180], [255, 127, 14])):
-            rec.log(f"{plots}/joints/{j}/reference", rr.SeriesLines(colors=[[150, 150, 150]], names=f"{j} reference"),
-                    static=True)
+            rec.log(
+                f"{plots}/joints/{j}/reference",
+                rr.SeriesLines(colors=[[150, 150, 150]], names=f"{j} reference"),
+                static=True,
+            )
             rec.log(f"{plots}/joints/{j}/measured", rr.SeriesLines(colors=[colour], names=f"{j} angle"), static=True)
-            rec.log(f"{plots}/motors/{j}/voltage", rr.SeriesLines(colors=[colour], names=f"{j} voltage (V)"),
-                    static=True)
-            rec.log(f"{plots}/motors/{j}/current", rr.SeriesLines(colors=[colour], widths=0.5,
-                                                                names=f"{j} current (A)"), static=True)
+            rec.log(
+                f"{plots}/motors/{j}/voltage", rr.SeriesLines(colors=[colour], names=f"{j} voltage (V)"), static=True
+            )
+            rec.log(
+                f"{plots}/motors/{j}/current",
+                rr.SeriesLines(colors=[colour], widths=0.5, names=f"{j} current (A)"),
+                static=True,
+            )
 
     def path(self, points: np.ndarray, threshold_m: float | None) -> None:
         """The target path (static): its polyline and waypoints; the threshold band's styling."""
@@ -105,8 +145,11 @@ class RunRecording:
         self.rec.log("plots/error/e", rr.SeriesLines(colors=[[200, 30, 30]], names="e"), static=True)
         if threshold_m is not None:
             for side in ("upper", "lower"):
-                self.rec.log(f"plots/error/threshold_{side}",
-                             rr.SeriesLines(colors=[[120, 120, 120]], names=f"threshold ({side})"), static=True)
+                self.rec.log(
+                    f"plots/error/threshold_{side}",
+                    rr.SeriesLines(colors=[[120, 120, 120]], names=f"threshold ({side})"),
+                    static=True,
+                )
         self.threshold_m = threshold_m
 
     def samples(self, traj, error_m: np.ndarray | None = None) -> None:
@@ -118,10 +161,18 @@ class RunRecording:
         time = [rr.TimeColumn(TIMELINE, duration=t)]
         positions, quaternions = self._body_poses(traj.pose[new], traj.alpha[new])
         for k, body in enumerate(BODIES):
-            self.rec.send_columns(f"{self.world}/swimmer/{body}", indexes=time, columns=rr.Transform3D.columns(
-                translation=positions[:, k], quaternion=quaternions[:, k]))
-        self.rec.send_columns(f"{self.world}/trajectory", indexes=time, columns=rr.Points3D.columns(
-            positions=np.c_[traj.pose[new, :2], np.zeros(len(t))]).partition(np.ones(len(t), dtype=int)))
+            self.rec.send_columns(
+                f"{self.world}/swimmer/{body}",
+                indexes=time,
+                columns=rr.Transform3D.columns(translation=positions[:, k], quaternion=quaternions[:, k]),
+            )
+        self.rec.send_columns(
+            f"{self.world}/trajectory",
+            indexes=time,
+            columns=rr.Points3D.columns(positions=np.c_[traj.pose[new, :2], np.zeros(len(t))]).partition(
+                np.ones(len(t), dtype=int)
+            ),
+        )
         for j, joint in enumerate(JOINTS):
             self._series(f"{self.plots}/joints/{joint}/reference", time, traj.alpha_ref[new, j])
             self._series(f"{self.plots}/joints/{joint}/measured", time, traj.alpha[new, j])
@@ -139,13 +190,21 @@ class RunRecording:
     def events(self, events: list[dict]) -> None:
         """Events not sent yet: a marker where each fired (``x_m``, ``y_m``) and a text line (time, kind,
         error)."""
-        for event in events[self.events_sent:]:
+        for event in events[self.events_sent :]:
             self.rec.set_time(TIMELINE, duration=event["t_s"])
-            self.rec.log("world/events", rr.Points3D([[event["x_m"], event["y_m"], 0.0]], radii=[0.015],
-                                                    colors=[[220, 0, 120]], labels=[event["kind"]]))
-            self.rec.log("log/events", rr.TextLog(f"t = {event['t_s']:.1f} s: {event['kind']} event, "
-                                                  f"e = {event['error_m'] * 100:+.1f} cm",
-                                                  level=rr.TextLogLevel.INFO))
+            self.rec.log(
+                "world/events",
+                rr.Points3D(
+                    [[event["x_m"], event["y_m"], 0.0]], radii=[0.015], colors=[[220, 0, 120]], labels=[event["kind"]]
+                ),
+            )
+            self.rec.log(
+                "log/events",
+                rr.TextLog(
+                    f"t = {event['t_s']:.1f} s: {event['kind']} event, e = {event['error_m'] * 100:+.1f} cm",
+                    level=rr.TextLogLevel.INFO,
+                ),
+            )
         self.events_sent = len(events)
 
     def mocap(self, capture) -> None:
@@ -155,9 +214,13 @@ class RunRecording:
         if keep.any():
             times = np.asarray(capture.capture_t[new])[keep]
             xy = np.asarray(capture.pose[new])[keep, :2]
-            self.rec.send_columns("world/mocap", indexes=[rr.TimeColumn(TIMELINE, duration=times)],
-                                  columns=rr.Points3D.columns(positions=np.c_[xy, np.zeros(len(xy))]).partition(
-                                      np.ones(len(xy), dtype=int)))
+            self.rec.send_columns(
+                "world/mocap",
+                indexes=[rr.TimeColumn(TIMELINE, duration=times)],
+                columns=rr.Points3D.columns(positions=np.c_[xy, np.zeros(len(xy))]).partition(
+                    np.ones(len(xy), dtype=int)
+                ),
+            )
         self.mocap_sent = len(capture.capture_t)
 
     def close(self) -> None:
@@ -184,15 +247,23 @@ class RunRecording:
 def log_motor_tests(stream: rr.RecordingStream, series: dict) -> None:
     """The bench tests of ``purcell-twin motor``, each from its own t = 0 (overlaid, as Figure 7):
     ``plots/joints/<joint>/<test>/{reference,measured}`` and ``plots/motors/<joint>/<test>/voltage``."""
-    stream.send_blueprint(rrb.Blueprint(rrb.Vertical(
-        rrb.TimeSeriesView(origin="/plots/joints", name="joint angles (rad)"),
-        rrb.TimeSeriesView(origin="/plots/motors", name="motor voltage (V)")), collapse_panels=True))
+    stream.send_blueprint(
+        rrb.Blueprint(
+            rrb.Vertical(
+                rrb.TimeSeriesView(origin="/plots/joints", name="joint angles (rad)"),
+                rrb.TimeSeriesView(origin="/plots/motors", name="motor voltage (V)"),
+            ),
+            collapse_panels=True,
+        )
+    )
     for key, s in series.items():
         test, joint = key.split("_")
         time = [rr.TimeColumn(TIMELINE, duration=s["t"])]
-        for entity, values in ((f"plots/joints/{joint}/{test}/reference", s["reference"]),
-                               (f"plots/joints/{joint}/{test}/measured", s["angle"]),
-                               (f"plots/motors/{joint}/{test}/voltage", s["voltage"])):
+        for entity, values in (
+            (f"plots/joints/{joint}/{test}/reference", s["reference"]),
+            (f"plots/joints/{joint}/{test}/measured", s["angle"]),
+            (f"plots/motors/{joint}/{test}/voltage", s["voltage"]),
+        ):
             stream.send_columns(entity, indexes=time, columns=rr.Scalars.columns(scalars=values))
     stream.flush()
     stream.disconnect()

@@ -21,9 +21,14 @@ from twin import config, stop
 from twin.params import Params
 
 PAPER = {  # what the paper's text states (its tables and most figures were lost)
-    "sim_dx_per_gait_m": 0.19, "sim_y_amplitude_m": 0.12, "sim_final_y_drift_m": 0.10,
-    "flow_dx_reduction_pct": (4.0, 22.0), "flow_y_amplitude_max_m": 0.152,
-    "exp_dx_per_gait_m": 0.036, "exp_y_drift_m": (0.205, 0.268), "exp_rotation_30_rad": (5.0, 6.0),
+    "sim_dx_per_gait_m": 0.19,
+    "sim_y_amplitude_m": 0.12,
+    "sim_final_y_drift_m": 0.10,
+    "flow_dx_reduction_pct": (4.0, 22.0),
+    "flow_y_amplitude_max_m": 0.152,
+    "exp_dx_per_gait_m": 0.036,
+    "exp_y_drift_m": (0.205, 0.268),
+    "exp_rotation_30_rad": (5.0, 6.0),
 }
 
 
@@ -63,11 +68,18 @@ def job_primitives(params: Params, plant_name: str, repetitions: int) -> dict:
     plant = make_plant(params, plant_name)
     lib = library(plant, f.amplitude_rad, f.period_s)
     forward = lib["translate"].gait
-    backward = next(g for n, g in candidate_gaits(f.amplitude_rad, f.period_s).items()
-                    if n.startswith("square") and not np.array_equal(g.corners, forward.corners))
+    backward = next(
+        g
+        for n, g in candidate_gaits(f.amplitude_rad, f.period_s).items()
+        if n.startswith("square") and not np.array_equal(g.corners, forward.corners)
+    )
     runs = {}
-    for sense, gait in (("translate+", forward), ("translate-", backward), ("rotate+", lib["rotate_left"].gait),
-                        ("rotate-", lib["rotate_right"].gait)):
+    for sense, gait in (
+        ("translate+", forward),
+        ("translate-", backward),
+        ("rotate+", lib["rotate_left"].gait),
+        ("rotate-", lib["rotate_right"].gait),
+    ):
         plant.reset(shape=gait.start)
         for _ in range(repetitions):
             plant.set_reference(gait)
@@ -114,22 +126,35 @@ def _follow_params(base: Params, plant: str, path: str, mode: str, setting: Sett
 
 def run_study(base: Params, out: Path, setting: Setting, workers: int | None = None) -> dict:
     """Submit every run to a process pool; collect the results by name."""
-    gait = config.apply(base, dotted={"gait.kind": "square", "gait.direction": "cw",
-                                      "gait.cycles": setting.gait_cycles})
+    gait = config.apply(
+        base, dotted={"gait.kind": "square", "gait.direction": "cw", "gait.cycles": setting.gait_cycles}
+    )
     jobs = {("gait", plant): (job_gait, gait, plant) for plant in ("analytic", "twin")}
     jobs[("gait", "kelasidi")] = (job_gait, config.apply(gait, table=config.preset_table("kelasidi")), "analytic")
     angles = [None] + [360.0 * k / setting.directions for k in range(setting.directions)]
     for angle in angles:
-        vx, vy = (0.0, 0.0) if angle is None else (setting.current_mps * math.cos(math.radians(angle)),
-                                                     setting.current_mps * math.sin(math.radians(angle)))
+        vx, vy = (
+            (0.0, 0.0)
+            if angle is None
+            else (
+                setting.current_mps * math.cos(math.radians(angle)),
+                setting.current_mps * math.sin(math.radians(angle)),
+            )
+        )
         flow = config.apply(gait, dotted={"fluid.current_x_mps": vx, "fluid.current_y_mps": vy})
         jobs[("flow", angle)] = (job_gait, flow, "analytic")
     for plant in ("twin", "analytic"):
         jobs[("primitives", plant)] = (job_primitives, base, plant, setting.repetitions)
         for path in ("straight", "inclined", "combined"):
             for mode in ("case 1", "case 2", "open loop"):
-                rrd = str(out / "recordings" / f"follow_{path}_{mode.replace(' ', '')}.rrd") if plant == "twin" else None
-                jobs[("follow", plant, path, mode)] = (job_follow, _follow_params(base, plant, path, mode, setting), rrd)
+                rrd = (
+                    str(out / "recordings" / f"follow_{path}_{mode.replace(' ', '')}.rrd") if plant == "twin" else None
+                )
+                jobs[("follow", plant, path, mode)] = (
+                    job_follow,
+                    _follow_params(base, plant, path, mode, setting),
+                    rrd,
+                )
     (out / "recordings").mkdir(parents=True, exist_ok=True)
     recordings = out / "recordings"
 
@@ -163,12 +188,14 @@ def run_pool(jobs: dict, workers: int | None, on_stop=None) -> dict:
     (remove what they had half written), and the exception goes on."""
     n = max(1, min(workers or os.cpu_count() or 1, len(jobs)))
     pool = multiprocessing.get_context("fork" if sys.platform.startswith("linux") else "spawn").Pool(
-        n, initializer=_worker_init)
+        n, initializer=_worker_init
+    )
     results = {}
     try:
         done = pool.imap_unordered(_call, jobs.items())
-        with tqdm(total=len(jobs), desc="runs", unit="run", delay=2.0, leave=False,
-                  disable=None) as bar:  # off when stderr is not a terminal
+        with tqdm(
+            total=len(jobs), desc="runs", unit="run", delay=2.0, leave=False, disable=None
+        ) as bar:  # off when stderr is not a terminal
             while len(results) < len(jobs):
                 stop.check()
                 try:
@@ -186,6 +213,15 @@ def run_pool(jobs: dict, workers: int | None, on_stop=None) -> dict:
         raise
     pool.join()
     return results
+
+
+FLOW_MATCHES = "Matches: every case reduces X."
+FLOW_DOES_NOT_MATCH = (
+    "Does not match: with drag acting on the velocity relative to the water (in every form of our model, the "
+    "paper ref. [45] one included) a current along the swimming direction carries the swimmer farther, over 40 s "
+    "by about the current speed times 40 s. A reduction in every direction would need the displacement measured "
+    "relative to the water, or a current that enters the model otherwise; we cannot tell which from the text."
+)
 
 
 # -- tables ---------------------------------------------------------------------------------------------
@@ -214,11 +250,13 @@ def verdict(ours: float, paper: float | tuple) -> str:
 
 def gait_metrics(result: dict) -> dict:
     pc = result["per_cycle"]
-    steady = pc[len(pc) // 2:] or pc
-    return {"dx_per_gait_m": float(np.mean([c["dx_m"] for c in steady])),
-            "total_dx_m": float(result["pose"][-1, 0] - result["pose"][0, 0]),
-            "y_amplitude_m": float(np.mean([c["y_peak_to_peak_m"] for c in steady])),
-            "final_y_drift_m": float(result["pose"][-1, 1] - result["pose"][0, 1])}
+    steady = pc[len(pc) // 2 :] or pc
+    return {
+        "dx_per_gait_m": float(np.mean([c["dx_m"] for c in steady])),
+        "total_dx_m": float(result["pose"][-1, 0] - result["pose"][0, 0]),
+        "y_amplitude_m": float(np.mean([c["y_peak_to_peak_m"] for c in steady])),
+        "final_y_drift_m": float(result["pose"][-1, 1] - result["pose"][0, 1]),
+    }
 
 
 def report(results: dict, out: Path, setting: Setting, wall_s: float, base: Params) -> Path:
@@ -227,47 +265,84 @@ def report(results: dict, out: Path, setting: Setting, wall_s: float, base: Para
 
     fig_dir = out / "figures"
     fig_dir.mkdir(exist_ok=True)
-    md = ["# The paper's results, reproduced on the twin and the analytic model", "",
-          f"Generated by `purcell-twin reproduce` in {wall_s:.0f} s on {os.cpu_count()} cores"
-          f"{' (reduced setting: --quick)' if setting != Setting() else ''}. The analytic model stands for the "
-          "paper's simulations, the MuJoCo twin (motors, PD, 10 Hz motion capture) for its experiments. "
-          "Figures are in `figures/`, tables in `*.csv`, recordings of the twin's path-following runs in "
-          "`recordings/` (open with `rerun FILE.rrd`).", ""]
+    md = [
+        "# The paper's results, reproduced on the twin and the analytic model",
+        "",
+        f"Generated by `purcell-twin reproduce` in {wall_s:.0f} s on {os.cpu_count()} cores"
+        f"{' (reduced setting: --quick)' if setting != Setting() else ''}. The analytic model stands for the "
+        "paper's simulations, the MuJoCo twin (motors, PD, 10 Hz motion capture) for its experiments. "
+        "Figures are in `figures/`, tables in `*.csv`, recordings of the twin's path-following runs in "
+        "`recordings/` (open with `rerun FILE.rrd`).",
+        "",
+    ]
 
     # Figure 8: open-loop square gait
     g = {plant: gait_metrics(results[("gait", plant)]) for plant in ("analytic", "kelasidi", "twin")}
     figures.xy_against_time({p: results[("gait", p)] for p in g}, fig_dir / "fig8a_xy_time.png")
-    figures.trajectories({p: results[("gait", p)]["pose"] for p in g}, fig_dir / "fig8b_trajectory.png",
-                         "open-loop clockwise square gait")
+    figures.trajectories(
+        {p: results[("gait", p)]["pose"] for p in g},
+        fig_dir / "fig8b_trajectory.png",
+        "open-loop clockwise square gait",
+    )
     experiment = {"dx_per_gait_m": PAPER["exp_dx_per_gait_m"], "final_y_drift_m": "0.205-0.268 (path runs)"}
-    rows = [[key, g["analytic"][key], g["kelasidi"][key], g["twin"][key], PAPER.get(f"sim_{key}", ""),
-             experiment.get(key, "")] for key in ("dx_per_gait_m", "total_dx_m", "y_amplitude_m", "final_y_drift_m")]
+    rows = [
+        [
+            key,
+            g["analytic"][key],
+            g["kelasidi"][key],
+            g["twin"][key],
+            PAPER.get(f"sim_{key}", ""),
+            experiment.get(key, ""),
+        ]
+        for key in ("dx_per_gait_m", "total_dx_m", "y_amplitude_m", "final_y_drift_m")
+    ]
     a, k = g["analytic"], g["kelasidi"]
-    md += ["## Open-loop square gait (Figure 8)", "",
-           f"Clockwise square, A = {base.gait.amplitude_rad:.3f} rad, T = {base.gait.period_s:g} s, "
-           f"{setting.gait_cycles} cycles from rest. `analytic (kelasidi)` is the analytic model with the paper's "
-           "ref. [45] hydrodynamics (preset `kelasidi`).", "",
-           write_table(out, "table_fig8_gait", ["metric", "analytic", "analytic (kelasidi)", "twin",
-                                                "paper (simulation)", "paper (experiment)"], rows), "",
-           "![](figures/fig8a_xy_time.png)", "![](figures/fig8b_trajectory.png)", "",
-           f"- Displacement per gait: {a['dx_per_gait_m']:.3f} m (kelasidi {k['dx_per_gait_m']:.3f} m) against the "
-           f"paper's 0.19 m in simulation: {verdict(a['dx_per_gait_m'], 0.19)} "
-           f"(kelasidi: {verdict(k['dx_per_gait_m'], 0.19)}); against its experiments' 0.036 m: "
-           f"{verdict(g['twin']['dx_per_gait_m'], 0.036)} (twin). The paper's gait amplitude and period and its "
-           "coefficients were lost and ours are estimates (A = pi/4, T = 4 s, C_D = 2, C_A = 1); 0.19 m is 57 % "
-           "of the swimmer's length per cycle"
-           + (", more than either of our hydrodynamic models gives for this gait." if max(a["dx_per_gait_m"],
-              k["dx_per_gait_m"]) < 0.19 else ".")
-           + (" Our twin is nearer the paper's experiment than its simulation."
-              if abs(g["twin"]["dx_per_gait_m"] - 0.036) < abs(g["twin"]["dx_per_gait_m"] - 0.19) else ""),
-           f"- Y oscillation (peak to peak within a cycle): {a['y_amplitude_m']:.3f} m against about 0.12 m: "
-           f"{verdict(a['y_amplitude_m'], 0.12)}; it scales with the gait's amplitude (lost in the paper).",
-           f"- Final Y drift: {a['final_y_drift_m']:.3f} m (kelasidi {k['final_y_drift_m']:.3f} m) against 0.10 m: "
-           f"{verdict(abs(a['final_y_drift_m']), 0.10)} (kelasidi: {verdict(abs(k['final_y_drift_m']), 0.10)})."
-           + (" The ref. [45] terms (skin-friction rotation drag, their added inertia) let the swimmer yaw more "
-              "freely, so its mean path bends more." if abs(k["final_y_drift_m"]) > abs(a["final_y_drift_m"]) else "")
-           + " All show the sawtooth trajectory and a mean path that leaves the x axis.",
-           ""]
+    md += [
+        "## Open-loop square gait (Figure 8)",
+        "",
+        f"Clockwise square, A = {base.gait.amplitude_rad:.3f} rad, T = {base.gait.period_s:g} s, "
+        f"{setting.gait_cycles} cycles from rest. `analytic (kelasidi)` is the analytic model with the paper's "
+        "ref. [45] hydrodynamics (preset `kelasidi`).",
+        "",
+        write_table(
+            out,
+            "table_fig8_gait",
+            ["metric", "analytic", "analytic (kelasidi)", "twin", "paper (simulation)", "paper (experiment)"],
+            rows,
+        ),
+        "",
+        "![](figures/fig8a_xy_time.png)",
+        "![](figures/fig8b_trajectory.png)",
+        "",
+        f"- Displacement per gait: {a['dx_per_gait_m']:.3f} m (kelasidi {k['dx_per_gait_m']:.3f} m) against the "
+        f"paper's 0.19 m in simulation: {verdict(a['dx_per_gait_m'], 0.19)} "
+        f"(kelasidi: {verdict(k['dx_per_gait_m'], 0.19)}); against its experiments' 0.036 m: "
+        f"{verdict(g['twin']['dx_per_gait_m'], 0.036)} (twin). The paper's gait amplitude and period and its "
+        "coefficients were lost and ours are estimates (A = pi/4, T = 4 s, C_D = 2, C_A = 1); 0.19 m is 57 % "
+        "of the swimmer's length per cycle"
+        + (
+            ", more than either of our hydrodynamic models gives for this gait."
+            if max(a["dx_per_gait_m"], k["dx_per_gait_m"]) < 0.19
+            else "."
+        )
+        + (
+            " Our twin is nearer the paper's experiment than its simulation."
+            if abs(g["twin"]["dx_per_gait_m"] - 0.036) < abs(g["twin"]["dx_per_gait_m"] - 0.19)
+            else ""
+        ),
+        f"- Y oscillation (peak to peak within a cycle): {a['y_amplitude_m']:.3f} m against about 0.12 m: "
+        f"{verdict(a['y_amplitude_m'], 0.12)}; it scales with the gait's amplitude (lost in the paper).",
+        f"- Final Y drift: {a['final_y_drift_m']:.3f} m (kelasidi {k['final_y_drift_m']:.3f} m) against 0.10 m: "
+        f"{verdict(abs(a['final_y_drift_m']), 0.10)} (kelasidi: {verdict(abs(k['final_y_drift_m']), 0.10)})."
+        + (
+            " The ref. [45] terms (skin-friction rotation drag, their added inertia) let the swimmer yaw more "
+            "freely, so its mean path bends more."
+            if abs(k["final_y_drift_m"]) > abs(a["final_y_drift_m"])
+            else ""
+        )
+        + " All show the sawtooth trajectory and a mean path that leaves the x axis.",
+        "",
+    ]
 
     # Table 4 / Figure 9: flow field
     angles = [k for k in results if k[0] == "flow"]
@@ -277,22 +352,44 @@ def report(results: dict, out: Path, setting: Setting, wall_s: float, base: Para
         m = gait_metrics(results[key])
         label = "none" if key[1] is None else f"{key[1]:.0f} deg"
         trajs[label] = results[key]["pose"]
-        rows.append([label, m["total_dx_m"], 100 * (m["total_dx_m"] / ref["total_dx_m"] - 1),
-                     m["final_y_drift_m"], m["y_amplitude_m"]])
+        rows.append(
+            [
+                label,
+                m["total_dx_m"],
+                100 * (m["total_dx_m"] / ref["total_dx_m"] - 1),
+                m["final_y_drift_m"],
+                m["y_amplitude_m"],
+            ]
+        )
     figures.trajectories(trajs, fig_dir / "fig9_flow.png", f"square gait in a {setting.current_mps:g} m/s current")
     changes = [r[2] for r in rows[1:]]
     amps = [r[4] for r in rows[1:]]
-    md += ["## Uniform current (Table 4, Figure 9)", "",
-           f"Analytic model, the same gait, a current of {setting.current_mps:g} m/s (the paper's speed was lost) "
-           "from each direction (the direction the water flows to, from world x):", "",
-           write_table(out, "table4_flow", ["current", "X displacement (m)", "X change (%)", "Y displacement (m)",
-                                            "Y oscillation (m)"], rows), "",
-           "![](figures/fig9_flow.png)", "",
-           f"- X displacement changes by {min(changes):+.1f} % to {max(changes):+.1f} % (paper: reduced by 4-22 % in "
-           f"every case). {'Matches: every case reduces X.' if max(changes) < 0 else 'Does not match: with drag acting on the velocity relative to the water (in every form of our model, the paper ref. [45] one included) a current along the swimming direction carries the swimmer farther, over 40 s by about the current speed times 40 s. A reduction in every direction would need the displacement measured relative to the water, or a current that enters the model otherwise; we cannot tell which from the text.'}",
-           f"- Y oscillation {min(amps):.3f}-{max(amps):.3f} m with the current against {ref['y_amplitude_m']:.3f} m "
-           f"without (paper: 0.12 rising up to 0.152 m): "
-           f"{'the current widens it, as in the paper' if max(amps) > ref['y_amplitude_m'] else 'the current does not widen it here'}.", ""]
+    md += [
+        "## Uniform current (Table 4, Figure 9)",
+        "",
+        f"Analytic model, the same gait, a current of {setting.current_mps:g} m/s (the paper's speed was lost) "
+        "from each direction (the direction the water flows to, from world x):",
+        "",
+        write_table(
+            out,
+            "table4_flow",
+            ["current", "X displacement (m)", "X change (%)", "Y displacement (m)", "Y oscillation (m)"],
+            rows,
+        ),
+        "",
+        "![](figures/fig9_flow.png)",
+        "",
+        f"- X displacement changes by {min(changes):+.1f} % to {max(changes):+.1f} % (paper: reduced by 4-22 % in "
+        f"every case). {FLOW_MATCHES if max(changes) < 0 else FLOW_DOES_NOT_MATCH}",
+        f"- Y oscillation {min(amps):.3f}-{max(amps):.3f} m with the current against {ref['y_amplitude_m']:.3f} m "
+        f"without (paper: 0.12 rising up to 0.152 m): "
+        + (
+            "the current widens it, as in the paper."
+            if max(amps) > ref["y_amplitude_m"]
+            else "the current does not widen it here."
+        ),
+        "",
+    ]
 
     # Table 5 / Figure 12: primitives
     rows = []
@@ -301,29 +398,38 @@ def report(results: dict, out: Path, setting: Setting, wall_s: float, base: Para
             pose = results[("primitives", plant)][sense]["pose"]
             d = pose[-1] - pose[0]
             rows.append([plant, sense, float(d[0]), float(d[1]), float(d[2])])
-    figures.primitives({("twin", sense): run for sense, run in results[("primitives", "twin")].items()},
-                       fig_dir / "fig12_primitives.png")
+    figures.primitives(
+        {("twin", sense): run for sense, run in results[("primitives", "twin")].items()},
+        fig_dir / "fig12_primitives.png",
+    )
     tw = {r[1]: r for r in rows if r[0] == "twin"}
     ratio = abs(tw["translate-"][2]) / max(abs(tw["translate+"][2]), 1e-12)
     rot = (abs(tw["rotate+"][4]) + abs(tw["rotate-"][4])) / 2 * 30 / setting.repetitions
     an = {r[1]: r for r in rows if r[0] == "analytic"}
     rot_ideal = (abs(an["rotate+"][4]) + abs(an["rotate-"][4])) / 2 * 30 / setting.repetitions
     per_gait = (abs(tw["translate+"][2]) + abs(tw["translate-"][2])) / 2 / setting.repetitions
-    md += ["## Primitives (Table 5, Figure 12)", "",
-           f"Each primitive {setting.repetitions} times from rest (the follower's: A = "
-           f"{base.follow.amplitude_rad:g} rad, T = {base.follow.period_s:g} s); net world-frame dx, dy (m) and "
-           "dtheta (rad):", "",
-           write_table(out, "table5_primitives", ["plant", "primitive", "dx (m)", "dy (m)", "dtheta (rad)"], rows),
-           "", "![](figures/fig12_primitives.png)", "",
-           f"- Twin, distance per translation primitive: {per_gait:.3f} m against the experiments' 0.036 m: "
-           f"{verdict(per_gait, 0.036)}.",
-           f"- Rotation over 30 rotation primitives (twin): {rot:.1f} rad against 5-6 rad: {verdict(rot, (5.0, 6.0))}; "
-           f"with ideal joints (analytic) {rot_ideal:.1f} rad: {verdict(rot_ideal, (5.0, 6.0))}. The twin's motors lag "
-           "the reference, so the bi-square they trace in shape space is smaller than the commanded one.",
-           f"- Negative over positive translation: {ratio:.2f} (the paper saw about 2). Our prototype's imperfections "
-           "are small by design (a few % motor spread, mm offsets, a 2 degree link offset); they bend the path "
-           "(heading drift) more than they change the speed. A twofold asymmetry would need a larger, "
-           "unmodelled cause.", ""]
+    md += [
+        "## Primitives (Table 5, Figure 12)",
+        "",
+        f"Each primitive {setting.repetitions} times from rest (the follower's: A = "
+        f"{base.follow.amplitude_rad:g} rad, T = {base.follow.period_s:g} s); net world-frame dx, dy (m) and "
+        "dtheta (rad):",
+        "",
+        write_table(out, "table5_primitives", ["plant", "primitive", "dx (m)", "dy (m)", "dtheta (rad)"], rows),
+        "",
+        "![](figures/fig12_primitives.png)",
+        "",
+        f"- Twin, distance per translation primitive: {per_gait:.3f} m against the experiments' 0.036 m: "
+        f"{verdict(per_gait, 0.036)}.",
+        f"- Rotation over 30 rotation primitives (twin): {rot:.1f} rad against 5-6 rad: {verdict(rot, (5.0, 6.0))}; "
+        f"with ideal joints (analytic) {rot_ideal:.1f} rad: {verdict(rot_ideal, (5.0, 6.0))}. The twin's motors lag "
+        "the reference, so the bi-square they trace in shape space is smaller than the commanded one.",
+        f"- Negative over positive translation: {ratio:.2f} (the paper saw about 2). Our prototype's imperfections "
+        "are small by design (a few % motor spread, mm offsets, a 2 degree link offset); they bend the path "
+        "(heading drift) more than they change the speed. A twofold asymmetry would need a larger, "
+        "unmodelled cause.",
+        "",
+    ]
 
     # Table 6 / Figures 13-15: path following
     rows = []
@@ -331,32 +437,66 @@ def report(results: dict, out: Path, setting: Setting, wall_s: float, base: Para
         for path in ("straight", "inclined", "combined"):
             for mode in ("case 1", "case 2", "open loop"):
                 s = results[("follow", plant, path, mode)]["summary"]
-                rows.append([plant, path, mode, "yes" if s["reached_end"] else "no", s["mse_m2"],
-                             s["max_abs_error_m"], len(s["events"]), s["n_rotation_primitives"]])
+                rows.append(
+                    [
+                        plant,
+                        path,
+                        mode,
+                        "yes" if s["reached_end"] else "no",
+                        s["mse_m2"],
+                        s["max_abs_error_m"],
+                        len(s["events"]),
+                        s["n_rotation_primitives"],
+                    ]
+                )
     for path in ("straight", "inclined", "combined"):
         runs = {mode: results[("follow", "twin", path, mode)] for mode in ("case 1", "case 2", "open loop")}
         figures.follow_runs(runs, fig_dir / f"fig13_{path}.png", f"{path} path, twin")
-        figures.error_bands({m: r["series"] for m, r in runs.items()}, {"case 1": 0.10, "case 2": 0.20},
-                            fig_dir / f"fig15_{path}.png",
-                            f"{path} path, twin")
+        figures.error_bands(
+            {m: r["series"] for m, r in runs.items()},
+            {"case 1": 0.10, "case 2": 0.20},
+            fig_dir / f"fig15_{path}.png",
+            f"{path} path, twin",
+        )
     lookup = {(r[0], r[1], r[2]): r for r in rows}
-    lower = all(lookup[(p, q, "case 1")][4] <= lookup[(p, q, "case 2")][4] for p in ("twin",)
-                for q in ("straight", "inclined", "combined"))
-    diverges = all(lookup[("twin", q, "open loop")][4] > lookup[("twin", q, "case 1")][4]
-                   for q in ("straight", "inclined", "combined"))
-    more_rot = all(lookup[("twin", q, "case 1")][7] >= lookup[("twin", q, "case 2")][7]
-                   for q in ("straight", "inclined", "combined"))
-    md += ["## Path following (Figures 13-15, Table 6)", "",
-           "Thresholds case 1 = 0.10 m and case 2 = 0.20 m (estimates), evaluation every 4 primitives, mocap "
-           "at 10 Hz with 0.1 s latency:", "",
-           write_table(out, "table6_follow", ["plant", "path", "mode", "reached end", "MSE (m^2)", "max |e| (m)",
-                                              "events", "rotations"], rows), ""]
+    lower = all(
+        lookup[(p, q, "case 1")][4] < lookup[(p, q, "case 2")][4]
+        for p in ("twin",)
+        for q in ("straight", "inclined", "combined")
+    )
+    diverges = all(
+        lookup[("twin", q, "open loop")][4] > lookup[("twin", q, "case 1")][4]
+        for q in ("straight", "inclined", "combined")
+    )
+    more_rot = all(
+        lookup[("twin", q, "case 1")][7] >= lookup[("twin", q, "case 2")][7]
+        for q in ("straight", "inclined", "combined")
+    )
+    md += [
+        "## Path following (Figures 13-15, Table 6)",
+        "",
+        "Thresholds case 1 = 0.10 m and case 2 = 0.20 m (estimates), evaluation every 4 primitives, mocap "
+        "at 10 Hz with 0.1 s latency:",
+        "",
+        write_table(
+            out,
+            "table6_follow",
+            ["plant", "path", "mode", "reached end", "MSE (m^2)", "max |e| (m)", "events", "rotations"],
+            rows,
+        ),
+        "",
+    ]
     md += [f"![](figures/fig13_{p}.png) ![](figures/fig15_{p}.png)" for p in ("straight", "inclined", "combined")]
-    md += ["",
-           f"- Open loop diverges (higher MSE than case 1 on every path, twin): {'yes, as in the paper' if diverges else 'no'}.",
-           f"- Lower threshold, lower MSE (twin, every path): {'yes, as in the paper' if lower else 'not on every path'}.",
-           f"- Lower threshold, more rotations (twin, every path): {'yes, as in the paper' if more_rot else 'no: case 2 lets the swimmer stray farther, so each correction needs more rotation primitives'}.",
-           ""]
+    md += [
+        "",
+        "- Open loop diverges (higher MSE than case 1 on every path, twin): "
+        + ("yes, as in the paper." if diverges else "no."),
+        "- Lower threshold, lower MSE (twin, every path): "
+        + ("yes, as in the paper." if lower else "not on every path."),
+        "- Lower threshold, at least as many rotations (twin, every path): "
+        + ("yes, as in the paper." if more_rot else "no."),
+        "",
+    ]
     path = out / "report.md"
     path.write_text("\n".join(md) + "\n")
     return path

@@ -25,6 +25,7 @@ def simulate_gait(params: Params, plant: str, keep_partial: bool = False) -> Tra
     gait = gait_from_params(params)
     cycles = params.gait.cycles
     with tqdm(total=cycles, desc="gait", unit="cycle", delay=2.0, leave=False, disable=None) as bar:
+
         def on_cycle(done: int) -> None:
             bar.update(done - bar.n)
             stop.check()
@@ -34,8 +35,9 @@ def simulate_gait(params: Params, plant: str, keep_partial: bool = False) -> Tra
             from twin.plant import Shifted
             from twin.sensors import joint_zeros
 
-            return AnalyticModel(params).simulate(Shifted(gait, 0.0, joint_zeros(params)), cycles,
-                                                  on_cycle=on_cycle, keep_partial=keep_partial)
+            return AnalyticModel(params).simulate(
+                Shifted(gait, 0.0, joint_zeros(params)), cycles, on_cycle=on_cycle, keep_partial=keep_partial
+            )
         from twin.twin_plant import TwinPlant
 
         return TwinPlant(params).run_gait(gait, cycles, on_cycle=on_cycle, keep_partial=keep_partial)
@@ -86,6 +88,8 @@ def check_record_fits(field: str, value, duration_s: float, rate_hz: float) -> N
     need = duration_s * rate_hz * RECORD_FLOATS_PER_SAMPLE * 8 * RECORD_COPIES
     budget = memory_budget_bytes()
     if need > budget:
-        raise ConfigError(f"{field} = {value:g}: the run's record ({duration_s:g} s at {rate_hz:g} Hz) would take "
-                          f"about {need / 1e9:.1f} GB, more than the {budget / 1e9:.1f} GB it may use (half the "
-                          "free memory); shorten the run or lower sim.sample_rate_hz")
+        raise ConfigError(
+            f"{field} = {value:g}: the run's record ({duration_s:g} s at {rate_hz:g} Hz) would take "
+            f"about {need / 1e9:.1f} GB, more than the {budget / 1e9:.1f} GB it may use (half the "
+            "free memory); shorten the run or lower sim.sample_rate_hz"
+        )

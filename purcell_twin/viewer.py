@@ -60,9 +60,20 @@ class WebViewerServer:
         self.host = "127.0.0.1" if bind in ("0.0.0.0", "::") else bind
         self.grpc_port, self.web_port = _free_port(bind), _free_port(bind)
         self.process = subprocess.Popen(
-            [_rerun_executable(), "--serve-web", "--bind", bind, "--port", str(self.grpc_port),
-             "--web-viewer-port", str(self.web_port)],
-            stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, start_new_session=True)  # own group: see stop
+            [
+                _rerun_executable(),
+                "--serve-web",
+                "--bind",
+                bind,
+                "--port",
+                str(self.grpc_port),
+                "--web-viewer-port",
+                str(self.web_port),
+            ],
+            stdout=subprocess.DEVNULL,
+            stderr=subprocess.DEVNULL,
+            start_new_session=True,
+        )  # own group: see stop
         deadline = time.monotonic() + timeout_s
         while not all(self._accepts(p) for p in (self.grpc_port, self.web_port)):
             if self.process.poll() is not None or time.monotonic() > deadline:
@@ -113,8 +124,10 @@ def check_bind(address: str) -> None:
         with socket.socket(socket.AF_INET6 if ":" in address else socket.AF_INET) as s:
             s.bind((address, 0))
     except (OSError, UnicodeError) as exc:
-        raise ConfigError(f"--bind {address}: this machine cannot listen on that address "
-                          f"({getattr(exc, 'strerror', None) or exc}); e.g. 127.0.0.1 (this machine only) or 0.0.0.0") from None
+        raise ConfigError(
+            f"--bind {address}: this machine cannot listen on that address "
+            f"({getattr(exc, 'strerror', None) or exc}); e.g. 127.0.0.1 (this machine only) or 0.0.0.0"
+        ) from None
 
 
 def new_stream(name: str) -> rr.RecordingStream:

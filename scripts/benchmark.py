@@ -28,7 +28,7 @@ def analytic_rows(repeats: int) -> list[tuple[str, float, float]]:
     for regime in ("inertial", "stokes"):
         model = AnalyticModel(config.apply(params, dotted={"sim.regime": regime}))
         model.simulate(gait, 1)  # compile and warm up
-        wall = best_of(lambda: model.simulate(gait, 10), repeats)
+        wall = best_of(lambda model=model: model.simulate(gait, 10), repeats)
         rows.append((f"analytic {regime}, 10 x 4 s square", 10 * gait.period_s, wall))
     return rows
 
@@ -54,7 +54,9 @@ def twin_rows(repeats: int) -> list[tuple[str, float, float]]:
     for model in ("native", "native_complete", "morison"):
         plant = TwinPlant(config.apply(params, dotted={"hydro.model": model}))
         plant.run_gait(gait, 1)  # compile and warm up
-        rows.append((f"twin {model} + Python PD", duration, best_of(lambda: plant.run_gait(gait, 2), repeats)))
+        rows.append(
+            (f"twin {model} + Python PD", duration, best_of(lambda plant=plant: plant.run_gait(gait, 2), repeats))
+        )
     return rows
 
 
@@ -77,8 +79,10 @@ def follow_rows(repeats: int) -> list[tuple[str, float, float]]:
             stream.set_sinks(rr.FileSink(f"{tmp}/run{k}.rrd"))
             recorded.append(run_follow(params, stream=stream)[0])
     sim = headless[0]["sim_time_s"] + headless[0]["characterisation_sim_time_s"]
-    return [("follow combined, twin morison (main job), headless", sim, min(r["wall_time_s"] for r in headless)),
-            ("follow combined, twin morison, recorded to .rrd", sim, min(r["wall_time_s"] for r in recorded))]
+    return [
+        ("follow combined, twin morison (main job), headless", sim, min(r["wall_time_s"] for r in headless)),
+        ("follow combined, twin morison, recorded to .rrd", sim, min(r["wall_time_s"] for r in recorded)),
+    ]
 
 
 def main() -> None:

@@ -25,8 +25,9 @@ def test_vanishing_inertia_with_linear_drag_tends_to_stokes():
     """Masses and added mass scaled by eps -> 0, linear drag only: the inertial model relaxes to the
     kinematic one on the time scale eps m / c, so the error of one cycle shrinks in proportion to eps."""
     dotted = {"hydro.quadratic_drag": False, "hydro.added_mass": False, "sim.rtol": 1e-9, "sim.atol": 1e-12}
-    stokes = per_cycle(AnalyticModel(config.load("symmetric", dotted={**dotted, "sim.regime": "stokes"}))
-                       .simulate(square(), 1))[0]["dx_m"]
+    stokes = per_cycle(
+        AnalyticModel(config.load("symmetric", dotted={**dotted, "sim.regime": "stokes"})).simulate(square(), 1)
+    )[0]["dx_m"]
     errors = []
     for eps in (1e-3, 1e-4):
         model = AnalyticModel(config.load("symmetric", dotted=dotted))
@@ -79,13 +80,16 @@ def test_mirror_symmetry(symmetric):
 
 
 def _energy_drift(form):
-    params = config.load(dotted={"hydro.added_mass_form": form, "hydro.linear_drag": False,
-                                 "hydro.quadratic_drag": False, **TIGHT})
+    params = config.load(
+        dotted={"hydro.added_mass_form": form, "hydro.linear_drag": False, "hydro.quadratic_drag": False, **TIGHT}
+    )
     model = AnalyticModel(params)
     shape = (0.5, -0.3)
     traj = model.simulate(HoldShape(shape, period_s=2.0), 1, gd0=(0.03, -0.02, 0.4))
-    energy = [model.kinetic_energy(np.concatenate([g, shape]), np.concatenate([v, [0, 0]]))
-              for g, v in zip(traj.pose, traj.velocity)]
+    energy = [
+        model.kinetic_energy(np.concatenate([g, shape]), np.concatenate([v, [0, 0]]))
+        for g, v in zip(traj.pose, traj.velocity)
+    ]
     return abs(energy[-1] - energy[0]) / energy[0], np.ptp(energy) / energy[0]
 
 
@@ -121,8 +125,7 @@ def test_centre_of_mass_fixed_without_fluid(prototype, profile):
     masses = model.inertia[0, :3]
     com = []
     for g, a in zip(traj.pose, traj.alpha):
-        pos = point_kinematics(np.concatenate([g, a]), np.zeros(5), model.half, model.body[:3],
-                               model.offset[:3])[0]
+        pos = point_kinematics(np.concatenate([g, a]), np.zeros(5), model.half, model.body[:3], model.offset[:3])[0]
         com.append(masses @ pos / masses.sum())
     com = np.array(com)
     assert np.ptp(traj.pose[:, 0]) > 1e-3  # the central link itself does move

@@ -6,8 +6,16 @@ import json
 
 from purcell_twin import cli
 
-FOLLOW_KEYS = {"mse_m2", "max_abs_error_m", "events", "n_translation_primitives", "n_rotation_primitives",
-               "reached_end", "sim_time_s", "wall_time_s"}
+FOLLOW_KEYS = {
+    "mse_m2",
+    "max_abs_error_m",
+    "events",
+    "n_translation_primitives",
+    "n_rotation_primitives",
+    "reached_end",
+    "sim_time_s",
+    "wall_time_s",
+}
 
 
 def test_follow_with_no_arguments_runs_the_combined_path_on_the_twin(tmp_path, capsys):
@@ -36,8 +44,9 @@ def test_bad_path_file_is_a_one_line_error(tmp_path, capsys):
     bad.write_text("0,0\n")
     assert cli.main(["follow", "--path", str(bad)]) == 2
     err = capsys.readouterr().err.strip().splitlines()
-    assert err == [f"purcell-twin: error: path file {bad}: expected at least two (x, y) waypoints, got an array "
-                   "of shape (1, 2)"]
+    assert err == [
+        f"purcell-twin: error: path file {bad}: expected at least two (x, y) waypoints, got an array of shape (1, 2)"
+    ]
 
 
 def test_motor_writes_its_summary_and_figures(tmp_path):

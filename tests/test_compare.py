@@ -36,8 +36,24 @@ def test_reference_mode_shows_what_the_motors_change():
 
 def test_native_models_differ_and_the_cli_writes_the_comparison(tmp_path, capsys):
     out = tmp_path / "cmp"
-    assert cli.main(["compare", "--hydro", "native_complete", "--cycles", "3", "--json", "-",
-                     "--out", str(out), "--rrd", str(tmp_path / "cmp.rrd")]) == 0
+    assert (
+        cli.main(
+            [
+                "compare",
+                "--hydro",
+                "native_complete",
+                "--cycles",
+                "3",
+                "--json",
+                "-",
+                "--out",
+                str(out),
+                "--rrd",
+                str(tmp_path / "cmp.rrd"),
+            ]
+        )
+        == 0
+    )
     summary = json.loads(capsys.readouterr().out)
     assert {"twin", "analytic", "rms_distance_m", "max_distance_m", "rel_diff_displacement"} <= set(summary)
     assert summary["rel_diff_displacement"] > 0.05  # MuJoCo's own drag and lift are not Morison's
@@ -55,8 +71,15 @@ def test_reproduce_writes_every_table_and_figure(tmp_path):
     for table in ("table_fig8_gait", "table4_flow", "table5_primitives", "table6_follow"):
         assert (out / f"{table}.csv").read_text().count("\n") >= 3
     figures = sorted(p.name for p in (out / "figures").iterdir())
-    assert figures == sorted(["fig8a_xy_time.png", "fig8b_trajectory.png", "fig9_flow.png", "fig12_primitives.png",
-                              *(f"fig{n}_{p}.png" for n in (13, 15) for p in ("straight", "inclined", "combined"))])
+    assert figures == sorted(
+        [
+            "fig8a_xy_time.png",
+            "fig8b_trajectory.png",
+            "fig9_flow.png",
+            "fig12_primitives.png",
+            *(f"fig{n}_{p}.png" for n in (13, 15) for p in ("straight", "inclined", "combined")),
+        ]
+    )
     for name in figures:
         assert f"figures/{name}" in report and (out / "figures" / name).stat().st_size > 10_000
     assert len(list((out / "recordings").glob("*.rrd"))) == 9

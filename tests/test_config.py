@@ -19,8 +19,7 @@ def test_defaults_are_the_prototype_preset():
 
 
 def test_resolved_toml_round_trips(tmp_path):
-    params = config.load("kelasidi", dotted={"hydro.C_D": 1.3, "gait.corners": [[0.1, 0.2], [0.3, -0.1],
-                                                                               [-0.2, 0.0]]})
+    params = config.load("kelasidi", dotted={"hydro.C_D": 1.3, "gait.corners": [[0.1, 0.2], [0.3, -0.1], [-0.2, 0.0]]})
     path = tmp_path / "resolved.toml"
     path.write_text(config.dumps(params))
     assert config.load(files=[path]) == params
@@ -51,14 +50,19 @@ REJECTIONS = [
     ({"hydro.model": "cfd"}, "hydro.model = 'cfd': valid choices are morison, native_complete, native"),
     ({"sim.timestep_s": 0.003}, "sim.timestep_s = 0.003 s must divide the PD period"),
     ({"gait.kind": "polygon", "gait.corners": [[0.1, 0.2]]}, "gait.corners: a polygon gait needs at least 3"),
-    ({"gait.kind": "polygon", "gait.corners": [[0.1, 0.2], [2.0, 0.0], [0, 1]]},
-     "gait.corners: the gait reaches |alpha| = 2.0000 rad, beyond the joint range"),
+    (
+        {"gait.kind": "polygon", "gait.corners": [[0.1, 0.2], [2.0, 0.0], [0, 1]]},
+        "gait.corners: the gait reaches |alpha| = 2.0000 rad, beyond the joint range",
+    ),
     ({"gait.corners": "0.1,0.2"}, "gait.corners = '0.1,0.2': expected a list of [alpha1, alpha2] pairs"),
     ({"geometry.joint_limit_rad": 0.5}, "gait.amplitude_rad: the gait reaches |alpha| = 0.7854 rad"),
     ({"fluid.current_x_mps": float("nan")}, "fluid.current_x_mps = nan is out of range"),
     ({"hydro.C_D.x": 1}, "hydro.C_D is a setting, not a table"),
     ({"hydro": 3}, "hydro must be a table of settings"),
-    ({"follow.path": "zigzag"}, "follow.path = 'zigzag': valid are straight, inclined, combined, waypoints (follow.waypoints), or a .csv/.toml"),
+    (
+        {"follow.path": "zigzag"},
+        "follow.path = 'zigzag': valid are straight, inclined, combined, waypoints (follow.waypoints), or a .csv/.toml",
+    ),
     ({"follow.amplitude_rad": 1.56}, "follow.amplitude_rad = 1.56 rad is beyond the joint range +-1.5358 rad"),
     ({"follow.eval_every": 0}, "follow.eval_every = 0 is out of range: valid [1, 1000]"),
     ({"mocap.loss": 1.0}, "mocap.loss = 1.0 is out of range: valid [0, 0.95]"),
@@ -87,11 +91,11 @@ def test_file_errors(tmp_path):
 
 
 def test_cli_reports_one_line_without_traceback():
-    out = subprocess.run([sys.executable, "-m", "purcell_twin.cli", "gait", "--set", "hydro.C_D=-1"],
-                         capture_output=True, text=True)
+    out = subprocess.run(
+        [sys.executable, "-m", "purcell_twin.cli", "gait", "--set", "hydro.C_D=-1"], capture_output=True, text=True
+    )
     assert out.returncode == 2
-    assert out.stderr.strip().splitlines() == [
-        "purcell-twin: error: hydro.C_D = -1.0 is out of range: valid [0, 5] -"]
+    assert out.stderr.strip().splitlines() == ["purcell-twin: error: hydro.C_D = -1.0 is out of range: valid [0, 5] -"]
     assert "Traceback" not in out.stderr
 
 

@@ -27,8 +27,12 @@ class KinematicPlant:
 
     def __init__(self, amplitude, period, step=0.05, turn=0.15, drift=0.0):
         gaits = candidate_gaits(amplitude, period)
-        self.motion = [(gaits["square_cw"], (step, 0.0, drift)), (gaits["square_ccw"], (-step, 0.0, drift)),
-                       (gaits["bisquare_a"], (0.0, 0.0, -turn)), (gaits["bisquare_b"], (0.0, 0.0, turn))]
+        self.motion = [
+            (gaits["square_cw"], (step, 0.0, drift)),
+            (gaits["square_ccw"], (-step, 0.0, drift)),
+            (gaits["bisquare_a"], (0.0, 0.0, -turn)),
+            (gaits["bisquare_b"], (0.0, 0.0, turn)),
+        ]
         self.reset()
 
     def reset(self, pose=(0.0, 0.0, 0.0), shape=(0.0, 0.0), velocity=(0.0, 0.0, 0.0)):
@@ -57,8 +61,10 @@ class KinematicPlant:
 
 
 def kinematic_run(prototype, path="straight", drift=0.0, **follow):
-    params = config.apply(prototype, dotted={**{f"follow.{k}": v for k, v in follow.items()},
-                                             "mocap.noise_m": 0.0, "mocap.noise_rad": 0.0})
+    params = config.apply(
+        prototype,
+        dotted={**{f"follow.{k}": v for k, v in follow.items()}, "mocap.noise_m": 0.0, "mocap.noise_rad": 0.0},
+    )
     f = params.follow
     plant = KinematicPlant(f.amplitude_rad, f.period_s, drift=drift)
     prims = library(plant, f.amplitude_rad, f.period_s)
@@ -66,16 +72,19 @@ def kinematic_run(prototype, path="straight", drift=0.0, **follow):
     return follower.run(plant, (0.0, 0.0, 0.0)), f
 
 
-@pytest.mark.parametrize("error, rate, expected", [
-    (0.05, 0.01, False),  # inside the band, leaving: no event
-    (-0.05, -0.01, False),
-    (0.15, 0.01, True),  # outside, leaving
-    (-0.15, -0.01, True),
-    (0.15, -0.01, False),  # outside, approaching: let it come back
-    (-0.15, 0.01, False),
-    (0.10, 0.01, True),  # on the threshold counts as outside
-    (0.15, 0.0, False),  # outside but not moving away
-])
+@pytest.mark.parametrize(
+    "error, rate, expected",
+    [
+        (0.05, 0.01, False),  # inside the band, leaving: no event
+        (-0.05, -0.01, False),
+        (0.15, 0.01, True),  # outside, leaving
+        (-0.15, -0.01, True),
+        (0.15, -0.01, False),  # outside, approaching: let it come back
+        (-0.15, 0.01, False),
+        (0.10, 0.01, True),  # on the threshold counts as outside
+        (0.15, 0.0, False),  # outside but not moving away
+    ],
+)
 def test_deviation_trigger_table(error, rate, expected):
     assert deviation_event(error, rate, 0.10) is expected
 
@@ -135,8 +144,9 @@ RUNS: dict = {}
 def follow(plant: str, path: str, open_loop: bool = False, **dotted):
     key = (plant, path, open_loop, tuple(sorted(dotted.items())))
     if key not in RUNS:
-        params = config.load(dotted={"follow.path": path, "follow.open_loop": open_loop, "follow.plant": plant,
-                                     **dotted})
+        params = config.load(
+            dotted={"follow.path": path, "follow.open_loop": open_loop, "follow.plant": plant, **dotted}
+        )
         RUNS[key] = run_follow(params)[0]
     return RUNS[key]
 

@@ -32,11 +32,23 @@ def test_files_load_and_step_ten_seconds_of_a_gait_without_warnings(name):
 def test_golden_counts_and_names(prototype):
     model = mjcf.compile_model(prototype)
     assert (model.nbody, model.njnt, model.nq, model.nv, model.nu, model.nsensor) == (5, 5, 5, 5, 2, 4)
-    assert [model.body(i).name for i in range(model.nbody)] == ["world", "central_link", "float", "front_link",
-                                                                 "rear_link"]
+    assert [model.body(i).name for i in range(model.nbody)] == [
+        "world",
+        "central_link",
+        "float",
+        "front_link",
+        "rear_link",
+    ]
     assert [model.actuator(i).name for i in range(model.nu)] == ["front_joint", "rear_joint"]
-    for kind, count in (("body", model.nbody), ("jnt", model.njnt), ("geom", model.ngeom), ("site", model.nsite),
-                        ("actuator", model.nu), ("sensor", model.nsensor), ("mesh", model.nmesh)):
+    for kind, count in (
+        ("body", model.nbody),
+        ("jnt", model.njnt),
+        ("geom", model.ngeom),
+        ("site", model.nsite),
+        ("actuator", model.nu),
+        ("sensor", model.nsensor),
+        ("mesh", model.nmesh),
+    ):
         obj = getattr(mujoco.mjtObj, f"mjOBJ_{kind.upper() if kind != 'jnt' else 'JOINT'}")
         for i in range(1 if kind == "body" else 0, count):
             assert mujoco.mj_id2name(model, obj, i), f"unnamed {kind} {i}"
@@ -84,8 +96,9 @@ def test_twin_and_analytic_kinematics_agree(prototype):
     q_qpos = Addresses(plant.model).qpos
     d.qpos[q_qpos] = [0.1, -0.2, 0.7, -0.9, 0.4]  # x, y, theta, rear, front
     mujoco.mj_forward(plant.model, d)
-    pos, heading, *_ = point_kinematics(d.qpos[q_qpos], np.zeros(5), plant.hook.half,
-                                        ELEMENT_BODY.astype(np.int64), np.zeros((4, 2)))
+    pos, heading, *_ = point_kinematics(
+        d.qpos[q_qpos], np.zeros(5), plant.hook.half, ELEMENT_BODY.astype(np.int64), np.zeros((4, 2))
+    )
     for e, geom in enumerate(FLUID_GEOMS):
         np.testing.assert_allclose(pos[e], d.geom_xpos[plant.model.geom(geom).id][:2], atol=1e-12)
         xaxis = d.geom_xmat[plant.model.geom(geom).id].reshape(3, 3)[:2, 0]

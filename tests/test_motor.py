@@ -24,8 +24,10 @@ def test_fit_recovers_a_known_motor(prototype):
     enc = Encoder(config.apply(prototype, dotted={"geometry.rear_joint_zero_rad": 0.0}))
     u1 = np.concatenate([np.full(60, 3.0), np.zeros(40)])
     u2 = -3.0 * np.arange(1, 121) / 120
-    exps = [Experiment(0, "step", h, u1, enc.read(np.c_[response(K, tau, u1, h, -1.2), np.zeros(101)])[:, 0]),
-            Experiment(0, "ramp", h, u2, enc.read(np.c_[response(K, tau, u2, h, 1.2), np.zeros(121)])[:, 0])]
+    exps = [
+        Experiment(0, "step", h, u1, enc.read(np.c_[response(K, tau, u1, h, -1.2), np.zeros(101)])[:, 0]),
+        Experiment(0, "ramp", h, u2, enc.read(np.c_[response(K, tau, u2, h, 1.2), np.zeros(121)])[:, 0]),
+    ]
     K_fit, tau_fit, rms = fit(exps)
     assert K_fit == pytest.approx(K, rel=5e-3)
     assert tau_fit == pytest.approx(tau, rel=5e-2)
@@ -110,8 +112,9 @@ def test_the_recorded_motor_current_is_the_dc_motor_current(prototype):
     one_step.set_voltage([6.0, -6.0])
     one_step.advance(0.005, record_every=1)
     _, resistance = motor_constants(prototype.motor)
-    np.testing.assert_allclose(one_step.trajectory().extra["current"][-1], [6.0 / resistance, -6.0 / resistance],
-                               rtol=1e-9)
+    np.testing.assert_allclose(
+        one_step.trajectory().extra["current"][-1], [6.0 / resistance, -6.0 / resistance], rtol=1e-9
+    )
     plant = TwinPlant(prototype)
     traj = plant.run_gait(gait_from_params(prototype), 1, record_every=1)
     current, voltage = traj.extra["current"], traj.extra["voltage"]

@@ -17,8 +17,14 @@ finite = st.floats(-10, 10, allow_nan=False)
 
 
 @settings(max_examples=60, deadline=None)
-@given(cx=finite, cy=finite, radius=st.floats(0.05, 5.0), start=st.floats(-math.pi, math.pi),
-       sweep=st.floats(-2 * math.pi, 2 * math.pi).filter(lambda s: abs(s) > 1e-3), tol=st.floats(1e-4, 0.05))
+@given(
+    cx=finite,
+    cy=finite,
+    radius=st.floats(0.05, 5.0),
+    start=st.floats(-math.pi, math.pi),
+    sweep=st.floats(-2 * math.pi, 2 * math.pi).filter(lambda s: abs(s) > 1e-3),
+    tol=st.floats(1e-4, 0.05),
+)
 def test_every_point_of_an_arc_is_within_tolerance_of_its_segment(cx, cy, radius, start, sweep, tol):
     pts = arc((cx, cy), radius, start, start + sweep, tol)
     n = len(pts) - 1
@@ -28,8 +34,9 @@ def test_every_point_of_an_arc_is_within_tolerance_of_its_segment(cx, cy, radius
         curve = np.c_[cx + radius * np.cos(phi), cy + radius * np.sin(phi)]
         assert point_segment_distance(curve, pts[k], pts[k + 1]).max() <= tol * (1 + 1e-9) + 1e-12
     np.testing.assert_allclose(pts[0], [cx + radius * math.cos(start), cy + radius * math.sin(start)], atol=1e-12)
-    np.testing.assert_allclose(pts[-1], [cx + radius * math.cos(start + sweep),
-                                         cy + radius * math.sin(start + sweep)], atol=1e-12)
+    np.testing.assert_allclose(
+        pts[-1], [cx + radius * math.cos(start + sweep), cy + radius * math.sin(start + sweep)], atol=1e-12
+    )
 
 
 @settings(max_examples=60, deadline=None)
@@ -41,7 +48,7 @@ def test_simplified_samples_stay_within_tolerance_and_segments_are_contiguous(sa
     # the previous one ended, so together they cover every sample exactly once
     assert index[0] == 0 and index[-1] == len(pts) - 1 and np.all(np.diff(index) > 0)
     for i, j in zip(index[:-1], index[1:]):
-        assert point_segment_distance(pts[i:j + 1], pts[i], pts[j]).max() <= tol + 1e-9
+        assert point_segment_distance(pts[i : j + 1], pts[i], pts[j]).max() <= tol + 1e-9
 
 
 def test_scenarios_have_the_papers_headings_and_length():
@@ -95,17 +102,20 @@ def test_the_error_is_the_distance_to_the_segment_not_its_line():
     assert p.cross_track(0, [795.0, 0.0]) == pytest.approx(0.0)
 
 
-@pytest.mark.parametrize("name, text, message", [
-    ("one.csv", "0,0\n", "at least two"),
-    ("empty.csv", "", "holds no waypoints"),
-    ("header.csv", "x,y\n", "holds no waypoints"),
-    ("same.csv", "0,0\n0,0\n1,0\n", "coincide"),
-    ("bad.csv", "0,0\n1,zero\n", "two numbers"),
-    ("three.csv", "0,0,0\n1,0,0\n", "exactly two"),
-    ("keys.toml", "point = [[0, 0], [1, 0]]\n", "expected only 'points"),
-    ("broken.toml", "points = [[0, 0], \n", "not valid TOML"),
-    ("w.txt", "0,0\n1,0\n", "valid are straight"),
-])
+@pytest.mark.parametrize(
+    "name, text, message",
+    [
+        ("one.csv", "0,0\n", "at least two"),
+        ("empty.csv", "", "holds no waypoints"),
+        ("header.csv", "x,y\n", "holds no waypoints"),
+        ("same.csv", "0,0\n0,0\n1,0\n", "coincide"),
+        ("bad.csv", "0,0\n1,zero\n", "two numbers"),
+        ("three.csv", "0,0,0\n1,0,0\n", "exactly two"),
+        ("keys.toml", "point = [[0, 0], [1, 0]]\n", "expected only 'points"),
+        ("broken.toml", "points = [[0, 0], \n", "not valid TOML"),
+        ("w.txt", "0,0\n1,0\n", "valid are straight"),
+    ],
+)
 def test_malformed_paths_are_one_line_errors(tmp_path, name, text, message):
     f = tmp_path / name
     f.write_text(text)

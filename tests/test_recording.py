@@ -15,10 +15,21 @@ from purcell_twin.viewer import ViewerOptions, WebViewerServer, open_stream
 from twin.twin_plant import TwinPlant
 
 SHORT = ["--path", "straight", "--set", "follow.path_length_m=0.3"]
-ENTITIES = ["/world/swimmer/central_link", "/world/swimmer/float", "/world/swimmer/rear_link",
-            "/world/swimmer/front_link", "/world/trajectory", "/world/path", "/world/events", "/plots/error/e",
-            "/plots/joints/rear/reference", "/plots/joints/front/measured", "/plots/motors/rear/voltage",
-            "/plots/motors/front/current", "/log/events"]
+ENTITIES = [
+    "/world/swimmer/central_link",
+    "/world/swimmer/float",
+    "/world/swimmer/rear_link",
+    "/world/swimmer/front_link",
+    "/world/trajectory",
+    "/world/path",
+    "/world/events",
+    "/plots/error/e",
+    "/plots/joints/rear/reference",
+    "/plots/joints/front/measured",
+    "/plots/motors/rear/voltage",
+    "/plots/motors/front/current",
+    "/log/events",
+]
 
 
 def rows_by_entity(path) -> tuple[dict, dict]:
@@ -109,8 +120,12 @@ def test_headless_without_viewing_options():
 def test_web_viewer_listens_on_this_machine_only():
     with WebViewerServer() as server:
         root = psutil.Process(server.process.pid)
-        listening = {(c.laddr.ip, c.laddr.port) for p in [root, *root.children(recursive=True)]
-                     for c in p.net_connections(kind="inet") if c.status == psutil.CONN_LISTEN}
+        listening = {
+            (c.laddr.ip, c.laddr.port)
+            for p in [root, *root.children(recursive=True)]
+            for c in p.net_connections(kind="inet")
+            if c.status == psutil.CONN_LISTEN
+        }
         assert {port for _, port in listening} >= {server.grpc_port, server.web_port}
         assert {ip for ip, _ in listening} == {"127.0.0.1"}
         assert server.url.startswith("http://127.0.0.1:")

@@ -38,8 +38,10 @@ def workspace(tmp_path, monkeypatch):
 
 def snapshot(root: Path) -> dict:
     """Every entry under root and the bytes of every file."""
-    return {str(p.relative_to(root)): (p.read_bytes() if p.is_file() and not p.is_symlink() else p.is_dir())
-            for p in sorted(root.rglob("*"))}
+    return {
+        str(p.relative_to(root)): (p.read_bytes() if p.is_file() and not p.is_symlink() else p.is_dir())
+        for p in sorted(root.rglob("*"))
+    }
 
 
 BAD_INPUT = [  # (arguments, what the one line must say)
@@ -78,8 +80,10 @@ BAD_INPUT = [  # (arguments, what the one line must say)
     (["follow", "--path", "nowhere.csv"], "path file nowhere.csv: no such file"),
     (["gait", "--cycles", "100000", "--set", "sim.sample_rate_hz=1000"], "gait.cycles = 100000: the run's record"),
     (["compare", "--cycles", "100000"], "gait.cycles = 100000: the run's record"),
-    (["follow", "--set", "follow.time_limit_s=1e6", "--set", "sim.sample_rate_hz=1000"],
-     "follow.time_limit_s = 1e+06: the run's record"),
+    (
+        ["follow", "--set", "follow.time_limit_s=1e6", "--set", "sim.sample_rate_hz=1000"],
+        "follow.time_limit_s = 1e+06: the run's record",
+    ),
     (["gait", "--set", "sim.timestep_s=0.0015"], "sim.timestep_s = 0.0015 s must divide the PD period"),
     (["gait", "--cycles", "-3"], "gait.cycles = -3 is out of range: valid [1, 100000]"),
 ]
@@ -135,15 +139,30 @@ def test_params_json_is_loadable(workspace, capsys):
     assert cli.main(["params", "--format", "json", "--set", "hydro.C_D=1.7"]) == 0
     (workspace / "p.json").write_text(capsys.readouterr().out)
     assert cli.main(["params", "--params", "p.json"]) == 0
-    assert 'C_D = 1.7' in capsys.readouterr().out
+    assert "C_D = 1.7" in capsys.readouterr().out
 
 
 def test_a_run_folder_reruns_its_run_bit_for_bit(workspace, monkeypatch, capsys):
     """params.toml holds the plant, the seed and the path's waypoints themselves: rerun from another
     folder (where the relative path file does not exist), the summary is the same but for the wall time."""
     (workspace / "pool.csv").write_text("x,y\n0,0\n0.2,0.05\n0.35,0\n")
-    argv = ["follow", "--plant", "analytic", "--path", "pool.csv", "--seed", "5", "--mocap-loss", "0.2",
-            "--mocap-noise", "0.004", "--out", "run", "--json", "-"]
+    argv = [
+        "follow",
+        "--plant",
+        "analytic",
+        "--path",
+        "pool.csv",
+        "--seed",
+        "5",
+        "--mocap-loss",
+        "0.2",
+        "--mocap-noise",
+        "0.004",
+        "--out",
+        "run",
+        "--json",
+        "-",
+    ]
     assert cli.main(argv) == 0
     first = json.loads(capsys.readouterr().out)
     elsewhere = workspace / "other"
@@ -177,8 +196,7 @@ def test_a_follow_stopped_in_the_characterisation_still_writes_its_summary(works
 
 
 def test_a_counter_current_stalls_the_follower_early(workspace, capsys):
-    argv = ["follow", *SHORT, "--set", "fluid.current_x_mps=-0.1", "--set", "follow.stall_primitives=6",
-            "--json", "-"]
+    argv = ["follow", *SHORT, "--set", "fluid.current_x_mps=-0.1", "--set", "follow.stall_primitives=6", "--json", "-"]
     assert cli.main(argv) == 0
     out, err = capsys.readouterr()
     summary = json.loads(out)
@@ -211,12 +229,19 @@ def test_a_diverged_gait_reports_only_its_whole_cycles(workspace, monkeypatch):
 # -- signals, in a child process as a user's shell or scheduler would send them ------------------------------
 def start(argv: list[str], cwd: Path) -> subprocess.Popen:
     """The command in its own process group, with Ctrl-C's default action (a test runner may ignore it)."""
+
     def child():
         signal.signal(signal.SIGINT, signal.SIG_DFL)
         os.setpgrp()
 
-    return subprocess.Popen([sys.executable, "-m", "purcell_twin.cli", *argv], cwd=cwd, preexec_fn=child,
-                            stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
+    return subprocess.Popen(
+        [sys.executable, "-m", "purcell_twin.cli", *argv],
+        cwd=cwd,
+        preexec_fn=child,
+        stdout=subprocess.DEVNULL,
+        stderr=subprocess.PIPE,
+        text=True,
+    )
 
 
 def wait_for(condition, timeout_s: float = 60.0) -> None:
@@ -227,8 +252,9 @@ def wait_for(condition, timeout_s: float = 60.0) -> None:
 
 
 def test_sigterm_stops_a_served_run_cleanly_and_ends_the_servers(workspace):
-    proc = start(["follow", "--plant", "analytic", "--set", "follow.path_length_m=20", "--serve",
-                  "--out", "run"], workspace)
+    proc = start(
+        ["follow", "--plant", "analytic", "--set", "follow.path_length_m=20", "--serve", "--out", "run"], workspace
+    )
     line = proc.stderr.readline()
     assert "web viewer at" in line
     servers = psutil.Process(proc.pid).children(recursive=True)
@@ -249,7 +275,9 @@ def test_ctrl_c_stops_reproduce_at_once_with_valid_files_or_none(workspace):
     start_s = time.monotonic()
     os.killpg(proc.pid, signal.SIGINT)
     assert proc.wait(timeout=10) == 130
-    assert time.monotonic() - start_s < 2.0
+    # alone it stops in 0.1-0.2 s (measured); the bound leaves room for a loaded machine and still fails a
+    # run that finishes its queued jobs first (the quick study takes over 10 s more)
+    assert time.monotonic() - start_s < 5.0
     wait_for(lambda: not any(p.is_running() and p.status() != psutil.STATUS_ZOMBIE for p in workers), 5.0)
     recordings = list((workspace / "rep" / "recordings").iterdir())
     assert all(p.suffix == ".rrd" for p in recordings)

@@ -108,8 +108,10 @@ def test_passive_swimmer_drifts_with_the_current(symmetric, model):
 def test_results_converge_as_the_timestep_shrinks(prototype):
     """1 ms against 0.25 ms: per-cycle displacement within 1 % (cycles 2-3, after the start transient)."""
     gait = make_gait("square", np.pi / 4, 4.0)
-    runs = [per_cycle(TwinPlant(config.apply(prototype, dotted={"sim.timestep_s": dt})).run_gait(gait, 3))
-            for dt in (0.001, 0.00025)]
+    runs = [
+        per_cycle(TwinPlant(config.apply(prototype, dotted={"sim.timestep_s": dt})).run_gait(gait, 3))
+        for dt in (0.001, 0.00025)
+    ]
     for coarse, fine in zip(runs[0][1:], runs[1][1:]):
         assert coarse["dx_m"] == pytest.approx(fine["dx_m"], rel=0.01)
 
@@ -139,8 +141,7 @@ def test_twin_gait_json_has_the_common_schema_and_motor_statistics(tmp_path):
     assert cli.main(["gait", "--plant", "twin", "--cycles", "1", "--period", "2", "--json", str(path)]) == 0
     out = json.loads(path.read_text())
     assert set(out["per_cycle"][0]) == {"dx_m", "dy_m", "dtheta_rad", "y_peak_to_peak_m"}
-    assert {"total", "swimmer_length_m", "sim_time_s", "wall_time_s", "params", "joint_tracking",
-            "motors"} <= set(out)
+    assert {"total", "swimmer_length_m", "sim_time_s", "wall_time_s", "params", "joint_tracking", "motors"} <= set(out)
     assert out["sim_time_s"] == pytest.approx(2.0)
     assert 0 < out["motors"]["max_abs_voltage_v"][0] <= 6.0
 

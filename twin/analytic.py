@@ -41,11 +41,14 @@ class AnalyticModel:
         # points 0..2: the bodies' centres of mass; points 3..6: the fluid elements (at the link centres)
         self.body = np.concatenate([[0, 1, 2], ELEMENT_BODY]).astype(np.int64)
         self.offset = np.concatenate([bodies.com, np.zeros((n_el, 2))])
-        self.inertia = np.array([np.concatenate([bodies.mass, self.co.mu_t]),
-                                 np.concatenate([bodies.mass, self.co.mu_n]),
-                                 np.concatenate([bodies.inertia_zz, self.co.lambda1])])
-        self.table = np.concatenate([np.zeros((9, 3)), np.array([getattr(self.co, c) for c in COEFFICIENTS])],
-                                    axis=1)
+        self.inertia = np.array(
+            [
+                np.concatenate([bodies.mass, self.co.mu_t]),
+                np.concatenate([bodies.mass, self.co.mu_n]),
+                np.concatenate([bodies.inertia_zz, self.co.lambda1]),
+            ]
+        )
+        self.table = np.concatenate([np.zeros((9, 3)), np.array([getattr(self.co, c) for c in COEFFICIENTS])], axis=1)
         self.loaded = np.array([False] * 3 + [True] * n_el)
         self.current = np.array([p.fluid.current_x_mps, p.fluid.current_y_mps])
         self.form = FORMS[p.hydro.added_mass_form]
@@ -56,8 +59,9 @@ class AnalyticModel:
     # -- the equations -------------------------------------------------------------------------------
     def dynamics(self, q: np.ndarray, qd: np.ndarray):
         """Mass matrix M (5x5, bodies plus added mass), velocity-product term h and fluid load Q (5,)."""
-        return planar_terms(q, qd, self.half, self.body, self.offset, self.inertia, self.table, self.loaded,
-                            self.current, self.form)
+        return planar_terms(
+            q, qd, self.half, self.body, self.offset, self.inertia, self.table, self.loaded, self.current, self.form
+        )
 
     def body_acceleration(self, q, qd, alpha_ddot):
         """g_ddot of the central link with the joints prescribed."""
@@ -72,14 +76,33 @@ class AnalyticModel:
     def stokes_velocity(self, q, alpha_dot):
         """g_dot of the low-Reynolds kinematic model (net fluid force and torque zero, RFT drag only):
         the resistance matrix K = sum J^T R J gives K_gg g_dot = -K_galpha alpha_dot + K_gg (V, 0)."""
-        k, _, _ = planar_terms(q, np.zeros(5), self.half, self.body[3:6], self.offset[3:6], self.resistance,
-                               self.table[:, 3:6], self.loaded[:3] & False, self.current, 0)
+        k, _, _ = planar_terms(
+            q,
+            np.zeros(5),
+            self.half,
+            self.body[3:6],
+            self.offset[3:6],
+            self.resistance,
+            self.table[:, 3:6],
+            self.loaded[:3] & False,
+            self.current,
+            0,
+        )
         drift = np.append(self.current, 0.0)
         return drift + np.linalg.solve(k[:3, :3], -k[:3, 3:] @ alpha_dot)
 
     # -- integration ---------------------------------------------------------------------------------
-    def simulate(self, gait, cycles: int, g0=(0.0, 0.0, 0.0), gd0=None, regime: str | None = None,
-                 samples_per_cycle: int | None = None, on_cycle=None, keep_partial: bool = False) -> Trajectory:
+    def simulate(
+        self,
+        gait,
+        cycles: int,
+        g0=(0.0, 0.0, 0.0),
+        gd0=None,
+        regime: str | None = None,
+        samples_per_cycle: int | None = None,
+        on_cycle=None,
+        keep_partial: bool = False,
+    ) -> Trajectory:
         """Run whole gait cycles from the pose g0 at rest (or with body velocity gd0); sampled trajectory.
         ``on_cycle(k)`` is called after each cycle. With ``keep_partial``, Ctrl-C or a divergence stops at
         the last whole cycle (the trajectory's ``extra["status"]`` says ``interrupted`` or
@@ -88,8 +111,9 @@ class AnalyticModel:
         regime = regime or p.sim.regime
         period = gait.period_s
         n_per = samples_per_cycle or max(4, int(round(period * p.sim.sample_rate_hz)))
-        t_grid = np.concatenate([np.linspace(k * period, (k + 1) * period, n_per + 1)[:-1]
-                                 for k in range(cycles)] + [[cycles * period]])
+        t_grid = np.concatenate(
+            [np.linspace(k * period, (k + 1) * period, n_per + 1)[:-1] for k in range(cycles)] + [[cycles * period]]
+        )
         breaks = np.unique(np.concatenate([gait.breakpoints % period, [0.0]]))
         edges = np.concatenate([k * period + breaks for k in range(cycles)] + [[cycles * period]])
         state = np.concatenate([g0, np.zeros(3) if gd0 is None else gd0]).astype(float)
@@ -104,8 +128,9 @@ class AnalyticModel:
                 stop.check()
                 rows = slice(k * n_per, (k + 1) * n_per + (k == cycles - 1))
                 mine = edges[(edges >= k * period - 1e-12) & (edges <= (k + 1) * period + 1e-12)]
-                out[rows], state = self.integrate(gait, mine, t_grid[rows], state, regime,
-                                                  alpha_dot_before=np.zeros(2) if k == 0 else None)
+                out[rows], state = self.integrate(
+                    gait, mine, t_grid[rows], state, regime, alpha_dot_before=np.zeros(2) if k == 0 else None
+                )
                 done = k + 1
                 if on_cycle is not None:
                     on_cycle(done)
@@ -119,10 +144,24 @@ class AnalyticModel:
         wall = time.perf_counter() - start
         alpha, alpha_dot, _ = gait(t_grid)
         pose = out[:, :3]
-        vel = out[:, 3:] if regime == "inertial" else np.array(
-            [self.stokes_velocity(np.concatenate([pose[i], alpha[i]]), alpha_dot[i]) for i in range(len(t_grid))])
-        return Trajectory(t=t_grid, pose=pose, velocity=vel, alpha=alpha, alpha_ref=alpha,
-                          cycle_period_s=period, cycles=done, wall_time_s=wall, extra={"status": status})
+        vel = (
+            out[:, 3:]
+            if regime == "inertial"
+            else np.array(
+                [self.stokes_velocity(np.concatenate([pose[i], alpha[i]]), alpha_dot[i]) for i in range(len(t_grid))]
+            )
+        )
+        return Trajectory(
+            t=t_grid,
+            pose=pose,
+            velocity=vel,
+            alpha=alpha,
+            alpha_ref=alpha,
+            cycle_period_s=period,
+            cycles=done,
+            wall_time_s=wall,
+            extra={"status": status},
+        )
 
     def integrate(self, gait, edges, t_grid, state, regime, alpha_dot_before=None):
         """Integrate between successive ``edges`` (where the joint motion may jump), sampling at ``t_grid``;
@@ -134,8 +173,16 @@ class AnalyticModel:
                 state = self._corner_impulse(gait, a, state, alpha_dot_before if i == 0 else None)
             last = i == len(edges) - 2
             mask = (t_grid >= a) & ((t_grid <= b) if last else (t_grid < b))
-            sol = solve_ivp(self._rhs_stokes if regime == "stokes" else self._rhs_inertial, (a, b), state,
-                            method="RK45", dense_output=True, rtol=p.sim.rtol, atol=p.sim.atol, args=(gait,))
+            sol = solve_ivp(
+                self._rhs_stokes if regime == "stokes" else self._rhs_inertial,
+                (a, b),
+                state,
+                method="RK45",
+                dense_output=True,
+                rtol=p.sim.rtol,
+                atol=p.sim.atol,
+                args=(gait,),
+            )
             if sol.status != 0 or not np.all(np.isfinite(sol.y)):
                 raise SimulationDiverged(f"analytic model failed: {sol.message}", float(a), state)
             out[mask] = sol.sol(t_grid[mask]).T
@@ -164,4 +211,3 @@ class AnalyticModel:
     def _rhs_stokes(self, t, state, gait):
         alpha, alpha_dot, _ = gait(t)
         return self.stokes_velocity(np.concatenate([state, alpha]), alpha_dot)
-

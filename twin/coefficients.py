@@ -51,7 +51,7 @@ def link_coefficients(p: Params, length: float, height: float, thickness: float)
     rho = p.fluid.density_kg_m3
     a, b, half = height / 2, thickness / 2, length / 2
     xi = rft_xi_parallel(p.fluid.viscosity_pa_s, length, height, thickness)
-    mu_n = rho * math.pi * h.C_A * a ** 2 * length
+    mu_n = rho * math.pi * h.C_A * a**2 * length
     return dict(
         c_t=0.5 * rho * math.pi * h.C_f * (a + b) / 2 * length,
         c_n=0.5 * rho * h.C_D * 2 * a * length,
@@ -59,34 +59,53 @@ def link_coefficients(p: Params, length: float, height: float, thickness: float)
         c_n_lin=2 * xi * length,  # xi_perp = 2 xi_par (slender body)
         mu_t=0.0,
         mu_n=mu_n,
-        lambda1=(mu_n * length ** 2 / 12 if h.added_inertia == "strip"
-                 else rho * math.pi * h.C_M * (a ** 2 - b ** 2) ** 2 * half ** 3 / 12),
-        lambda2=2 * xi * length ** 3 / 12,
-        lambda3=(rho * h.C_D * height * length ** 4 / 64 if h.rotational_drag == "pressure"
-                 else rho * math.pi * h.C_f * (a + b) * half ** 4 / 8),
+        lambda1=(
+            mu_n * length**2 / 12
+            if h.added_inertia == "strip"
+            else rho * math.pi * h.C_M * (a**2 - b**2) ** 2 * half**3 / 12
+        ),
+        lambda2=2 * xi * length**3 / 12,
+        lambda3=(
+            rho * h.C_D * height * length**4 / 64
+            if h.rotational_drag == "pressure"
+            else rho * math.pi * h.C_f * (a + b) * half**4 / 8
+        ),
     )
 
 
 def float_coefficients(p: Params) -> dict:
     """Quadratic drag of the float's immersed part (a bluff block of depth ``draft``); no added mass."""
     f, rho = p.float, p.fluid.density_kg_m3
-    return dict(c_t=0.5 * rho * f.C_D * f.draft_m * f.width_m, c_n=0.5 * rho * f.C_D * f.draft_m * f.length_m,
-                c_t_lin=0.0, c_n_lin=0.0, mu_t=0.0, mu_n=0.0, lambda1=0.0, lambda2=0.0,
-                lambda3=rho * f.C_D * f.draft_m * f.length_m ** 4 / 64)
+    return dict(
+        c_t=0.5 * rho * f.C_D * f.draft_m * f.width_m,
+        c_n=0.5 * rho * f.C_D * f.draft_m * f.length_m,
+        c_t_lin=0.0,
+        c_n_lin=0.0,
+        mu_t=0.0,
+        mu_n=0.0,
+        lambda1=0.0,
+        lambda2=0.0,
+        lambda3=rho * f.C_D * f.draft_m * f.length_m**4 / 64,
+    )
 
 
-_SWITCHES = {"linear_drag": ("c_t_lin", "c_n_lin", "lambda2"), "quadratic_drag": ("c_t", "c_n", "lambda3"),
-             "added_mass": ("mu_t", "mu_n", "lambda1")}
+_SWITCHES = {
+    "linear_drag": ("c_t_lin", "c_n_lin", "lambda2"),
+    "quadratic_drag": ("c_t", "c_n", "lambda3"),
+    "added_mass": ("mu_t", "mu_n", "lambda1"),
+}
 
 
 @lru_cache(maxsize=64)
 def element_coefficients(p: Params) -> ElementCoefficients:
     """Derived coefficients, then the per-link values given directly, then the on/off switches."""
     g, h = p.geometry, p.hydro
-    rows = [link_coefficients(p, g.central_length_m, g.central_height_m, g.central_width_m),
-            link_coefficients(p, g.rear_length_m, g.link_height_m, g.link_thickness_m),
-            link_coefficients(p, g.front_length_m, g.link_height_m, g.link_thickness_m),
-            float_coefficients(p)]
+    rows = [
+        link_coefficients(p, g.central_length_m, g.central_height_m, g.central_width_m),
+        link_coefficients(p, g.rear_length_m, g.link_height_m, g.link_thickness_m),
+        link_coefficients(p, g.front_length_m, g.link_height_m, g.link_thickness_m),
+        float_coefficients(p),
+    ]
     for row, given in zip(rows, (h.central, h.rear, h.front)):
         row.update({k: v for k, v in dataclasses.asdict(given).items() if v is not None})
     if not h.float_drag:

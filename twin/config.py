@@ -25,8 +25,9 @@ DEFAULT_PRESET = "prototype"
 
 def preset_names() -> list[str]:
     """Names of the bundled presets."""
-    return sorted(p.name.removesuffix(".toml") for p in resources.files("twin.presets").iterdir()
-                  if p.name.endswith(".toml"))
+    return sorted(
+        p.name.removesuffix(".toml") for p in resources.files("twin.presets").iterdir() if p.name.endswith(".toml")
+    )
 
 
 def _read_toml(text: str, origin: str) -> dict:
@@ -66,8 +67,11 @@ def _check_value(path: str, meta: dict, value: Any) -> Any:
             raise ConfigError(f"{path} = {value!r}: expected a number in {meta['unit']}")
         value = float(value)
         lo, hi = meta["lo"], meta["hi"]
-        bad = (not math.isfinite(value) or (lo is not None and (value <= lo if meta["lo_open"] else value < lo))
-               or (hi is not None and value > hi))
+        bad = (
+            not math.isfinite(value)
+            or (lo is not None and (value <= lo if meta["lo_open"] else value < lo))
+            or (hi is not None and value > hi)
+        )
         if bad:
             left = "(" if meta["lo_open"] else "["
             rng = f"{left}{'-inf' if lo is None else f'{lo:g}'}, {'inf' if hi is None else f'{hi:g}'}]"
@@ -91,14 +95,18 @@ def _check_value(path: str, meta: dict, value: Any) -> Any:
         try:
             pairs = tuple((float(a), float(b)) for a, b in value)
         except (TypeError, ValueError):
-            raise ConfigError(f"{path} = {value!r}: expected a list of [{meta['names']}] pairs in {meta['unit']}") from None
+            raise ConfigError(
+                f"{path} = {value!r}: expected a list of [{meta['names']}] pairs in {meta['unit']}"
+            ) from None
         if not all(math.isfinite(c) for pair in pairs for c in pair):
             raise ConfigError(f"{path}: every value must be a finite number in {meta['unit']}")
         return pairs
     if kind == "pathspec":
         if not isinstance(value, str) or not (value in (*SCENARIOS, "waypoints") or is_waypoint_file(value)):
-            raise ConfigError(f"{path} = {value!r}: valid are {', '.join(SCENARIOS)}, waypoints (follow.waypoints), "
-                              "or a .csv/.toml file")
+            raise ConfigError(
+                f"{path} = {value!r}: valid are {', '.join(SCENARIOS)}, waypoints (follow.waypoints), "
+                "or a .csv/.toml file"
+            )
         return value
     raise AssertionError(kind)
 
@@ -146,8 +154,7 @@ def apply(params: Params, table: Mapping | None = None, dotted: Mapping[str, Any
     return params
 
 
-def load(preset: str = DEFAULT_PRESET, files: list[str | Path] = (), dotted: Mapping[str, Any] | None = None
-         ) -> Params:
+def load(preset: str = DEFAULT_PRESET, files: list[str | Path] = (), dotted: Mapping[str, Any] | None = None) -> Params:
     """Resolve a parameter set: defaults, then the preset, then each TOML file, then dotted overrides."""
     params = _merge(Params(), preset_table(preset), "")
     for f in files:
@@ -173,8 +180,10 @@ def validate(params: Params) -> None:
     g = params.gait
     check_gait_shape(g.kind, g.amplitude_rad, g.corners, g.ellipse_ratio, limit)
     if params.follow.amplitude_rad > limit + 1e-12:
-        raise ConfigError(f"follow.amplitude_rad = {params.follow.amplitude_rad:g} rad is beyond the joint range "
-                          f"+-{limit:.4f} rad (geometry.joint_limit_rad less the joint zero offsets)")
+        raise ConfigError(
+            f"follow.amplitude_rad = {params.follow.amplitude_rad:g} rad is beyond the joint range "
+            f"+-{limit:.4f} rad (geometry.joint_limit_rad less the joint zero offsets)"
+        )
 
 
 def steps_per_control(params: Params) -> int:
@@ -182,8 +191,10 @@ def steps_per_control(params: Params) -> int:
     period = 1.0 / params.pd.rate_hz
     ratio = period / params.sim.timestep_s
     if abs(ratio - round(ratio)) > 1e-9 * ratio or round(ratio) < 1:
-        raise ConfigError(f"sim.timestep_s = {params.sim.timestep_s:g} s must divide the PD period "
-                          f"1/pd.rate_hz = {period:g} s into a whole number of steps")
+        raise ConfigError(
+            f"sim.timestep_s = {params.sim.timestep_s:g} s must divide the PD period "
+            f"1/pd.rate_hz = {period:g} s into a whole number of steps"
+        )
     return round(ratio)
 
 

@@ -28,8 +28,11 @@ def native_added_mass(model: mujoco.MjModel, density: float) -> np.ndarray:
     for e, name in enumerate(FLUID_GEOMS):
         fluid = model.geom_fluid[model.geom(name).id]
         if fluid[0] > 0:
-            table[MU_T, e], table[MU_N, e], table[LAMBDA1, e] = density * fluid[6], density * fluid[7], \
-                density * fluid[11]
+            table[MU_T, e], table[MU_N, e], table[LAMBDA1, e] = (
+                density * fluid[6],
+                density * fluid[7],
+                density * fluid[11],
+            )
     return table
 
 
@@ -56,36 +59,63 @@ class AddedMassHook:
         # CSR lower-triangle entries of data.M, as (row, col) indices of the 5x5 matrix in q order
         dof_to_q = np.argsort(self.q_dof)
         rows = np.repeat(np.arange(model.nv), model.M_rownnz)
-        cols = model.M_colind[np.concatenate([np.arange(a, a + n) for a, n in zip(model.M_rowadr,
-                                                                                     model.M_rownnz)])]
+        cols = model.M_colind[np.concatenate([np.arange(a, a + n) for a, n in zip(model.M_rowadr, model.M_rownnz)])]
         self.m_rows, self.m_cols = dof_to_q[rows], dof_to_q[cols]
 
     def bind(self, data: mujoco.MjData) -> None:
         """Keep views of the arrays the hook reads and writes (they live as long as ``data``)."""
         self._views = (data.qpos, data.qvel, data.M, data.qfrc_applied)
         scratch = tuple(np.zeros_like(a) for a in self._views)  # compile now, at start-up
-        _augment(*scratch, self.q_qpos, self.q_dof, self.m_rows, self.m_cols, self.half, self.body, self.offset,
-                 self.inertia, self.table, self.loaded, self.current, self.form)
+        _augment(
+            *scratch,
+            self.q_qpos,
+            self.q_dof,
+            self.m_rows,
+            self.m_cols,
+            self.half,
+            self.body,
+            self.offset,
+            self.inertia,
+            self.table,
+            self.loaded,
+            self.current,
+            self.form,
+        )
 
     def terms(self, data: mujoco.MjData):
         """Added mass (5x5, q order) and generalised fluid load minus its velocity-product part (5,)."""
         q, qd = data.qpos[self.q_qpos], data.qvel[self.q_dof]
-        mass, bias, load = planar_terms(q, qd, self.half, self.body, self.offset, self.inertia, self.table,
-                                        self.loaded, self.current, self.form)
+        mass, bias, load = planar_terms(
+            q, qd, self.half, self.body, self.offset, self.inertia, self.table, self.loaded, self.current, self.form
+        )
         return mass, load - bias
 
     def step(self, model: mujoco.MjModel, data: mujoco.MjData) -> None:
         """One physics step with the added mass inside the mass matrix."""
         mujoco.mj_step1(model, data)
-        _augment(*self._views, self.q_qpos, self.q_dof, self.m_rows, self.m_cols, self.half, self.body,
-                 self.offset, self.inertia, self.table, self.loaded, self.current, self.form)
+        _augment(
+            *self._views,
+            self.q_qpos,
+            self.q_dof,
+            self.m_rows,
+            self.m_cols,
+            self.half,
+            self.body,
+            self.offset,
+            self.inertia,
+            self.table,
+            self.loaded,
+            self.current,
+            self.form,
+        )
         mujoco.mj_factorM(model, data)
         mujoco.mj_step2(model, data)
 
 
 @njit(cache=True)
-def _augment(qpos, qvel, csr, qfrc, q_qpos, q_dof, m_rows, m_cols, half, body, offset, inertia, table, loaded,
-             current, form):
+def _augment(
+    qpos, qvel, csr, qfrc, q_qpos, q_dof, m_rows, m_cols, half, body, offset, inertia, table, loaded, current, form
+):
     """In place: data.M += added mass (CSR entries), data.qfrc_applied = fluid load - velocity products."""
     q, qd = np.empty(5), np.empty(5)
     for i in range(5):

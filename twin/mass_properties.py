@@ -81,12 +81,16 @@ def float_part(p: Params) -> Part:
     centre = outer.bounds.mean(axis=0)
     inner_ext = [h.length_m - 2 * h.wall_m, h.width_m - 2 * h.wall_m, h.height_m - 2 * h.wall_m]
     inner = _box(inner_ext, centre)
-    shell = combine("housing_shell", [_part("o", outer, p.materials.pla_density_kg_m3),
-                                      _part("i", inner, p.materials.pla_density_kg_m3)], [1.0, -1.0])
+    shell = combine(
+        "housing_shell",
+        [_part("o", outer, p.materials.pla_density_kg_m3), _part("i", inner, p.materials.pla_density_kg_m3)],
+        [1.0, -1.0],
+    )
     contents_centre = centre + [h.contents_offset_x_m, h.contents_offset_y_m, 0.0]
     contents_mesh = _box(inner_ext, contents_centre)
-    contents = _part("contents", contents_mesh, h.contents_mass_kg / contents_mesh.volume) \
-        if h.contents_mass_kg > 0 else None
+    contents = (
+        _part("contents", contents_mesh, h.contents_mass_kg / contents_mesh.volume) if h.contents_mass_kg > 0 else None
+    )
     foam = _part("float", float_mesh(p), p.materials.float_density_kg_m3)
     return combine("float", [foam, shell] + ([contents] if contents else []))
 
@@ -114,10 +118,17 @@ class PlanarBodies:
 def central_link_parts(p: Params) -> list[Part]:
     """The central link box and its two motors."""
     g = p.geometry
-    box = link_part("central_link", g.central_length_m, g.central_width_m, g.central_height_m,
-                    p.materials.pla_density_kg_m3)
-    motors = [_part(f"motor{i}", _box(MOTOR_SIZE_M, c), p.motor.mass_kg / np.prod(MOTOR_SIZE_M))
-              for i, c in enumerate(motor_centres(p))] if p.motor.mass_kg > 0 else []
+    box = link_part(
+        "central_link", g.central_length_m, g.central_width_m, g.central_height_m, p.materials.pla_density_kg_m3
+    )
+    motors = (
+        [
+            _part(f"motor{i}", _box(MOTOR_SIZE_M, c), p.motor.mass_kg / np.prod(MOTOR_SIZE_M))
+            for i, c in enumerate(motor_centres(p))
+        ]
+        if p.motor.mass_kg > 0
+        else []
+    )
     return [box] + motors
 
 
@@ -128,18 +139,21 @@ def planar_bodies(p: Params) -> PlanarBodies:
     g = p.geometry
     central = combine("central", central_link_parts(p) + [float_part(p)])
     rear = link_part("rear", g.rear_length_m, g.link_thickness_m, g.link_height_m, p.materials.pla_density_kg_m3)
-    front = link_part("front", g.front_length_m, g.link_thickness_m, g.link_height_m,
-                      p.materials.pla_density_kg_m3)
+    front = link_part("front", g.front_length_m, g.link_thickness_m, g.link_height_m, p.materials.pla_density_kg_m3)
     parts = [central, rear, front]
-    return PlanarBodies(mass=np.array([q.mass for q in parts]),
-                        com=np.array([q.com[:2] for q in parts]),
-                        inertia_zz=np.array([q.inertia[2, 2] for q in parts]))
+    return PlanarBodies(
+        mass=np.array([q.mass for q in parts]),
+        com=np.array([q.com[:2] for q in parts]),
+        inertia_zz=np.array([q.inertia[2, 2] for q in parts]),
+    )
 
 
 def displaced_mass(p: Params) -> float:
     """Mass of water displaced by the immersed links and the float's draft, kg (buoyancy check)."""
     g = p.geometry
-    links = (g.central_length_m * g.central_width_m * g.central_height_m
-             + (g.front_length_m + g.rear_length_m) * g.link_thickness_m * g.link_height_m)
+    links = (
+        g.central_length_m * g.central_width_m * g.central_height_m
+        + (g.front_length_m + g.rear_length_m) * g.link_thickness_m * g.link_height_m
+    )
     float_area = np.pi * p.float.length_m * p.float.width_m / 4
     return p.fluid.density_kg_m3 * (links + float_area * p.float.draft_m)

@@ -26,8 +26,11 @@ from twin.params import Params
 
 MODELS_DIR = Path(__file__).resolve().parent.parent / "models"
 ROBOT_FILE, SCENE_FILE, MESH_DIR = "purcell_swimmer.xml", "scene.xml", "assets"
-INTEGRATORS = {"implicitfast": mujoco.mjtIntegrator.mjINT_IMPLICITFAST,
-               "implicit": mujoco.mjtIntegrator.mjINT_IMPLICIT, "euler": mujoco.mjtIntegrator.mjINT_EULER}
+INTEGRATORS = {
+    "implicitfast": mujoco.mjtIntegrator.mjINT_IMPLICITFAST,
+    "implicit": mujoco.mjtIntegrator.mjINT_IMPLICIT,
+    "euler": mujoco.mjtIntegrator.mjINT_EULER,
+}
 POOL_DEPTH_M = 0.3
 ROOT_JOINTS = ("root_x", "root_y", "root_yaw")  # the central link's pose (x, y, theta)
 JOINTS = ("rear", "front")  # the lateral joints alpha1, alpha2; each joint and its actuator is "<name>_joint"
@@ -55,14 +58,18 @@ class Addresses:
     @property
     def joint_qpos(self) -> np.ndarray:
         return self.qpos[3:]
+
+
 BOX, MESH, ELLIPSOID = mujoco.mjtGeom.mjGEOM_BOX, mujoco.mjtGeom.mjGEOM_MESH, mujoco.mjtGeom.mjGEOM_ELLIPSOID
 PLA_RGBA, FOAM_RGBA, HOUSING_RGBA = [0.9, 0.9, 0.85, 1], [1.0, 0.55, 0.1, 1], [0.2, 0.3, 0.4, 1]
 
 
 def mesh_assets(p: Params) -> dict[str, bytes]:
     """The float and housing meshes (trimesh), as OBJ text."""
-    return {"float.obj": float_mesh(p).export(file_type="obj").encode(),
-            "housing.obj": housing_outer_mesh(p).export(file_type="obj").encode()}
+    return {
+        "float.obj": float_mesh(p).export(file_type="obj").encode(),
+        "housing.obj": housing_outer_mesh(p).export(file_type="obj").encode(),
+    }
 
 
 def _defaults(spec: mujoco.MjSpec, p: Params) -> None:
@@ -88,13 +95,18 @@ def _defaults(spec: mujoco.MjSpec, p: Params) -> None:
 def _lateral_link(spec: mujoco.MjSpec, parent, name: str, length: float, p: Params, side: float) -> None:
     """A lateral link: its body frame at the joint, x pointing outward along the link."""
     g = p.geometry
-    body = parent.add_body(name=f"{name}_link", pos=[side * g.central_length_m / 2, 0, 0],
-                           quat=[1, 0, 0, 0] if side > 0 else [0, 0, 0, 1])
+    body = parent.add_body(
+        name=f"{name}_link", pos=[side * g.central_length_m / 2, 0, 0], quat=[1, 0, 0, 0] if side > 0 else [0, 0, 0, 1]
+    )
     body.simple = False  # keep the off-diagonal mass-matrix entries the added mass writes into
     # both axes point so that a positive angle folds the arm toward the central link's +y side
     body.add_joint(name=f"{name}_joint", default=spec.find_default("lateral_joint"), axis=[0, 0, side])
-    body.add_geom(name=f"{name}_link", default=spec.find_default("link"), pos=[length / 2, 0, 0],
-                  size=[length / 2, g.link_thickness_m / 2, g.link_height_m / 2])
+    body.add_geom(
+        name=f"{name}_link",
+        default=spec.find_default("link"),
+        pos=[length / 2, 0, 0],
+        size=[length / 2, g.link_thickness_m / 2, g.link_height_m / 2],
+    )
     body.add_site(name=f"{name}_centre", pos=[length / 2, 0, 0], size=[0.003, 0, 0])
 
 
@@ -114,11 +126,20 @@ def robot_spec(p: Params) -> mujoco.MjSpec:
     central.add_joint(name="root_x", type=mujoco.mjtJoint.mjJNT_SLIDE, axis=[1, 0, 0])
     central.add_joint(name="root_y", type=mujoco.mjtJoint.mjJNT_SLIDE, axis=[0, 1, 0])
     central.add_joint(name="root_yaw", type=mujoco.mjtJoint.mjJNT_HINGE, axis=[0, 0, 1])
-    central.add_geom(name="central_link", default=spec.find_default("link"),
-                     size=[g.central_length_m / 2, g.central_width_m / 2, g.central_height_m / 2])
+    central.add_geom(
+        name="central_link",
+        default=spec.find_default("link"),
+        size=[g.central_length_m / 2, g.central_width_m / 2, g.central_height_m / 2],
+    )
     for side, centre in zip(("rear", "front"), motor_centres(p)):
-        central.add_geom(name=f"{side}_motor", type=BOX, size=np.array(MOTOR_SIZE_M) / 2, pos=centre,
-                         mass=p.motor.mass_kg, rgba=[0.6, 0.6, 0.65, 1])
+        central.add_geom(
+            name=f"{side}_motor",
+            type=BOX,
+            size=np.array(MOTOR_SIZE_M) / 2,
+            pos=centre,
+            mass=p.motor.mass_kg,
+            rgba=[0.6, 0.6, 0.65, 1],
+        )
     central.add_site(name="central_centre", size=[0.003, 0, 0])
     _float_body(spec, central, p)
     links = {"front": (g.front_length_m, +1.0), "rear": (g.rear_length_m, -1.0)}
@@ -143,15 +164,18 @@ def _float_body(spec: mujoco.MjSpec, central, p: Params) -> None:
     body.add_geom(name="housing", default=visual, type=MESH, meshname="housing", rgba=HOUSING_RGBA)
     f = p.float
     surface = p.geometry.central_height_m / 2 + f.draft_m
-    body.add_geom(name="float_wetted", default=spec.find_default("wetted"), type=ELLIPSOID,
-                  pos=[0, 0, surface - f.draft_m / 2],
-                  size=[f.length_m / 2, f.width_m / 2, max(f.draft_m, 1e-4) / 2],
-                  fluid_ellipsoid=1 if p.hydro.float_drag and f.draft_m > 0 else 0)
+    body.add_geom(
+        name="float_wetted",
+        default=spec.find_default("wetted"),
+        type=ELLIPSOID,
+        pos=[0, 0, surface - f.draft_m / 2],
+        size=[f.length_m / 2, f.width_m / 2, max(f.draft_m, 1e-4) / 2],
+        fluid_ellipsoid=1 if p.hydro.float_drag and f.draft_m > 0 else 0,
+    )
     cover = housing_cover_z(p)
     hx, hy = 0.4 * p.housing.length_m, 0.4 * p.housing.width_m
     for k, (sx, sy) in enumerate(((1, 1), (-1, 1), (-1, -1), (1, -0.5))):  # asymmetric: a unique pose
-        body.add_site(name=f"marker_{k}", pos=[sx * hx, sy * hy, cover], size=[0.004, 0, 0],
-                      rgba=[1, 1, 1, 1])
+        body.add_site(name=f"marker_{k}", pos=[sx * hx, sy * hy, cover], size=[0.004, 0, 0], rgba=[1, 1, 1, 1])
     body.add_site(name="mocap", pos=[0, 0, cover], size=[0.002, 0, 0])
 
 
@@ -166,8 +190,12 @@ def _actuators_and_sensors(spec: mujoco.MjSpec, p: Params) -> None:
         act.armature = m.rotor_inertia_kgm2
         act.ctrlrange = [-m.voltage_v, m.voltage_v]
         act.ctrllimited = mujoco.mjtLimited.mjLIMITED_TRUE
-        spec.add_sensor(name=f"{side}_encoder", type=mujoco.mjtSensor.mjSENS_JOINTPOS, objname=f"{side}_joint",
-                        objtype=mujoco.mjtObj.mjOBJ_JOINT)
+        spec.add_sensor(
+            name=f"{side}_encoder",
+            type=mujoco.mjtSensor.mjSENS_JOINTPOS,
+            objname=f"{side}_joint",
+            objtype=mujoco.mjtObj.mjOBJ_JOINT,
+        )
     for kind, sensor in (("pos", mujoco.mjtSensor.mjSENS_FRAMEPOS), ("quat", mujoco.mjtSensor.mjSENS_FRAMEQUAT)):
         spec.add_sensor(name=f"float_{kind}", type=sensor, objname="mocap", objtype=mujoco.mjtObj.mjOBJ_SITE)
 
@@ -186,8 +214,15 @@ def scene_spec(p: Params, with_robot: bool) -> mujoco.MjSpec:
     o.wind = [p.fluid.current_x_mps, p.fluid.current_y_mps, 0]
     spec.worldbody.add_light(name="sun", pos=[0, 0, 2], dir=[0, 0, -1], type=mujoco.mjtLightType.mjLIGHT_DIRECTIONAL)
     spec.worldbody.add_camera(name="top", pos=[0, 0, 1.6])
-    spec.worldbody.add_geom(name="pool_floor", type=mujoco.mjtGeom.mjGEOM_PLANE, size=[2, 2, 0.05],
-                            pos=[0, 0, -POOL_DEPTH_M], rgba=[0.55, 0.75, 0.85, 1], contype=0, conaffinity=0)
+    spec.worldbody.add_geom(
+        name="pool_floor",
+        type=mujoco.mjtGeom.mjGEOM_PLANE,
+        size=[2, 2, 0.05],
+        pos=[0, 0, -POOL_DEPTH_M],
+        rgba=[0.55, 0.75, 0.85, 1],
+        contype=0,
+        conaffinity=0,
+    )
     return spec
 
 

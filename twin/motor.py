@@ -12,4 +12,3 @@ def motor_constants(m: Motor) -> tuple[float, float]:
     the gearbox's losses are lumped into R (so the modelled stall current is lower than the datasheet's)."""
     k = m.voltage_v / (m.no_load_speed_rad_s * m.gear_ratio)
     return k, k * m.voltage_v / (m.stall_torque_nm / m.gear_ratio)
-

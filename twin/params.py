@@ -16,14 +16,14 @@ PI_2 = math.pi / 2
 
 def num(default, unit, prov, doc, lo=None, hi=None, lo_open=False):
     """A real-valued field in [lo, hi] (or (lo, hi] with lo_open)."""
-    return field(default=default, metadata=dict(kind="num", unit=unit, prov=prov, doc=doc,
-                                                 lo=lo, hi=hi, lo_open=lo_open))
+    return field(
+        default=default, metadata=dict(kind="num", unit=unit, prov=prov, doc=doc, lo=lo, hi=hi, lo_open=lo_open)
+    )
 
 
 def integer(default, prov, doc, lo=None, hi=None):
     """An integer field in [lo, hi]."""
-    return field(default=default, metadata=dict(kind="int", unit="-", prov=prov, doc=doc, lo=lo, hi=hi,
-                                                 lo_open=False))
+    return field(default=default, metadata=dict(kind="int", unit="-", prov=prov, doc=doc, lo=lo, hi=hi, lo_open=False))
 
 
 def flag(default, doc):
@@ -33,8 +33,9 @@ def flag(default, doc):
 
 def choice(default, options, doc):
     """A string chosen from a fixed set of options."""
-    return field(default=default, metadata=dict(kind="choice", unit="-", prov="option", doc=doc,
-                                                options=tuple(options)))
+    return field(
+        default=default, metadata=dict(kind="choice", unit="-", prov="option", doc=doc, options=tuple(options))
+    )
 
 
 def pair_list(names, unit, doc):
@@ -44,8 +45,10 @@ def pair_list(names, unit, doc):
 
 def optional_num(unit, doc):
     """A real value that, when left unset, is derived from the other parameters."""
-    return field(default=None, metadata=dict(kind="optnum", unit=unit, prov="derived unless given", doc=doc,
-                                             lo=0.0, hi=None, lo_open=False))
+    return field(
+        default=None,
+        metadata=dict(kind="optnum", unit=unit, prov="derived unless given", doc=doc, lo=0.0, hi=None, lo_open=False),
+    )
 
 
 def path_spec(default, doc):
@@ -66,19 +69,34 @@ class Geometry:
     central_length_m: float = num(0.0405, "m", "paper", "length of the central link", 0.005, 0.5)
     front_length_m: float = num(0.14764, "m", "paper", "length of the front lateral link", 0.01, 1.0)
     rear_length_m: float = num(0.14764, "m", "paper", "length of the rear lateral link", 0.01, 1.0)
-    link_height_m: float = num(0.020, "m", "estimate", "immersed height of a lateral link (paper gives "
-                               "a rectangular section; value lost)", 0.001, 0.2)
+    link_height_m: float = num(
+        0.020,
+        "m",
+        "estimate",
+        "immersed height of a lateral link (paper gives a rectangular section; value lost)",
+        0.001,
+        0.2,
+    )
     link_thickness_m: float = num(0.005, "m", "estimate", "thickness of a lateral link", 0.0005, 0.05)
     central_height_m: float = num(0.020, "m", "estimate", "immersed height of the central link", 0.001, 0.2)
-    central_width_m: float = num(0.030, "m", "estimate", "width of the central link (houses both gearmotors)",
-                                 0.001, 0.2)
-    joint_limit_rad: float = num(PI_2, "rad", "paper", "symmetric joint range of the mechanism, about +-pi/2",
-                                 0.05, PI_2)
-    rear_joint_zero_rad: float = num(0.035, "rad", "estimate", "imperfection: true rear-joint angle when its "
-                                     "encoder reads zero (link press-fitted on the motor shaft by hand, ~2 deg)",
-                                     -0.2, 0.2)
-    front_joint_zero_rad: float = num(0.0, "rad", "estimate", "imperfection: true front-joint angle when its "
-                                      "encoder reads zero", -0.2, 0.2)
+    central_width_m: float = num(
+        0.030, "m", "estimate", "width of the central link (houses both gearmotors)", 0.001, 0.2
+    )
+    joint_limit_rad: float = num(
+        PI_2, "rad", "paper", "symmetric joint range of the mechanism, about +-pi/2", 0.05, PI_2
+    )
+    rear_joint_zero_rad: float = num(
+        0.035,
+        "rad",
+        "estimate",
+        "imperfection: true rear-joint angle when its "
+        "encoder reads zero (link press-fitted on the motor shaft by hand, ~2 deg)",
+        -0.2,
+        0.2,
+    )
+    front_joint_zero_rad: float = num(
+        0.0, "rad", "estimate", "imperfection: true front-joint angle when its encoder reads zero", -0.2, 0.2
+    )
 
 
 @dataclass(frozen=True)
@@ -86,8 +104,7 @@ class Materials:
     """Densities of the solids."""
 
     pla_density_kg_m3: float = num(1240.0, "kg/m^3", "datasheet", "PLA (links, housing shell)", 100.0, 5000.0)
-    float_density_kg_m3: float = num(35.0, "kg/m^3", "estimate", "closed-cell XPS foam of the float",
-                                     5.0, 900.0)
+    float_density_kg_m3: float = num(35.0, "kg/m^3", "estimate", "closed-cell XPS foam of the float", 5.0, 900.0)
 
 
 @dataclass(frozen=True)
@@ -97,10 +114,15 @@ class Float:
     length_m: float = num(0.12, "m", "estimate", "float length along the central link", 0.01, 1.0)
     width_m: float = num(0.08, "m", "estimate", "float width", 0.01, 1.0)
     height_m: float = num(0.03, "m", "estimate", "float height", 0.005, 0.5)
-    draft_m: float = num(0.022, "m", "estimate", "immersed depth of the float; buoyancy balances the "
-                         "swimmer's weight near this value (checked in the tests)", 0.0, 0.5)
-    C_D: float = num(1.0, "-", "estimate", "drag coefficient of the float's immersed part (bluff block)",
-                     0.0, 5.0)
+    draft_m: float = num(
+        0.022,
+        "m",
+        "estimate",
+        "immersed depth of the float; buoyancy balances the swimmer's weight near this value (checked in the tests)",
+        0.0,
+        0.5,
+    )
+    C_D: float = num(1.0, "-", "estimate", "drag coefficient of the float's immersed part (bluff block)", 0.0, 5.0)
 
 
 @dataclass(frozen=True)
@@ -111,12 +133,15 @@ class Housing:
     width_m: float = num(0.06, "m", "estimate", "outer width", 0.01, 0.5)
     height_m: float = num(0.035, "m", "estimate", "outer height", 0.005, 0.5)
     wall_m: float = num(0.002, "m", "estimate", "shell wall thickness", 0.0005, 0.02)
-    contents_mass_kg: float = num(0.075, "kg", "estimate", "two 3.7 V cells, Arduino Nano 33 IoT, "
-                                  "TB6612FNG, LEDs, buttons, wiring", 0.0, 2.0)
-    contents_offset_x_m: float = num(0.003, "m", "estimate", "imperfection: contents' centre of mass "
-                                     "ahead of the housing centre", -0.05, 0.05)
-    contents_offset_y_m: float = num(0.002, "m", "estimate", "imperfection: contents' centre of mass "
-                                     "to the +y side", -0.05, 0.05)
+    contents_mass_kg: float = num(
+        0.075, "kg", "estimate", "two 3.7 V cells, Arduino Nano 33 IoT, TB6612FNG, LEDs, buttons, wiring", 0.0, 2.0
+    )
+    contents_offset_x_m: float = num(
+        0.003, "m", "estimate", "imperfection: contents' centre of mass ahead of the housing centre", -0.05, 0.05
+    )
+    contents_offset_y_m: float = num(
+        0.002, "m", "estimate", "imperfection: contents' centre of mass to the +y side", -0.05, 0.05
+    )
 
 
 @dataclass(frozen=True)
@@ -124,21 +149,37 @@ class Motor:
     """Pololu 6 V micro metal gearmotor, low-power 100:1 version, with magnetic encoder."""
 
     voltage_v: float = num(6.0, "V", "datasheet", "rated and supply voltage (+-) of the driver", 0.5, 24.0)
-    stall_torque_nm: float = num(7.4e-3 * 9.80665, "N*m", "datasheet", "output stall torque at the rated "
-                                 "voltage, 7.4 kg*mm", 1e-4, 10.0)
-    no_load_speed_rad_s: float = num(130 * 2 * math.pi / 60, "rad/s", "datasheet", "output no-load speed "
-                                     "at the rated voltage, 130 rpm", 0.1, 1000.0)
+    stall_torque_nm: float = num(
+        7.4e-3 * 9.80665, "N*m", "datasheet", "output stall torque at the rated voltage, 7.4 kg*mm", 1e-4, 10.0
+    )
+    no_load_speed_rad_s: float = num(
+        130 * 2 * math.pi / 60, "rad/s", "datasheet", "output no-load speed at the rated voltage, 130 rpm", 0.1, 1000.0
+    )
     stall_current_a: float = num(0.36, "A", "datasheet", "stall current (reported only)", 0.001, 20.0)
     gear_ratio: float = num(100.37, "-", "datasheet", "gearbox ratio", 1.0, 1000.0)
-    rotor_inertia_kgm2: float = num(1.0e-9, "kg*m^2", "estimate", "rotor inertia of a 10 mm micro motor "
-                                    "(not on the datasheet); reflected by the gear ratio squared", 0.0, 1e-5)
+    rotor_inertia_kgm2: float = num(
+        1.0e-9,
+        "kg*m^2",
+        "estimate",
+        "rotor inertia of a 10 mm micro motor (not on the datasheet); reflected by the gear ratio squared",
+        0.0,
+        1e-5,
+    )
     mass_kg: float = num(0.0095, "kg", "datasheet", "gearmotor mass", 0.0, 0.2)
-    encoder_cpr: int = integer(12, "datasheet", "encoder counts per motor revolution (both edges, both "
-                               "channels)", 1, 100000)
-    front_motorconst_scale: float = num(1.03, "-", "estimate", "imperfection: front motor constant relative "
-                                        "to nominal (a few % manufacturing spread)", 0.5, 2.0)
-    rear_motorconst_scale: float = num(0.97, "-", "estimate", "imperfection: rear motor constant relative "
-                                       "to nominal", 0.5, 2.0)
+    encoder_cpr: int = integer(
+        12, "datasheet", "encoder counts per motor revolution (both edges, both channels)", 1, 100000
+    )
+    front_motorconst_scale: float = num(
+        1.03,
+        "-",
+        "estimate",
+        "imperfection: front motor constant relative to nominal (a few % manufacturing spread)",
+        0.5,
+        2.0,
+    )
+    rear_motorconst_scale: float = num(
+        0.97, "-", "estimate", "imperfection: rear motor constant relative to nominal", 0.5, 2.0
+    )
 
 
 @dataclass(frozen=True)
@@ -170,11 +211,15 @@ class LinkCoefficients:
 class Hydro:
     """Hydrodynamic model and coefficients (Morison/Kelasidi style, DESIGN section 2)."""
 
-    model: str = choice("morison", ("morison", "native_complete", "native"),
-                        "twin fluid model: per-link Morison forces, MuJoCo ellipsoid plus the missing added "
-                        "mass, or MuJoCo ellipsoid alone")
-    added_mass_form: str = choice("kirchhoff", ("kirchhoff", "inertial", "kelasidi"),
-                                  "velocity terms of the added mass (DESIGN section 2)")
+    model: str = choice(
+        "morison",
+        ("morison", "native_complete", "native"),
+        "twin fluid model: per-link Morison forces, MuJoCo ellipsoid plus the missing added "
+        "mass, or MuJoCo ellipsoid alone",
+    )
+    added_mass_form: str = choice(
+        "kirchhoff", ("kirchhoff", "inertial", "kelasidi"), "velocity terms of the added mass (DESIGN section 2)"
+    )
     C_f: float = num(0.03, "-", "estimate", "skin-friction coefficient (ref [45] value)", 0.0, 1.0)
     C_D: float = num(2.0, "-", "estimate", "normal drag coefficient (2-D flat plate)", 0.0, 5.0)
     C_A: float = num(1.0, "-", "estimate", "normal added-mass coefficient (slender plate)", 0.0, 5.0)
@@ -182,11 +227,14 @@ class Hydro:
     linear_drag: bool = flag(True, "resistive-force (viscous) drag")
     quadratic_drag: bool = flag(True, "quadratic (pressure and skin) drag")
     added_mass: bool = flag(True, "added mass and its velocity terms")
-    rotational_drag: str = choice("pressure", ("pressure", "skin"),
-                                  "quadratic rotational drag of a link: flat-paddle pressure drag, or ref [45] "
-                                  "skin friction")
-    added_inertia: str = choice("strip", ("strip", "kelasidi"),
-                                "added moment of inertia: strip theory mu_n L^2/12, or the ref [45] formula")
+    rotational_drag: str = choice(
+        "pressure",
+        ("pressure", "skin"),
+        "quadratic rotational drag of a link: flat-paddle pressure drag, or ref [45] skin friction",
+    )
+    added_inertia: str = choice(
+        "strip", ("strip", "kelasidi"), "added moment of inertia: strip theory mu_n L^2/12, or the ref [45] formula"
+    )
     float_drag: bool = flag(True, "drag of the float's immersed part (the paper suspects it is unmodelled)")
     central: LinkCoefficients = section(LinkCoefficients)
     front: LinkCoefficients = section(LinkCoefficients)
@@ -199,15 +247,20 @@ class Gait:
 
     kind: str = choice("square", ("square", "bisquare", "circle", "polygon"), "gait in shape space")
     direction: str = choice("ccw", ("ccw", "cw"), "sense of traversal in the (alpha1, alpha2) plane")
-    amplitude_rad: float = num(math.pi / 4, "rad", "estimate", "gait amplitude A (paper value lost)",
-                               0.0, PI_2, lo_open=True)
+    amplitude_rad: float = num(
+        math.pi / 4, "rad", "estimate", "gait amplitude A (paper value lost)", 0.0, PI_2, lo_open=True
+    )
     period_s: float = num(4.0, "s", "estimate", "gait period T (paper value lost)", 0.05, 600.0)
     cycles: int = integer(10, "option", "whole cycles per run", 1, 100000)
-    profile: str = choice("linear", ("linear", "smooth"),
-                          "edge profile: piecewise linear (paper) or (1 - cos)/2 with finite acceleration")
-    ellipse_ratio: float = num(1.0, "-", "option", "circle gait: alpha2 amplitude over alpha1 amplitude",
-                               0.0, 10.0, lo_open=True)
-    corners: tuple = pair_list("alpha1, alpha2", "rad", "polygon gait corners ((alpha1, alpha2), ...) in traversal order")
+    profile: str = choice(
+        "linear", ("linear", "smooth"), "edge profile: piecewise linear (paper) or (1 - cos)/2 with finite acceleration"
+    )
+    ellipse_ratio: float = num(
+        1.0, "-", "option", "circle gait: alpha2 amplitude over alpha1 amplitude", 0.0, 10.0, lo_open=True
+    )
+    corners: tuple = pair_list(
+        "alpha1, alpha2", "rad", "polygon gait corners ((alpha1, alpha2), ...) in traversal order"
+    )
     plant: str = choice("analytic", ("analytic", "twin"), "plant of a gait run")
 
 
@@ -216,28 +269,41 @@ class PD:
     """The joint PD on the microcontroller (gains designed by controllers.pd_design from the identified motors)."""
 
     rate_hz: float = num(200.0, "Hz", "estimate", "PD update rate of the Arduino loop", 1.0, 10000.0)
-    kp_v_per_rad: float = num(4.69, "V/rad", "derived", "proportional gain: `purcell-twin motor` on the "
-                              "prototype (identified K, tau; pole for pd.settling_time_s)", 0.0, 1000.0)
-    kd_v_s_per_rad: float = num(0.137, "V*s/rad", "derived", "derivative gain: tau * Kp, cancelling the "
-                                "motor pole (`purcell-twin motor`)", 0.0, 100.0)
-    derivative_filter_s: float = num(0.01, "s", "estimate", "time constant of the derivative filter",
-                                     0.0, 1.0)
-    settling_time_s: float = num(0.5, "s", "paper", "design target: 2 % settling time of a full-range step, "
-                                 "with no overshoot", 0.05, 10.0)
+    kp_v_per_rad: float = num(
+        4.69,
+        "V/rad",
+        "derived",
+        "proportional gain: `purcell-twin motor` on the prototype (identified K, tau; pole for pd.settling_time_s)",
+        0.0,
+        1000.0,
+    )
+    kd_v_s_per_rad: float = num(
+        0.137,
+        "V*s/rad",
+        "derived",
+        "derivative gain: tau * Kp, cancelling the motor pole (`purcell-twin motor`)",
+        0.0,
+        100.0,
+    )
+    derivative_filter_s: float = num(0.01, "s", "estimate", "time constant of the derivative filter", 0.0, 1.0)
+    settling_time_s: float = num(
+        0.5, "s", "paper", "design target: 2 % settling time of a full-range step, with no overshoot", 0.05, 10.0
+    )
 
 
 @dataclass(frozen=True)
 class Sim:
     """Integration settings of the twin and the analytic model."""
 
-    timestep_s: float = num(0.001, "s", "option", "MuJoCo physics step; must divide the PD period",
-                            1e-5, 0.05)
+    timestep_s: float = num(0.001, "s", "option", "MuJoCo physics step; must divide the PD period", 1e-5, 0.05)
     integrator: str = choice("implicitfast", ("implicitfast", "implicit", "euler"), "MuJoCo integrator")
-    regime: str = choice("inertial", ("inertial", "stokes"),
-                         "analytic model: full inertial model, or the classic low-Reynolds kinematic limit")
+    regime: str = choice(
+        "inertial",
+        ("inertial", "stokes"),
+        "analytic model: full inertial model, or the classic low-Reynolds kinematic limit",
+    )
     rtol: float = num(1e-6, "-", "option", "solve_ivp relative tolerance of the analytic model", 1e-13, 1e-2)
-    atol: float = num(1e-9, "-", "option", "solve_ivp absolute tolerance (m, rad, m/s, rad/s)",
-                      1e-15, 1e-2)
+    atol: float = num(1e-9, "-", "option", "solve_ivp absolute tolerance (m, rad, m/s, rad/s)", 1e-15, 1e-2)
     sample_rate_hz: float = num(100.0, "Hz", "option", "rate of recorded samples", 1.0, 10000.0)
 
 
@@ -246,31 +312,77 @@ class Follow:
     """The event-triggered path follower and its primitives (DESIGN section 5)."""
 
     plant: str = choice("twin", ("twin", "analytic"), "plant of a path-following run")
-    path: str = path_spec("combined", "scenario straight, inclined or combined; waypoints (follow.waypoints); or "
-                          "a .csv/.toml waypoint file, read into follow.waypoints")
+    path: str = path_spec(
+        "combined",
+        "scenario straight, inclined or combined; waypoints (follow.waypoints); or "
+        "a .csv/.toml waypoint file, read into follow.waypoints",
+    )
     waypoints: tuple = pair_list("x, y", "m", "the path's waypoints ((x, y), ...) when follow.path = waypoints")
-    path_length_m: float = num(1.5, "m", "paper", "length of the built-in scenario paths (about 1.5 m)",
-                               0.1, 100.0)
-    tolerance_m: float = num(0.01, "m", "option", "largest distance of a curve or waypoint from its straight "
-                             "segment when a path is simplified", 1e-4, 1.0)
-    threshold_m: float = num(0.10, "m", "estimate", "event threshold e_th on |e| (case 1; case 2 is 0.20; "
-                             "the paper picks 2-5x a 44 mm drift, values lost)", 0.0, 10.0, lo_open=True)
+    path_length_m: float = num(1.5, "m", "paper", "length of the built-in scenario paths (about 1.5 m)", 0.1, 100.0)
+    tolerance_m: float = num(
+        0.01,
+        "m",
+        "option",
+        "largest distance of a curve or waypoint from its straight segment when a path is simplified",
+        1e-4,
+        1.0,
+    )
+    threshold_m: float = num(
+        0.10,
+        "m",
+        "estimate",
+        "event threshold e_th on |e| (case 1; case 2 is 0.20; the paper picks 2-5x a 44 mm drift, values lost)",
+        0.0,
+        10.0,
+        lo_open=True,
+    )
     eval_every: int = integer(4, "paper", "the trigger is evaluated after every N translation primitives", 1, 1000)
-    amplitude_rad: float = num(1.4, "rad", "estimate", "amplitude of both primitives (square translation, "
-                               "bi-square rotation); they share the start shape (A, A). At 1.4 rad the bi-square "
-                               "turns 0.12-0.19 rad per cycle (paper: 5-6 rad per 30)", 0.0, PI_2, lo_open=True)
-    period_s: float = num(2.0, "s", "estimate", "period of one primitive (paper value lost); the distance per "
-                          "cycle hardly depends on it, so shorter is faster, until the motors lag", 0.05, 600.0)
-    intercept_rad: float = num(0.35, "rad", "estimate", "after a deviation event, turn to the segment "
-                               "heading plus this angle toward the path", 0.0, PI_2)
-    heading_tolerance_rad: float = num(0.05, "rad", "estimate", "rotation stops once the heading is within "
-                                       "this (or half a rotation primitive) of the target", 0.0, math.pi)
+    amplitude_rad: float = num(
+        1.4,
+        "rad",
+        "estimate",
+        "amplitude of both primitives (square translation, "
+        "bi-square rotation); they share the start shape (A, A). At 1.4 rad the bi-square "
+        "turns 0.12-0.19 rad per cycle (paper: 5-6 rad per 30)",
+        0.0,
+        PI_2,
+        lo_open=True,
+    )
+    period_s: float = num(
+        2.0,
+        "s",
+        "estimate",
+        "period of one primitive (paper value lost); the distance per "
+        "cycle hardly depends on it, so shorter is faster, until the motors lag",
+        0.05,
+        600.0,
+    )
+    intercept_rad: float = num(
+        0.35,
+        "rad",
+        "estimate",
+        "after a deviation event, turn to the segment heading plus this angle toward the path",
+        0.0,
+        PI_2,
+    )
+    heading_tolerance_rad: float = num(
+        0.05,
+        "rad",
+        "estimate",
+        "rotation stops once the heading is within this (or half a rotation primitive) of the target",
+        0.0,
+        math.pi,
+    )
     max_rotations: int = integer(80, "option", "most rotation primitives for one event", 1, 10000)
-    time_limit_s: float = num(400.0, "s", "option", "a run stops here if the path's end is not reached",
-                              1.0, 1e6)
-    stall_primitives: int = integer(40, "option", "a run stops as stalled when its progress along the path "
-                                    "(estimated) has not grown by follow.tolerance_m over this many primitives",
-                                    4, 100000)
+    time_limit_s: float = num(400.0, "s", "option", "a run stops here if the path's end is not reached", 1.0, 1e6)
+    stall_primitives: int = integer(
+        40,
+        "option",
+        "a run stops as stalled when its progress along the path "
+        "(estimated) has not grown by follow.tolerance_m over this many primitives",
+        4,
+        100000,
+    )
     open_loop: bool = flag(False, "translation only after the initial alignment, no events")
 
 
@@ -279,12 +391,11 @@ class Mocap:
     """The motion-capture system that tracks the float (the only position feedback of the follower)."""
 
     rate_hz: float = num(10.0, "Hz", "paper", "capture rate of the float's pose", 0.1, 1000.0)
-    delay_s: float = num(0.1, "s", "estimate", "latency from capture to the controller (radio link)",
-                         0.0, 10.0)
+    delay_s: float = num(0.1, "s", "estimate", "latency from capture to the controller (radio link)", 0.0, 10.0)
     noise_m: float = num(0.002, "m", "estimate", "standard deviation of the position noise", 0.0, 1.0)
     noise_rad: float = num(0.01, "rad", "estimate", "standard deviation of the yaw noise", 0.0, 1.0)
     loss: float = num(0.0, "-", "option", "probability that a sample never arrives", 0.0, 0.95)
-    seed: int = integer(0, "option", "seed of the noise and the losses", 0, 2 ** 63 - 1)
+    seed: int = integer(0, "option", "seed of the noise and the losses", 0, 2**63 - 1)
 
 
 @dataclass(frozen=True)

@@ -129,15 +129,20 @@ def planar_terms(q, qd, half, body, offset, inertia, co, loaded, current, form):
     for p in range(body.shape[0]):
         c, s = math.cos(heading[p]), math.sin(heading[p])
         mt, mn = inertia[0, p], inertia[1, p]
-        w = np.array([[mt * c * c + mn * s * s, (mt - mn) * c * s, 0.0],
-                      [(mt - mn) * c * s, mt * s * s + mn * c * c, 0.0],
-                      [0.0, 0.0, inertia[2, p]]])
+        w = np.array(
+            [
+                [mt * c * c + mn * s * s, (mt - mn) * c * s, 0.0],
+                [(mt - mn) * c * s, mt * s * s + mn * c * c, 0.0],
+                [0.0, 0.0, inertia[2, p]],
+            ]
+        )
         jw = jac[p].T @ w
         mass += jw @ jac[p]
         h += jw @ acc[p]
         if loaded[p]:
-            fx, fy, tau = element_load(heading[p], vel[p, 0], vel[p, 1], vel[p, 2], current[0], current[1],
-                                       co[:, p], form)
+            fx, fy, tau = element_load(
+                heading[p], vel[p, 0], vel[p, 1], vel[p, 2], current[0], current[1], co[:, p], form
+            )
             for j in range(NQ):
                 load[j] += jac[p, 0, j] * fx + jac[p, 1, j] * fy + jac[p, 2, j] * tau
     return mass, h, load

@@ -107,8 +107,14 @@ class AnalyticPlant:
         if self.reference is None:
             raise ConfigError("set_reference() before advance() on the analytic plant")
         grid = np.linspace(a, b, max(2, round(duration_s * self.params.sim.sample_rate_hz) + 1))
-        out, self._state = self.model.integrate(self.reference, self.reference.corners_between(a, b), grid,
-                                                self._state, "inertial", alpha_dot_before=self._alpha_dot)
+        out, self._state = self.model.integrate(
+            self.reference,
+            self.reference.corners_between(a, b),
+            grid,
+            self._state,
+            "inertial",
+            alpha_dot_before=self._alpha_dot,
+        )
         alpha = self.reference(grid)[0]
         self._alpha_dot = self.reference(b - 1e-9 * self.reference.period_s)[1]  # just before the end
         self._t = b
@@ -126,5 +132,13 @@ class AnalyticPlant:
 
     def trajectory(self) -> Trajectory:
         state, alpha = np.array(self._log["state"]), np.array(self._log["alpha"])
-        return Trajectory(t=np.array(self._log["t"]), pose=state[:, :3], velocity=state[:, 3:], alpha=alpha,
-                          alpha_ref=alpha, cycle_period_s=0.0, cycles=0, wall_time_s=0.0)
+        return Trajectory(
+            t=np.array(self._log["t"]),
+            pose=state[:, :3],
+            velocity=state[:, 3:],
+            alpha=alpha,
+            alpha_ref=alpha,
+            cycle_period_s=0.0,
+            cycles=0,
+            wall_time_s=0.0,
+        )

@@ -31,5 +31,7 @@ def check_gait_shape(kind: str, amplitude_rad: float, corners, ellipse_ratio: fl
         peak = amplitude_rad
     if peak > limit_rad + 1e-12:
         field = "gait.corners" if kind == "polygon" else "gait.amplitude_rad"
-        raise ConfigError(f"{field}: the gait reaches |alpha| = {peak:.4f} rad, beyond the joint range "
-                          f"+-{limit_rad:.4f} rad (geometry.joint_limit_rad less the joint zero offsets)")
+        raise ConfigError(
+            f"{field}: the gait reaches |alpha| = {peak:.4f} rad, beyond the joint range "
+            f"+-{limit_rad:.4f} rad (geometry.joint_limit_rad less the joint zero offsets)"
+        )

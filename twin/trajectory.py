@@ -26,10 +26,18 @@ class Trajectory:
     def until(self, t_end_s: float) -> Trajectory:
         """The samples up to ``t_end_s`` (the end of the last whole cycle of a stopped run)."""
         keep = self.t <= t_end_s + 1e-9
-        extra = {k: v[keep] if isinstance(v, np.ndarray) and len(v) == len(self.t) else v
-                 for k, v in self.extra.items()}
-        return replace(self, t=self.t[keep], pose=self.pose[keep], velocity=self.velocity[keep],
-                       alpha=self.alpha[keep], alpha_ref=self.alpha_ref[keep], extra=extra)
+        extra = {
+            k: v[keep] if isinstance(v, np.ndarray) and len(v) == len(self.t) else v for k, v in self.extra.items()
+        }
+        return replace(
+            self,
+            t=self.t[keep],
+            pose=self.pose[keep],
+            velocity=self.velocity[keep],
+            alpha=self.alpha[keep],
+            alpha_ref=self.alpha_ref[keep],
+            extra=extra,
+        )
 
 
 def per_cycle(traj: Trajectory) -> list[dict]:
@@ -41,11 +49,16 @@ def per_cycle(traj: Trajectory) -> list[dict]:
         i0 = int(np.argmin(np.abs(traj.t - t0)))
         i1 = int(np.argmin(np.abs(traj.t - t1)))
         start = traj.pose[i0]
-        local = in_frame(start, traj.pose[i0:i1 + 1, :2])
+        local = in_frame(start, traj.pose[i0 : i1 + 1, :2])
         dx, dy = local[-1]
-        rows.append({"dx_m": float(dx), "dy_m": float(dy),
-                     "dtheta_rad": float(traj.pose[i1, 2] - start[2]),
-                     "y_peak_to_peak_m": float(np.ptp(local[:, 1]))})
+        rows.append(
+            {
+                "dx_m": float(dx),
+                "dy_m": float(dy),
+                "dtheta_rad": float(traj.pose[i1, 2] - start[2]),
+                "y_peak_to_peak_m": float(np.ptp(local[:, 1])),
+            }
+        )
     return rows
 
 
@@ -54,8 +67,11 @@ def gait_summary(traj: Trajectory, swimmer_length_m: float) -> dict:
     start, end = traj.pose[0], traj.pose[-1]
     return {
         "per_cycle": per_cycle(traj),
-        "total": {"dx_m": float(end[0] - start[0]), "dy_m": float(end[1] - start[1]),
-                  "dtheta_rad": float(end[2] - start[2])},
+        "total": {
+            "dx_m": float(end[0] - start[0]),
+            "dy_m": float(end[1] - start[1]),
+            "dtheta_rad": float(end[2] - start[2]),
+        },
         "swimmer_length_m": swimmer_length_m,
         "sim_time_s": float(traj.t[-1] - traj.t[0]),
         "wall_time_s": traj.wall_time_s,

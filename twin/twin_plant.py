@@ -16,8 +16,11 @@ from twin.plant import whole_periods
 from twin.sensors import Encoder, joint_zeros
 from twin.trajectory import Trajectory
 
-INSTABILITY_WARNINGS = (mujoco.mjtWarning.mjWARN_BADQPOS, mujoco.mjtWarning.mjWARN_BADQVEL,
-                        mujoco.mjtWarning.mjWARN_BADQACC)
+INSTABILITY_WARNINGS = (
+    mujoco.mjtWarning.mjWARN_BADQPOS,
+    mujoco.mjtWarning.mjWARN_BADQVEL,
+    mujoco.mjtWarning.mjWARN_BADQACC,
+)
 RECORD_WIDTHS = {"t": 1, "pose": 3, "velocity": 3, "alpha": 2, "alpha_ref": 2, "voltage": 2, "current": 2}
 
 
@@ -34,8 +37,12 @@ class TwinPlant:
         self.control_period_s = 1.0 / params.pd.rate_hz
         self.steps_per_control = config.steps_per_control(params)
         where = Addresses(self.model)
-        self.pose_qpos, self.pose_dof, self.qpos_adr, self.act = (where.pose_qpos, where.pose_dof, where.joint_qpos,
-                                                                  where.actuators)
+        self.pose_qpos, self.pose_dof, self.qpos_adr, self.act = (
+            where.pose_qpos,
+            where.pose_dof,
+            where.joint_qpos,
+            where.actuators,
+        )
         self.motorconst = self.model.actuator_gainprm[self.act, 1]
         self.encoder = Encoder(params)
         self.zero = joint_zeros(params)
@@ -70,8 +77,9 @@ class TwinPlant:
 
     def set_voltage(self, voltage) -> None:
         """Drive the motors open loop with constant voltages (V), bypassing the PD."""
-        self.voltage_override = np.clip(np.asarray(voltage, dtype=float), -self.params.motor.voltage_v,
-                                        self.params.motor.voltage_v)
+        self.voltage_override = np.clip(
+            np.asarray(voltage, dtype=float), -self.params.motor.voltage_v, self.params.motor.voltage_v
+        )
 
     def advance(self, duration_s: float, record_every: int | None = None) -> None:
         """Advance by a whole number of control periods; records a sample every ``record_every`` periods
@@ -103,13 +111,22 @@ class TwinPlant:
     def trajectory(self, cycle_period_s: float = 0.0, cycles: int = 0, wall_time_s: float = 0.0) -> Trajectory:
         """Everything recorded since the last reset (also after a divergence)."""
         log = {key: np.concatenate([c[key] for c in self._chunks]) for key in RECORD_WIDTHS}
-        return Trajectory(t=log["t"][:, 0], pose=log["pose"], velocity=log["velocity"], alpha=log["alpha"],
-                          alpha_ref=log["alpha_ref"], cycle_period_s=cycle_period_s, cycles=cycles,
-                          wall_time_s=wall_time_s, extra={"voltage": log["voltage"], "current": log["current"]})
+        return Trajectory(
+            t=log["t"][:, 0],
+            pose=log["pose"],
+            velocity=log["velocity"],
+            alpha=log["alpha"],
+            alpha_ref=log["alpha_ref"],
+            cycle_period_s=cycle_period_s,
+            cycles=cycles,
+            wall_time_s=wall_time_s,
+            extra={"voltage": log["voltage"], "current": log["current"]},
+        )
 
     # -- gait runs ----------------------------------------------------------------------------------
-    def run_gait(self, gait, cycles: int, on_cycle=None, keep_partial: bool = False,
-                 record_every: int | None = None) -> Trajectory:
+    def run_gait(
+        self, gait, cycles: int, on_cycle=None, keep_partial: bool = False, record_every: int | None = None
+    ) -> Trajectory:
         """Whole cycles of a gait from rest in its start shape, the PD tracking it; with statistics.
         ``on_cycle(k)`` is called after each cycle. With ``keep_partial``, Ctrl-C or a divergence stops
         the run (``extra["status"]`` says why) with the record up to then, instead of raising.
@@ -147,8 +164,11 @@ class TwinPlant:
             step(self.model, d)
         if self._instability_warnings() > warnings_before:  # MuJoCo has also reset the state
             state = {"qpos": d.qpos.copy(), "qvel": d.qvel.copy()}
-            raise SimulationDiverged("twin diverged (MuJoCo's warning of a non-finite or huge position, velocity "
-                                     "or acceleration)", t_start + self.control_period_s, state)
+            raise SimulationDiverged(
+                "twin diverged (MuJoCo's warning of a non-finite or huge position, velocity or acceleration)",
+                t_start + self.control_period_s,
+                state,
+            )
         if self.reference is not None:  # for the next period, and for a sample taken now
             self._ref = self.reference(np.array(d.time - self.time_offset))[0]
 
@@ -177,11 +197,17 @@ def run_statistics(traj: Trajectory, v_max: float) -> dict:
     """Joint tracking error and motor voltage and current statistics of a run."""
     err = traj.alpha - traj.alpha_ref
     v, i = traj.extra["voltage"], traj.extra["current"]
-    return {"joint_tracking": {"rms_error_rad": np.sqrt(np.mean(err ** 2, axis=0)).tolist(),
-                               "max_abs_error_rad": np.max(np.abs(err), axis=0).tolist()},
-            "motors": {"joints": list(JOINTS),
-                       "rms_voltage_v": np.sqrt(np.mean(v ** 2, axis=0)).tolist(),
-                       "max_abs_voltage_v": np.max(np.abs(v), axis=0).tolist(),
-                       "rms_current_a": np.sqrt(np.mean(i ** 2, axis=0)).tolist(),
-                       "max_abs_current_a": np.max(np.abs(i), axis=0).tolist(),
-                       "saturated_fraction": np.mean(np.abs(v) >= 0.999 * v_max, axis=0).tolist()}}
+    return {
+        "joint_tracking": {
+            "rms_error_rad": np.sqrt(np.mean(err**2, axis=0)).tolist(),
+            "max_abs_error_rad": np.max(np.abs(err), axis=0).tolist(),
+        },
+        "motors": {
+            "joints": list(JOINTS),
+            "rms_voltage_v": np.sqrt(np.mean(v**2, axis=0)).tolist(),
+            "max_abs_voltage_v": np.max(np.abs(v), axis=0).tolist(),
+            "rms_current_a": np.sqrt(np.mean(i**2, axis=0)).tolist(),
+            "max_abs_current_a": np.max(np.abs(i), axis=0).tolist(),
+            "saturated_fraction": np.mean(np.abs(v) >= 0.999 * v_max, axis=0).tolist(),
+        },
+    }

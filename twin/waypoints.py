@@ -31,8 +31,10 @@ def read_waypoints(file: str | Path) -> np.ndarray:
             raise ConfigError(f"path file {path}: not valid TOML ({exc})") from None
         unknown = set(table) - {"points"}
         if unknown or "points" not in table:
-            raise ConfigError(f"path file {path}: expected only 'points = [[x, y], ...]' (m), found keys "
-                              f"{', '.join(sorted(table)) or 'none'}")
+            raise ConfigError(
+                f"path file {path}: expected only 'points = [[x, y], ...]' (m), found keys "
+                f"{', '.join(sorted(table)) or 'none'}"
+            )
         rows = table["points"]
     elif path.suffix.lower() == ".csv":
         rows = [r for r in csv.reader(io.StringIO(text)) if r and any(c.strip() for c in r)]
