@@ -4,10 +4,30 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
+import atexit
+import shutil
+import tempfile
+
 import numpy as np
 import pytest
+from hypothesis import settings
+from hypothesis.configuration import set_hypothesis_home_dir
 
 from twin import config
+
+# the tests write nothing into the working tree: no example database, Hypothesis' caches in a temporary folder
+settings.register_profile("no-database", database=None)
+settings.load_profile("no-database")
+_HYPOTHESIS_HOME = tempfile.mkdtemp(prefix="purcell-twin-hypothesis-")
+set_hypothesis_home_dir(_HYPOTHESIS_HOME)
+atexit.register(shutil.rmtree, _HYPOTHESIS_HOME, ignore_errors=True)
+
+
+@pytest.fixture(autouse=True)
+def _run_in_a_temporary_folder(tmp_path, monkeypatch):
+    """Every test runs in a folder of its own, so that what it writes relative to the current folder (MuJoCo's
+    MUJOCO_LOG.TXT, a run's default outputs) stays out of the checkout."""
+    monkeypatch.chdir(tmp_path)
 
 
 @pytest.fixture(scope="session")
