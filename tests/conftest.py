@@ -2,11 +2,10 @@
 
 from __future__ import annotations
 
-from dataclasses import dataclass
-
 import atexit
 import shutil
 import tempfile
+from dataclasses import dataclass
 
 import numpy as np
 import pytest

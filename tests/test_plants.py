@@ -37,3 +37,27 @@ def test_both_plants_swim_the_same_way(prototype):
     twin, analytic = drive(TwinPlant(prototype), gait, 2), drive(AnalyticPlant(prototype), gait, 2)
     assert twin[0] < -0.03 and analytic[0] < -0.03
     assert twin[0] == pytest.approx(analytic[0], rel=0.15)
+
+
+def test_every_joint_reference_implements_the_protocol(prototype):
+    """Gaits, the primitives' gaits, replayed joints, shifted references and the tests' held shape."""
+    from controllers.gaits import gait_from_params, make_gait
+    from controllers.primitives import candidate_gaits
+    from purcell_twin.compare import ReplayedJoints
+    from tests.conftest import HoldShape
+    from twin.plant import JointReference, Shifted
+
+    gait = gait_from_params(prototype)
+    references = [
+        gait,
+        make_gait("circle", 0.5, 2.0),
+        *candidate_gaits(1.4, 2.0).values(),
+        ReplayedJoints(np.linspace(0, 1, 11), np.zeros((11, 2)), 1.0),
+        Shifted(gait, 0.0, np.full(2, 0.03)),
+        HoldShape((0.1, 0.2)),
+    ]
+    for reference in references:
+        assert isinstance(reference, JointReference), type(reference).__name__
+        alpha, alpha_dot, alpha_ddot = reference(np.array([0.0, 0.25]))
+        assert alpha.shape == alpha_dot.shape == alpha_ddot.shape == (2, 2)
+        np.testing.assert_allclose(reference(0.0)[0], reference.start, atol=1e-12)

@@ -8,34 +8,29 @@ from __future__ import annotations
 
 import dataclasses
 import math
-from dataclasses import dataclass
 from functools import lru_cache
 
 import numpy as np
 
 from twin.params import Params
+from twin.planar import COEFFICIENTS
 
 ELEMENTS = ("central", "rear", "front", "float")
 ELEMENT_BODY = np.array([0, 1, 2, 0])  # body index: 0 central, 1 rear, 2 front
-COEFFICIENTS = ("c_t", "c_n", "c_t_lin", "c_n_lin", "mu_t", "mu_n", "lambda1", "lambda2", "lambda3")
 
 
-@dataclass(frozen=True)
-class ElementCoefficients:
-    """Arrays of shape (4,), one entry per element; units as in twin.params.LinkCoefficients."""
-
-    c_t: np.ndarray
-    c_n: np.ndarray
-    c_t_lin: np.ndarray
-    c_n_lin: np.ndarray
-    mu_t: np.ndarray
-    mu_n: np.ndarray
-    lambda1: np.ndarray
-    lambda2: np.ndarray
-    lambda3: np.ndarray
+class _PerElement:
+    """What every ElementCoefficients has besides its fields."""
 
     def as_dict(self) -> dict:
+        """Element name -> coefficient name -> value (units of twin.params.LinkCoefficients)."""
         return {name: {c: float(getattr(self, c)[i]) for c in COEFFICIENTS} for i, name in enumerate(ELEMENTS)}
+
+
+# arrays of shape (4,), one entry per element, one field per coefficient of twin.params.LinkCoefficients
+ElementCoefficients = dataclasses.make_dataclass(
+    "ElementCoefficients", [(c, np.ndarray) for c in COEFFICIENTS], bases=(_PerElement,), frozen=True
+)
 
 
 def rft_xi_parallel(viscosity: float, length: float, height: float, thickness: float) -> float:

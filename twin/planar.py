@@ -11,16 +11,23 @@ right-hand-side evaluation of the analytic model, where numpy's per-call overhea
 
 from __future__ import annotations
 
+import dataclasses
 import math
 
 import numpy as np
 from numba import njit
 
+from twin.params import LinkCoefficients
+
 NQ = 5
 # added-mass velocity terms (DESIGN section 2); "completion" is what MuJoCo's native model leaves out
 FORMS = {"none": 0, "inertial": 0, "kirchhoff": 1, "kelasidi": 2, "completion": 3}
-# rows of the coefficient table passed to planar_terms
-C_T, C_N, C_T_LIN, C_N_LIN, MU_T, MU_N, LAMBDA1, LAMBDA2, LAMBDA3 = range(9)
+# rows of the coefficient table passed to planar_terms: the per-link coefficients of twin.params, in order
+COEFFICIENTS = tuple(f.name for f in dataclasses.fields(LinkCoefficients))
+C_T, C_N, C_T_LIN, C_N_LIN, MU_T, MU_N, LAMBDA1, LAMBDA2, LAMBDA3 = (
+    COEFFICIENTS.index(name)
+    for name in ("c_t", "c_n", "c_t_lin", "c_n_lin", "mu_t", "mu_n", "lambda1", "lambda2", "lambda3")
+)
 
 
 @njit(cache=True)

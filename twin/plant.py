@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import Protocol
+from typing import Protocol, runtime_checkable
 
 import numpy as np
 
@@ -24,6 +24,28 @@ def whole_periods(duration_s: float, period_s: float) -> int:
     return n
 
 
+@runtime_checkable
+class JointReference(Protocol):
+    """Joint angles commanded over time, what every plant follows: gaits, primitives' gaits, replayed
+    joints, references started later (``Shifted``) and the tests' held shapes implement it."""
+
+    period_s: float  # s, the period of one cycle
+
+    @property
+    def start(self) -> np.ndarray:
+        """(alpha1, alpha2) at t = 0, rad."""
+        ...
+
+    @property
+    def breakpoints(self) -> np.ndarray:
+        """Times in [0, period) where alpha_dot or alpha_ddot jumps (a piecewise gait's corners), s."""
+        ...
+
+    def __call__(self, t) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """alpha (rad), alpha_dot (rad/s), alpha_ddot (rad/s^2) at the times t (s), each (..., 2)."""
+        ...
+
+
 class Plant(Protocol):
     """What a controller may do with a swimmer: the MuJoCo twin and the analytic model both implement it."""
 
@@ -33,7 +55,8 @@ class Plant(Protocol):
         """Start at ``pose`` (central link x, y, theta) moving with ``velocity``, the joints at the commanded
         ``shape`` (what the encoders read); clear the record."""
 
-    def set_reference(self, reference, t0: float | None = None) -> None: ...
+    def set_reference(self, reference: JointReference, t0: float | None = None) -> None:
+        """Follow ``reference`` from time ``t0`` (default: now)."""
 
     def advance(self, duration_s: float) -> None: ...
 
@@ -51,7 +74,7 @@ class Shifted:
     """A joint reference started at time t0, as true joint angles: reference(t - t0) + the joints' zero
     offsets, with its corners shifted in time alike."""
 
-    reference: object
+    reference: JointReference
     t0: float
     zero: np.ndarray
 
@@ -96,7 +119,7 @@ class AnalyticPlant:
         self.reference = None
         self._log = {"t": [0.0], "state": [self._state.copy()], "alpha": [self._shape.copy()]}
 
-    def set_reference(self, reference, t0: float | None = None) -> None:
+    def set_reference(self, reference: JointReference, t0: float | None = None) -> None:
         self.reference = Shifted(reference, self._t if t0 is None else t0, self.zero)
 
     def advance(self, duration_s: float) -> None:

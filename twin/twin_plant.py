@@ -12,7 +12,7 @@ from twin.errors import SimulationDiverged, stop_status
 from twin.firmware import JointPD
 from twin.mjcf import JOINTS, Addresses, compile_model
 from twin.params import Params
-from twin.plant import whole_periods
+from twin.plant import JointReference, whole_periods
 from twin.sensors import Encoder, joint_zeros
 from twin.trajectory import Trajectory
 
@@ -68,7 +68,7 @@ class TwinPlant:
         self._record_into(first, 0)
         self._chunks.append(first)
 
-    def set_reference(self, reference, t0: float | None = None) -> None:
+    def set_reference(self, reference: JointReference, t0: float | None = None) -> None:
         """Joint references: a callable of time since ``t0`` (default: now) giving alpha, alpha_dot, ..."""
         self.reference = reference
         self.voltage_override = None
