@@ -12,6 +12,7 @@ from scipy.signal import cont2discrete, dlsim
 from twin.mjcf import JOINTS
 from twin.params import Params
 from twin.shape_space import commandable_limit
+from twin.twin_plant import TwinPlant
 
 
 @dataclass(frozen=True)
@@ -107,8 +108,6 @@ def excitations(params: Params, joint: int) -> list[tuple[str, np.ndarray, np.nd
 def run_experiments(params: Params, joint: int) -> list[Experiment]:
     """Drive one motor of the twin open loop (the other motor's terminals shorted, 0 V), link in water,
     swimmer free; record the encoder at every control period."""
-    from twin.twin_plant import TwinPlant
-
     plant = TwinPlant(params)
     h = plant.control_period_s
     out = []

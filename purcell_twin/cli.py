@@ -1,5 +1,8 @@
 """The ``purcell-twin`` command (params, gait, motor, follow, compare, reproduce); bad input is one line."""
 
+# Each command imports what it runs inside its own function (marked "# lazy"): mujoco, rerun, scipy and
+# matplotlib load only for the command that needs them, so --help, --version and bad input answer at once.
+
 from __future__ import annotations
 
 import argparse
@@ -9,6 +12,7 @@ import json
 import sys
 import time
 import tomllib
+from importlib.metadata import PackageNotFoundError, version
 from pathlib import Path
 
 import numpy as np
@@ -72,8 +76,8 @@ def _refuse_unless(applies: bool, option: str, why: str) -> None:
 
 def _prepare_outputs(args) -> Path | None:
     """Check every output path of a run (and the viewer's address) before it starts; the --out folder."""
-    from purcell_twin import outputs
-    from purcell_twin.viewer import check_bind
+    from purcell_twin import outputs  # lazy
+    from purcell_twin.viewer import check_bind  # lazy
 
     out = outputs.prepare(args.out, args.force) if args.out is not None else None
     if args.json not in (None, "-"):
@@ -91,7 +95,7 @@ def _prepare_outputs(args) -> Path | None:
 @contextlib.contextmanager
 def _viewer(args, name: str):
     """The recording stream and web server a run asked for; the server is stopped however the run ends."""
-    from purcell_twin.viewer import ViewerOptions, open_stream
+    from purcell_twin.viewer import ViewerOptions, open_stream  # lazy
 
     options = ViewerOptions(rrd=args.rrd, spawn=args.spawn, serve=args.serve, bind=args.bind)
     if not options.headless:
@@ -112,9 +116,9 @@ def _say(args, line: str) -> None:
 
 
 def cmd_gait(args) -> int:
-    from controllers.gaits import gait_from_params
-    from purcell_twin import figures, outputs
-    from purcell_twin.runs import check_record_fits, run_gait
+    from controllers.gaits import gait_from_params  # lazy
+    from purcell_twin import figures, outputs  # lazy
+    from purcell_twin.runs import check_record_fits, run_gait  # lazy
 
     extra = {**_gait_overrides(args), "gait.plant": args.plant, "sim.regime": args.regime, "hydro.model": args.hydro}
     if args.current is not None:
@@ -151,7 +155,7 @@ def cmd_gait(args) -> int:
             figures.trajectory(series, out / "trajectory.png", f"{params.gait.kind} gait on the {plant} plant")
             figures.joints(series, out / "joints.png", params.gait.period_s)
         if stream is not None:
-            from purcell_twin.recording import RunRecording
+            from purcell_twin.recording import RunRecording  # lazy
 
             rec = RunRecording(stream, params, frame_xy=traj.pose[:, :2])
             rec.samples(traj)
@@ -169,8 +173,8 @@ def cmd_gait(args) -> int:
 
 
 def cmd_motor(args) -> int:
-    from purcell_twin import figures, outputs
-    from purcell_twin.motor_tuning import run_motor
+    from purcell_twin import figures, outputs  # lazy
+    from purcell_twin.motor_tuning import run_motor  # lazy
 
     params = _resolve(args)
     out = _prepare_outputs(args)
@@ -183,7 +187,7 @@ def cmd_motor(args) -> int:
             for kind in ("step", "ramp"):
                 figures.motor_responses(series, kind, out / f"motor_{kind}.png")
         if stream is not None:
-            from purcell_twin.recording import log_motor_tests
+            from purcell_twin.recording import log_motor_tests  # lazy
 
             log_motor_tests(stream, series)
         ident, d = summary["identification"], summary["design"]
@@ -203,10 +207,10 @@ def cmd_motor(args) -> int:
 
 
 def cmd_follow(args) -> int:
-    from controllers.primitives import CHARACTERISATION_CYCLES, candidate_gaits
-    from purcell_twin import figures, outputs
-    from purcell_twin.follow_run import run_follow
-    from purcell_twin.runs import check_record_fits
+    from controllers.primitives import CHARACTERISATION_CYCLES, candidate_gaits  # lazy
+    from purcell_twin import figures, outputs  # lazy
+    from purcell_twin.follow_run import run_follow  # lazy
+    from purcell_twin.runs import check_record_fits  # lazy
 
     extra = {
         "follow.plant": args.plant,
@@ -283,10 +287,10 @@ def _finish(status: str, server) -> int:
 
 
 def cmd_compare(args) -> int:
-    from purcell_twin import figures, outputs
-    from purcell_twin.compare import compare
-    from purcell_twin.runs import check_record_fits
-    from twin.trajectory import per_cycle
+    from purcell_twin import figures, outputs  # lazy
+    from purcell_twin.compare import compare  # lazy
+    from purcell_twin.runs import check_record_fits  # lazy
+    from twin.trajectory import per_cycle  # lazy
 
     extra = {**_gait_overrides(args), "hydro.model": args.hydro, "hydro.added_mass_form": args.form}
     params = _resolve(args, extra)
@@ -315,7 +319,7 @@ def cmd_compare(args) -> int:
                 f"{args.mode}: twin {params.hydro.model} vs analytic ({params.hydro.added_mass_form})",
             )
         if stream is not None:
-            from purcell_twin.recording import RunRecording
+            from purcell_twin.recording import RunRecording  # lazy
 
             both = np.concatenate([twin.pose[:, :2], analytic.pose[:, :2]])
             RunRecording(stream, params, both).samples(twin)
@@ -335,8 +339,8 @@ def cmd_compare(args) -> int:
 
 
 def cmd_reproduce(args) -> int:
-    from purcell_twin import outputs
-    from purcell_twin.reproduce import Setting, reproduce
+    from purcell_twin import outputs  # lazy
+    from purcell_twin.reproduce import Setting, reproduce  # lazy
 
     params = _resolve(args)
     if args.workers is not None and args.workers < 1:
@@ -363,7 +367,7 @@ def _serve_until_interrupted(server) -> int:
 
 
 def _emit(summary: dict, path: str | None) -> None:
-    from purcell_twin.outputs import write_json
+    from purcell_twin.outputs import write_json  # lazy
 
     if path == "-":
         print(json.dumps(summary, indent=2))
@@ -515,8 +519,6 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def _version() -> str:
-    from importlib.metadata import PackageNotFoundError, version
-
     try:
         return version("purcell-twin")
     except PackageNotFoundError:
@@ -537,7 +539,7 @@ def _add_gait_args(parser: argparse.ArgumentParser) -> None:
 
 def _gait_overrides(args) -> dict:
     """The dotted ``gait.*`` overrides of the options added by :func:`_add_gait_args`."""
-    from controllers.gaits import parse_corners
+    from controllers.gaits import parse_corners  # lazy
 
     extra = {
         "gait.kind": args.gait,

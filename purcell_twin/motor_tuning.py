@@ -14,6 +14,7 @@ from twin import config
 from twin.mjcf import JOINTS
 from twin.params import Params
 from twin.shape_space import commandable_limit
+from twin.twin_plant import TwinPlant
 
 STEP_FRACTION = 0.95  # the step spans this fraction of the commandable range, keeping clear of the stops
 T_BEFORE_S = 0.2  # time held before the step or ramp starts
@@ -59,8 +60,6 @@ def _whole(duration_s: float, period_s: float) -> float:
 
 def responses(params: Params) -> tuple[dict, dict]:
     """Step and ramp of each joint on the twin under its PD: metrics and the sampled series."""
-    from twin.twin_plant import TwinPlant
-
     plant = TwinPlant(params)
     metrics, series = {}, {}
     for name, (times, angles, duration) in bench_signals(params).items():

@@ -5,6 +5,7 @@ recordings, each of our numbers next to the paper's where its text gives one."""
 from __future__ import annotations
 
 import csv
+import ctypes
 import math
 import multiprocessing
 import os
@@ -17,8 +18,14 @@ from pathlib import Path
 import numpy as np
 from tqdm import tqdm
 
+from controllers.primitives import candidate_gaits, library
+from purcell_twin import figures
+from purcell_twin.follow_run import run_follow
+from purcell_twin.runs import make_plant, simulate_gait
+from purcell_twin.viewer import new_stream
 from twin import config, stop
 from twin.params import Params
+from twin.trajectory import per_cycle
 
 PAPER = {  # what the paper's text states (its tables and most figures were lost)
     "sim_dx_per_gait_m": 0.19,
@@ -50,8 +57,6 @@ class Setting:
 
 # -- jobs (top-level functions: they run in worker processes) ---------------------------------------------
 def job_gait(params: Params, plant: str) -> dict:
-    from purcell_twin.runs import simulate_gait
-    from twin.trajectory import per_cycle
 
     traj = simulate_gait(params, plant)
     return {"t": traj.t, "pose": traj.pose, "per_cycle": per_cycle(traj)}
@@ -61,8 +66,6 @@ def job_primitives(params: Params, plant_name: str, repetitions: int) -> dict:
     """The four primitives, each repeated from rest: ``translate+``/``-`` (the forward square and its
     reverse), ``rotate+``/``-`` (the bi-square that turns counter-clockwise, and its reverse); sense ->
     times and poses. The primitives are characterised once, as the follower does."""
-    from controllers.primitives import candidate_gaits, library
-    from purcell_twin.runs import make_plant
 
     f = params.follow
     plant = make_plant(params, plant_name)
@@ -91,10 +94,7 @@ def job_primitives(params: Params, plant_name: str, repetitions: int) -> dict:
 
 def job_follow(params: Params, rrd: str | None) -> dict:
     """One path-following run; its recording is written under a temporary name and renamed when whole."""
-    import rerun as rr
-
-    from purcell_twin.follow_run import run_follow
-    from purcell_twin.viewer import new_stream
+    import rerun as rr  # here: only the worker processes that record load rerun
 
     stream = None
     if rrd:
@@ -171,8 +171,6 @@ def _worker_init() -> None:
     signal.signal(signal.SIGINT, signal.SIG_IGN)
     signal.signal(signal.SIGTERM, signal.SIG_DFL)
     if sys.platform.startswith("linux"):
-        import ctypes
-
         PR_SET_PDEATHSIG = 1
         ctypes.CDLL(None, use_errno=True).prctl(PR_SET_PDEATHSIG, signal.SIGTERM)
 
@@ -261,7 +259,6 @@ def gait_metrics(result: dict) -> dict:
 
 def report(results: dict, out: Path, setting: Setting, wall_s: float, base: Params) -> Path:
     """report.md, the CSV tables and the figures."""
-    from purcell_twin import figures
 
     fig_dir = out / "figures"
     fig_dir.mkdir(exist_ok=True)

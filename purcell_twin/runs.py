@@ -8,9 +8,13 @@ from tqdm import tqdm
 
 from controllers.gaits import gait_from_params
 from twin import config, stop
+from twin.analytic import AnalyticModel
 from twin.errors import ConfigError
 from twin.params import Params
+from twin.plant import AnalyticPlant, Shifted
+from twin.sensors import joint_zeros
 from twin.trajectory import Trajectory, gait_summary
+from twin.twin_plant import TwinPlant
 
 
 def swimmer_length(params: Params) -> float:
@@ -31,15 +35,9 @@ def simulate_gait(params: Params, plant: str, keep_partial: bool = False) -> Tra
             stop.check()
 
         if plant == "analytic":
-            from twin.analytic import AnalyticModel
-            from twin.plant import Shifted
-            from twin.sensors import joint_zeros
-
             return AnalyticModel(params).simulate(
                 Shifted(gait, 0.0, joint_zeros(params)), cycles, on_cycle=on_cycle, keep_partial=keep_partial
             )
-        from twin.twin_plant import TwinPlant
-
         return TwinPlant(params).run_gait(gait, cycles, on_cycle=on_cycle, keep_partial=keep_partial)
 
 
@@ -61,13 +59,7 @@ def run_gait(params: Params) -> tuple[dict, Trajectory]:
 
 def make_plant(params: Params, plant: str):
     """The twin or the analytic model behind the plant interface."""
-    if plant == "analytic":
-        from twin.plant import AnalyticPlant
-
-        return AnalyticPlant(params)
-    from twin.twin_plant import TwinPlant
-
-    return TwinPlant(params)
+    return AnalyticPlant(params) if plant == "analytic" else TwinPlant(params)
 
 
 RECORD_FLOATS_PER_SAMPLE = 15  # t, pose, velocity, joints and their references, motor voltages and currents

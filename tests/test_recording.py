@@ -197,5 +197,7 @@ def test_spawn_starts_the_native_viewer_and_streams_to_it(tmp_path, monkeypatch)
     finally:
         for line in log.read_text().splitlines() if log.exists() else []:
             pid = int(line.split()[0])
-            if psutil.pid_exists(pid):
-                psutil.Process(pid).kill()
+            if psutil.pid_exists(pid):  # the viewer stand-in and the server it started
+                viewer = psutil.Process(pid)
+                for p in [*viewer.children(recursive=True), viewer]:
+                    p.kill()

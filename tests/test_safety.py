@@ -3,6 +3,7 @@ that do not apply, sizes, SIGTERM and Ctrl-C."""
 
 from __future__ import annotations
 
+import contextlib
 import json
 import os
 import signal
@@ -244,6 +245,13 @@ def start(argv: list[str], cwd: Path) -> subprocess.Popen:
     )
 
 
+def kill_all(processes) -> None:
+    """End what a test started, whatever is still running of it."""
+    for p in processes:
+        with contextlib.suppress(psutil.NoSuchProcess, ProcessLookupError):
+            p.kill()
+
+
 def wait_for(condition, timeout_s: float = 60.0) -> None:
     deadline = time.monotonic() + timeout_s
     while not condition():
@@ -255,13 +263,17 @@ def test_sigterm_stops_a_served_run_cleanly_and_ends_the_servers(workspace):
     proc = start(
         ["follow", "--plant", "analytic", "--set", "follow.path_length_m=20", "--serve", "--out", "run"], workspace
     )
-    line = proc.stderr.readline()
-    assert "web viewer at" in line
-    servers = psutil.Process(proc.pid).children(recursive=True)
-    assert servers
-    time.sleep(1.0)  # on the path by now
-    proc.send_signal(signal.SIGTERM)
-    assert proc.wait(timeout=30) == 143
+    servers = []
+    try:
+        line = proc.stderr.readline()
+        assert "web viewer at" in line
+        servers = psutil.Process(proc.pid).children(recursive=True)
+        assert servers
+        time.sleep(1.0)  # on the path by now
+        proc.send_signal(signal.SIGTERM)
+        assert proc.wait(timeout=30) == 143
+    finally:
+        kill_all([proc, *servers])  # a failed test leaves nothing running
     summary = json.loads((workspace / "run" / "summary.json").read_text())
     assert summary["status"] == "terminated"
     assert not [p for p in servers if p.is_running() and p.status() != psutil.STATUS_ZOMBIE]
@@ -269,12 +281,16 @@ def test_sigterm_stops_a_served_run_cleanly_and_ends_the_servers(workspace):
 
 def test_ctrl_c_stops_reproduce_at_once_with_valid_files_or_none(workspace):
     proc = start(["reproduce", "--quick", "--workers", "2", "--out", "rep"], workspace)
-    wait_for(lambda: len(list((workspace / "rep" / "recordings").glob("*.rrd*"))) >= 1)
-    workers = psutil.Process(proc.pid).children(recursive=True)
-    assert len(workers) == 2
-    start_s = time.monotonic()
-    os.killpg(proc.pid, signal.SIGINT)
-    assert proc.wait(timeout=10) == 130
+    workers = []
+    try:
+        wait_for(lambda: len(list((workspace / "rep" / "recordings").glob("*.rrd*"))) >= 1)
+        workers = psutil.Process(proc.pid).children(recursive=True)
+        assert len(workers) == 2
+        start_s = time.monotonic()
+        os.killpg(proc.pid, signal.SIGINT)
+        assert proc.wait(timeout=10) == 130
+    finally:
+        kill_all([proc, *workers])  # a failed test leaves nothing running
     # alone it stops in 0.1-0.2 s (measured); the bound leaves room for a loaded machine and still fails a
     # run that finishes its queued jobs first (the quick study takes over 10 s more)
     assert time.monotonic() - start_s < 5.0

@@ -51,7 +51,7 @@ class AnalyticModel:
         self.table = np.concatenate([np.zeros((9, 3)), np.array([getattr(self.co, c) for c in COEFFICIENTS])], axis=1)
         self.loaded = np.array([False] * 3 + [True] * n_el)
         self.current = np.array([p.fluid.current_x_mps, p.fluid.current_y_mps])
-        self.form = FORMS[p.hydro.added_mass_form]
+        self.form = int(FORMS[p.hydro.added_mass_form])  # a plain int: numba dispatches an enum slowly
         # low-Reynolds resistance of the three links: (c_t_lin, c_n_lin, lambda2) in place of inertia
         self.resistance = np.array([self.co.c_t_lin[:3], self.co.c_n_lin[:3], self.co.lambda2[:3]])
         self.dynamics(np.zeros(5), np.zeros(5))  # compile (start-up, not run time)

@@ -16,7 +16,7 @@ from numba import njit
 from twin.coefficients import COEFFICIENTS, ELEMENT_BODY, ELEMENTS, element_coefficients
 from twin.mjcf import Addresses
 from twin.params import Params
-from twin.planar import FORMS, LAMBDA1, MU_N, MU_T, planar_terms
+from twin.planar import FORMS, LAMBDA1, MU_N, MU_T, Form, planar_terms
 
 FLUID_GEOMS = ("central_link", "rear_link", "front_link", "float_wetted")
 
@@ -47,10 +47,10 @@ class AddedMassHook:
         if params.hydro.model == "morison":
             co = element_coefficients(params)
             self.table = np.array([getattr(co, c) for c in COEFFICIENTS])
-            self.form = FORMS[params.hydro.added_mass_form]
+            self.form = int(FORMS[params.hydro.added_mass_form])  # a plain int: numba dispatches an enum slowly
         else:
             self.table = native_added_mass(model, params.fluid.density_kg_m3)
-            self.form = FORMS["completion"]
+            self.form = int(Form.COMPLETION)
         self.inertia = self.table[[MU_T, MU_N, LAMBDA1]]
         self.loaded = np.ones(len(ELEMENTS), dtype=bool)
         self.current = np.array([params.fluid.current_x_mps, params.fluid.current_y_mps])

@@ -13,6 +13,7 @@ from __future__ import annotations
 
 import dataclasses
 import math
+from enum import IntEnum
 
 import numpy as np
 from numba import njit
@@ -20,8 +21,24 @@ from numba import njit
 from twin.params import LinkCoefficients
 
 NQ = 5
-# added-mass velocity terms (DESIGN section 2); "completion" is what MuJoCo's native model leaves out
-FORMS = {"none": 0, "inertial": 0, "kirchhoff": 1, "kelasidi": 2, "completion": 3}
+
+
+class Form(IntEnum):
+    """The added-mass velocity terms of the fluid loads (DESIGN section 2)."""
+
+    INERTIAL = 0  # none: the Morison form
+    KIRCHHOFF = 1  # potential flow
+    KELASIDI = 2  # ref [45]'s rotating-frame current term
+    COMPLETION = 3  # Kirchhoff's terms that MuJoCo's native ellipsoid model leaves out
+
+
+FORMS = {
+    "none": Form.INERTIAL,
+    "inertial": Form.INERTIAL,
+    "kirchhoff": Form.KIRCHHOFF,
+    "kelasidi": Form.KELASIDI,
+    "completion": Form.COMPLETION,
+}  # by the name hydro.added_mass_form gives
 # rows of the coefficient table passed to planar_terms: the per-link coefficients of twin.params, in order
 COEFFICIENTS = tuple(f.name for f in dataclasses.fields(LinkCoefficients))
 C_T, C_N, C_T_LIN, C_N_LIN, MU_T, MU_N, LAMBDA1, LAMBDA2, LAMBDA3 = (
@@ -96,9 +113,7 @@ def element_load(heading, vx, vy, w, cur_x, cur_y, co, form):
     """Drag plus the velocity-dependent added-mass terms on one element, world frame (F_x, F_y, tau).
 
     ``co`` holds the element's coefficients (rows C_T..LAMBDA3). The added-mass acceleration term
-    -M_A a is not here: it is in the mass matrix. Forms: 1 kirchhoff (potential flow), 2 kelasidi
-    (ref [45]'s rotating-frame current term), 3 completion (Kirchhoff's terms that MuJoCo's native
-    ellipsoid model leaves out), 0 none (the ``inertial`` Morison form).
+    -M_A a is not here: it is in the mass matrix. ``form``: a ``Form``.
     """
     c, s = math.cos(heading), math.sin(heading)
     rx, ry = vx - cur_x, vy - cur_y
@@ -107,14 +122,14 @@ def element_load(heading, vx, vy, w, cur_x, cur_y, co, form):
     f_n = -(co[C_N_LIN] * u_n + co[C_N] * abs(u_n) * u_n)
     tau = -(co[LAMBDA2] * w + co[LAMBDA3] * abs(w) * w)
     mu_t, mu_n = co[MU_T], co[MU_N]
-    if form == 1:
+    if form == Form.KIRCHHOFF:
         f_t += (mu_n - mu_t) * w * u_n
         f_n += (mu_n - mu_t) * w * u_t
         tau -= (mu_n - mu_t) * u_t * u_n
-    elif form == 2:
+    elif form == Form.KELASIDI:
         f_t += mu_t * w * (-s * cur_x + c * cur_y)
         f_n -= mu_n * w * (c * cur_x + s * cur_y)
-    elif form == 3:
+    elif form == Form.COMPLETION:
         f_t -= mu_t * w * u_n
         f_n += mu_n * w * u_t
     return c * f_t - s * f_n, s * f_t + c * f_n, tau

@@ -31,6 +31,7 @@ class TwinPlant:
         self.params = params
         self.model = compile_model(params)
         self.data = mujoco.MjData(self.model)
+        self._warnings = [self.data.warning[w] for w in INSTABILITY_WARNINGS]  # views into data, looked up once
         self.hook = hydro.configure(self.model, params)
         if self.hook is not None:
             self.hook.bind(self.data)
@@ -174,7 +175,7 @@ class TwinPlant:
 
     def _instability_warnings(self) -> int:
         """MuJoCo's count of bad positions, velocities and accelerations in this data (its own signal)."""
-        return sum(int(self.data.warning[w].number) for w in INSTABILITY_WARNINGS)
+        return sum(w.number for w in self._warnings)
 
     @staticmethod
     def _empty_chunk(n: int) -> dict[str, np.ndarray]:
