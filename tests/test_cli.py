@@ -4,6 +4,8 @@ from __future__ import annotations
 
 import json
 
+import pytest
+
 from purcell_twin import cli
 
 FOLLOW_KEYS = {
@@ -18,6 +20,7 @@ FOLLOW_KEYS = {
 }
 
 
+@pytest.mark.slow
 def test_follow_with_no_arguments_runs_the_combined_path_on_the_twin(tmp_path, capsys):
     out = tmp_path / "run"
     assert cli.main(["follow", "--json", "-", "--out", str(out)]) == 0
@@ -49,6 +52,7 @@ def test_bad_path_file_is_a_one_line_error(tmp_path, capsys):
     ]
 
 
+@pytest.mark.slow
 def test_motor_writes_its_summary_and_figures(tmp_path):
     out = tmp_path / "motor"
     assert cli.main(["motor", "--out", str(out)]) == 0

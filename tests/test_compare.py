@@ -10,6 +10,8 @@ from purcell_twin import cli
 from purcell_twin.compare import compare
 from twin import config
 
+pytestmark = pytest.mark.slow  # every test here runs the twin for seconds
+
 
 @pytest.mark.parametrize("form", ["kirchhoff", "inertial", "kelasidi"])
 def test_replay_matches_the_analytic_model(form):

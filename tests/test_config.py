@@ -90,6 +90,7 @@ def test_file_errors(tmp_path):
         config.load("pool")
 
 
+@pytest.mark.slow
 def test_cli_reports_one_line_without_traceback():
     out = subprocess.run(
         [sys.executable, "-m", "purcell_twin.cli", "gait", "--set", "hydro.C_D=-1"], capture_output=True, text=True

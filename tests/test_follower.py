@@ -151,6 +151,7 @@ def follow(plant: str, path: str, open_loop: bool = False, **dotted):
     return RUNS[key]
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("plant", ["analytic", "twin"])
 @pytest.mark.parametrize("path", ["straight", "inclined", "combined"])
 def test_closed_loop_reaches_the_end(plant, path):
@@ -165,6 +166,7 @@ def cross_current(path: str, speed: float = 0.01) -> dict:
     return {"fluid.current_x_mps": -speed * math.sin(heading), "fluid.current_y_mps": speed * math.cos(heading)}
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("plant", ["analytic", "twin"])
 @pytest.mark.parametrize("path", ["straight", "inclined"])
 @pytest.mark.parametrize("current", [False, True], ids=["still", "cross_current"])
@@ -179,6 +181,7 @@ def test_closed_loop_beats_open_loop_threefold(plant, path, current):
     assert opened["mse_m2"] >= 3 * closed["mse_m2"]
 
 
+@pytest.mark.slow
 def test_follower_copes_with_a_slow_lossy_mocap():
     s = follow("twin", "straight", **{"mocap.delay_s": 0.3, "mocap.loss": 0.2})
     assert s["reached_end"]
@@ -186,6 +189,7 @@ def test_follower_copes_with_a_slow_lossy_mocap():
     assert 0.15 < lost < 0.25
 
 
+@pytest.mark.slow
 def test_same_seed_same_result():
     params = config.load(dotted={"follow.path": "straight", "mocap.loss": 0.1, "mocap.noise_m": 0.005})
     a, b, c = (run_follow(config.apply(params, dotted={"mocap.seed": seed})) for seed in (7, 7, 8))

@@ -11,6 +11,8 @@ from purcell_twin.motor_tuning import run_motor
 from twin import config
 from twin.sensors import Encoder
 
+pytestmark = pytest.mark.slow  # every test here runs the twin for seconds
+
 
 @pytest.fixture(scope="module")
 def motor_run(prototype):

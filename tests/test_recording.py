@@ -49,6 +49,7 @@ def recorded_run(tmp_path_factory):
     return base
 
 
+@pytest.mark.slow
 def test_recording_has_the_entity_layout_and_counts(recorded_run):
     temporal, static = rows_by_entity(recorded_run / "run.rrd")
     for entity in ENTITIES:
@@ -64,6 +65,7 @@ def test_recording_has_the_entity_layout_and_counts(recorded_run):
     assert reader.blueprints()  # the default layout travels with the recording
 
 
+@pytest.mark.slow
 def test_run_outputs_are_written_and_round_trip(recorded_run):
     out = recorded_run / "out"
     for name in ("trajectory.png", "error.png", "joints.png"):
@@ -87,6 +89,7 @@ def test_npz_round_trip(tmp_path):
     assert config.load(files=[tmp_path / "params.toml"]) == config.load()
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("failure, code, status", [("interrupt", 130, "interrupted"), ("diverge", 3, "diverged")])
 def test_an_interrupted_or_diverged_run_leaves_valid_files(tmp_path, monkeypatch, capsys, failure, code, status):
     """Ctrl-C, or a state that blows up, in the middle of a primitive: the exit code says which, and the
@@ -132,6 +135,7 @@ def test_web_viewer_listens_on_this_machine_only():
     assert server.process.poll() is not None
 
 
+@pytest.mark.slow
 def test_a_normal_run_prints_one_line_and_no_progress_bar_off_a_terminal(capsys):
     """The result line goes to stdout, unless stdout carries the JSON summary; then to stderr."""
     assert cli.main(["follow", "--plant", "analytic", *SHORT]) == 0
@@ -162,6 +166,7 @@ def test_an_interrupted_gait_keeps_its_whole_cycles(tmp_path, monkeypatch):
     assert series["t"][-1] == pytest.approx(2 * 4.0)
 
 
+@pytest.mark.slow
 def test_every_run_gets_a_recording_of_its_own(tmp_path):
     """Two runs of the same command: distinct recording ids, so that opened together they do not merge."""
     ids = []
@@ -180,6 +185,7 @@ exec "{rerun}" --serve-grpc --port "$port" > /dev/null 2>&1
 """
 
 
+@pytest.mark.slow
 def test_spawn_starts_the_native_viewer_and_streams_to_it(tmp_path, monkeypatch):
     from purcell_twin.viewer import _rerun_executable
 

@@ -100,6 +100,7 @@ def test_bad_input_is_one_line_before_any_work_and_nothing_changes(workspace, ca
     assert snapshot(workspace) == before
 
 
+@pytest.mark.slow
 def test_force_replaces_a_previous_runs_outputs_and_nothing_else(workspace, capsys):
     run = workspace / "run"
     assert cli.main(["follow", *SHORT, "--out", str(run)]) == 0
@@ -143,6 +144,7 @@ def test_params_json_is_loadable(workspace, capsys):
     assert "C_D = 1.7" in capsys.readouterr().out
 
 
+@pytest.mark.slow
 def test_a_run_folder_reruns_its_run_bit_for_bit(workspace, monkeypatch, capsys):
     """params.toml holds the plant, the seed and the path's waypoints themselves: rerun from another
     folder (where the relative path file does not exist), the summary is the same but for the wall time."""
@@ -259,6 +261,7 @@ def wait_for(condition, timeout_s: float = 60.0) -> None:
         time.sleep(0.05)
 
 
+@pytest.mark.slow
 def test_sigterm_stops_a_served_run_cleanly_and_ends_the_servers(workspace):
     proc = start(
         ["follow", "--plant", "analytic", "--set", "follow.path_length_m=20", "--serve", "--out", "run"], workspace
@@ -279,6 +282,7 @@ def test_sigterm_stops_a_served_run_cleanly_and_ends_the_servers(workspace):
     assert not [p for p in servers if p.is_running() and p.status() != psutil.STATUS_ZOMBIE]
 
 
+@pytest.mark.slow
 def test_ctrl_c_stops_reproduce_at_once_with_valid_files_or_none(workspace):
     proc = start(["reproduce", "--quick", "--workers", "2", "--out", "rep"], workspace)
     workers = []
