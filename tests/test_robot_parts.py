@@ -1,0 +1,128 @@
+"""The robot's parts on their own: the firmware PD, the encoders, the compiled dcmotors, the element loads'
+frame convention and the hydrodynamic coefficients with their overrides and switches."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from twin import config
+from twin.coefficients import element_coefficients
+from twin.firmware import JointPD
+from twin.mjcf import JOINTS, Addresses, compile_model
+from twin.params import PD
+from twin.planar import COEFFICIENTS, FORMS, element_load
+from twin.sensors import Encoder
+
+H = 0.005  # s, the firmware's 200 Hz period
+
+
+def test_the_pd_is_kp_e_plus_a_filtered_derivative_clipped_to_the_supply():
+    """Backward Euler of D = kd s / (tf s + 1) e: a unit error step gives D = kd / (tf + h) at the first
+    update after it, decaying by tf / (tf + h) per period; u = kp e + D, clipped to +-v_max."""
+    kp, kd, tf = 2.0, 0.1, 0.01
+    pd = JointPD(PD(kp_v_per_rad=kp, kd_v_s_per_rad=kd, derivative_filter_s=tf), 100.0, H)
+    pd.reset(np.zeros(2))
+    assert pd.update(np.zeros(2), np.zeros(2)) == pytest.approx([0.0, 0.0])
+    first = pd.update(np.array([1.0, -1.0]), np.zeros(2))
+    d0 = kd / (tf + H)
+    np.testing.assert_allclose(first, [kp + d0, -(kp + d0)], rtol=1e-12)
+    second = pd.update(np.array([1.0, -1.0]), np.zeros(2))
+    np.testing.assert_allclose(second, [kp + d0 * tf / (tf + H), -(kp + d0 * tf / (tf + H))], rtol=1e-12)
+    clipped = JointPD(PD(kp_v_per_rad=kp, kd_v_s_per_rad=kd, derivative_filter_s=tf), 6.0, H)
+    clipped.reset(np.zeros(2))
+    np.testing.assert_allclose(clipped.update(np.array([10.0, -10.0]), np.zeros(2)), [6.0, -6.0])
+
+
+def test_no_derivative_kick_on_the_first_update():
+    """Started on a reference away from the held angle, the first update has no derivative term."""
+    pd = JointPD(PD(kp_v_per_rad=2.0, kd_v_s_per_rad=0.1, derivative_filter_s=0.01), 100.0, H)
+    pd.reset(np.zeros(2))
+    np.testing.assert_allclose(pd.update(np.array([0.5, 0.2]), np.zeros(2)), [1.0, 0.4], rtol=1e-12)
+
+
+def test_the_encoder_counts_from_its_zero_in_steps_of_one_count(prototype):
+    """Resolution 2 pi / (cpr G) = 5.2 mrad; readings are whole counts of (true - zero)."""
+    enc = Encoder(prototype)
+    step = 2 * math.pi / (prototype.motor.encoder_cpr * prototype.motor.gear_ratio)
+    assert enc.resolution_rad == pytest.approx(step, rel=1e-15)
+    zero = np.array([prototype.geometry.rear_joint_zero_rad, prototype.geometry.front_joint_zero_rad])
+    true = zero + np.array([[0.0, 0.0], [0.51 * step, -0.49 * step], [10.2 * step, -3.7 * step]])
+    np.testing.assert_allclose(enc.read(true) / step, [[0, 0], [1, 0], [10, -4]], atol=1e-9)
+    assert zero[0] != 0.0  # the prototype's rear link is mounted off its encoder zero
+
+
+def test_the_compiled_dcmotors_hold_the_datasheet_arithmetic(prototype):
+    """K = V / (G w_nl) and R = K V G / tau_stall per motor (scaled by its spread), gear G, +-V."""
+    m = prototype.motor
+    model = compile_model(prototype)
+    k_nominal = m.voltage_v / (m.gear_ratio * m.no_load_speed_rad_s)
+    resistance = k_nominal * m.voltage_v * m.gear_ratio / m.stall_torque_nm
+    for joint, act in zip(JOINTS, Addresses(model).actuators):
+        scale = getattr(m, f"{joint}_motorconst_scale")
+        assert model.actuator_gainprm[act, 0] == pytest.approx(resistance, rel=1e-12)
+        assert model.actuator_gainprm[act, 1] == pytest.approx(k_nominal * scale, rel=1e-12)
+        assert model.actuator_gear[act, 0] == m.gear_ratio
+        np.testing.assert_allclose(model.actuator_ctrlrange[act], [-m.voltage_v, m.voltage_v])
+    # at the rated voltage the output stall torque is the datasheet's (for the nominal constant)
+    assert k_nominal * (m.voltage_v / resistance) * m.gear_ratio == pytest.approx(m.stall_torque_nm, rel=1e-12)
+
+
+@pytest.mark.parametrize("form", ["inertial", "kirchhoff", "kelasidi"])
+def test_pure_axial_motion_gives_a_purely_axial_force(prototype, form):
+    """An element moving along itself, not turning, in still water: the load lies along its heading and
+    opposes the motion (the element frame: t along the link, n across it)."""
+    co = np.array([getattr(element_coefficients(prototype), c)[1] for c in COEFFICIENTS])  # the rear link
+    heading = 0.7
+    for speed in (0.05, -0.03):
+        fx, fy, tau = element_load(
+            heading, speed * math.cos(heading), speed * math.sin(heading), 0.0, 0.0, 0.0, co, int(FORMS[form])
+        )
+        along = fx * math.cos(heading) + fy * math.sin(heading)
+        across = -fx * math.sin(heading) + fy * math.cos(heading)
+        assert abs(across) < 1e-15 and abs(tau) < 1e-15  # round-off of u_n = 0
+        assert along * speed < 0
+
+
+def test_link_coefficients_follow_their_formulas(prototype):
+    """DESIGN section 2 for the rear link: a = h/2, b = t/2, c_t = rho pi C_f (a+b)/2 L / 2, c_n = rho C_D a L,
+    mu_n = rho pi C_A a^2 L, lambda1 = mu_n L^2 / 12 (strip), lambda3 = rho C_D 2a L^4 / 64 (pressure)."""
+    p, g = prototype, prototype.geometry
+    rho, L, a, b = p.fluid.density_kg_m3, g.rear_length_m, g.link_height_m / 2, g.link_thickness_m / 2
+    co = element_coefficients(p)
+    mu_n = rho * math.pi * p.hydro.C_A * a**2 * L
+    expected = {
+        "c_t": 0.5 * rho * math.pi * p.hydro.C_f * (a + b) / 2 * L,
+        "c_n": 0.5 * rho * p.hydro.C_D * 2 * a * L,
+        "mu_n": mu_n,
+        "lambda1": mu_n * L**2 / 12,
+        "lambda3": rho * p.hydro.C_D * 2 * a * L**4 / 64,
+    }
+    for name, value in expected.items():
+        assert getattr(co, name)[1] == pytest.approx(value, rel=1e-12), name
+    assert co.mu_n[3] == 0.0 and co.c_n[3] > 0  # the float: drag, no added mass
+
+
+def test_per_link_overrides_and_switches_reach_the_coefficients(prototype):
+    given = config.apply(prototype, dotted={"hydro.front.mu_n": 0.05, "hydro.central.c_t": 0.7})
+    co = element_coefficients(given)
+    assert co.mu_n[2] == 0.05 and co.c_t[0] == 0.7
+    assert co.mu_n[1] == element_coefficients(prototype).mu_n[1]  # the other links keep theirs
+    for switch, names in (
+        ("linear_drag", ("c_t_lin", "c_n_lin", "lambda2")),
+        ("quadratic_drag", ("c_t", "c_n", "lambda3")),
+        ("added_mass", ("mu_t", "mu_n", "lambda1")),
+    ):
+        off = element_coefficients(config.apply(prototype, dotted={f"hydro.{switch}": False}))
+        for name in COEFFICIENTS:
+            if name in names:
+                assert not np.any(getattr(off, name)), (switch, name)
+            else:
+                np.testing.assert_array_equal(getattr(off, name), getattr(element_coefficients(prototype), name))
+    skin = element_coefficients(config.apply(prototype, dotted={"hydro.rotational_drag": "skin"}))
+    kelasidi = element_coefficients(config.apply(prototype, dotted={"hydro.added_inertia": "kelasidi"}))
+    base = element_coefficients(prototype)
+    assert not np.allclose(skin.lambda3[:3], base.lambda3[:3])
+    assert not np.allclose(kelasidi.lambda1[:3], base.lambda1[:3])
