@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import subprocess
 import sys
 
@@ -32,12 +33,32 @@ def test_dotted_access_and_overrides():
     assert config.get(params, "hydro.rear.mu_n") is None
 
 
-def test_every_field_has_unit_provenance_and_doc():
-    text = config.describe(Params())
-    lines = text.splitlines()
-    assert len(lines) > 60
-    for line in lines:
-        assert len(line.split()) >= 5, line
+PROVENANCES = {"paper", "datasheet", "derived", "standard", "estimate", "option", "derived unless given"}
+
+
+def leaves(obj, prefix=""):
+    """(dotted path, metadata, default) of every setting."""
+    for f in dataclasses.fields(obj):
+        value = getattr(obj, f.name)
+        if dataclasses.is_dataclass(value):
+            yield from leaves(value, f"{prefix}{f.name}.")
+        else:
+            yield prefix + f.name, f.metadata, value
+
+
+def test_every_field_has_unit_provenance_doc_and_a_default_inside_its_range():
+    """Each setting names its unit ('-' when it has none), one of the provenances the module docstring
+    lists, a meaning in words, and a default that its own validation accepts."""
+    found = list(leaves(Params()))
+    assert len(found) > 60
+    for path, meta, default in found:
+        assert meta["unit"], path
+        assert meta["prov"] in PROVENANCES, (path, meta["prov"])
+        assert len(meta["doc"].split()) >= 2, (path, meta["doc"])
+        if meta["kind"] in ("num", "int") and default is not None:
+            assert config.get(config.load(dotted={path: default}), path) == default, path
+    table = config.describe(Params()).splitlines()
+    assert len(table) == len(found)
 
 
 REJECTIONS = [
