@@ -103,3 +103,36 @@ def test_twin_and_analytic_kinematics_agree(prototype):
         np.testing.assert_allclose(pos[e], d.geom_xpos[plant.model.geom(geom).id][:2], atol=1e-12)
         xaxis = d.geom_xmat[plant.model.geom(geom).id].reshape(3, 3)[:2, 0]
         np.testing.assert_allclose(abs(xaxis @ [np.cos(heading[e]), np.sin(heading[e])]), 1.0, atol=1e-12)
+
+
+def test_the_float_body_matches_closed_forms(prototype):
+    """The float body (foam, hollow housing shell, its off-centre contents) against closed forms, not
+    against the trimesh code that builds it: the foam is trimesh's 48-gon scaled to the ellipse (area
+    (n/2) sin(2 pi/n) a b; polar moment of the unit n-gon n sin(2 pi/n)(2 + cos(2 pi/n))/12, half about
+    each axis), the shell is outer box minus inner box, the contents a solid box; parallel axes."""
+    from twin.mass_properties import float_part
+
+    p, g, f, h = prototype, prototype.geometry, prototype.float, prototype.housing
+    n, a, b = 48, f.length_m / 2, f.width_m / 2
+    theta = 2 * np.pi / n
+    foam_m = p.materials.float_density_kg_m3 * f.height_m * n / 2 * np.sin(theta) * a * b
+    polar_unit = n * np.sin(theta) * (2 + np.cos(theta)) / 12
+    foam_izz = p.materials.float_density_kg_m3 * f.height_m * a * b * (a**2 + b**2) * polar_unit / 2
+    outer = (h.length_m, h.width_m, h.height_m)
+    inner = tuple(x - 2 * h.wall_m for x in outer)
+    rho = p.materials.pla_density_kg_m3
+    shell_m = rho * (np.prod(outer) - np.prod(inner))
+    shell_izz = (
+        rho / 12 * (np.prod(outer) * (outer[0] ** 2 + outer[1] ** 2) - np.prod(inner) * (inner[0] ** 2 + inner[1] ** 2))
+    )
+    contents_izz = h.contents_mass_kg / 12 * (inner[0] ** 2 + inner[1] ** 2)
+    masses = np.array([foam_m, shell_m, h.contents_mass_kg])
+    xy = np.array([[0.0, 0.0], [0.0, 0.0], [h.contents_offset_x_m, h.contents_offset_y_m]])
+    com = masses @ xy / masses.sum()
+    izz = foam_izz + shell_izz + contents_izz + np.sum(masses * np.sum((xy - com) ** 2, axis=1))
+    part = float_part(p)
+    assert part.mass == pytest.approx(masses.sum(), rel=1e-9)
+    np.testing.assert_allclose(part.com[:2], com, atol=1e-12)
+    assert part.inertia[2, 2] == pytest.approx(izz, rel=1e-9)
+    z_foam = g.central_height_m / 2 + f.height_m / 2
+    assert part.com[2] > z_foam  # the housing sits on top of the foam

@@ -17,15 +17,55 @@ from twin.twin_plant import TwinPlant
 NO_DRAG = {"hydro.linear_drag": False, "hydro.quadratic_drag": False, "hydro.float_drag": False}
 
 
+def lamb_lateral_added_mass(density: float, semi_axes) -> float:
+    """Added mass (kg) of an ellipsoid moving along its second axis, from Lamb's closed form:
+    rho V alpha / (2 - alpha), alpha = a b c int_0^inf dl / ((b^2 + l) sqrt((a^2+l)(b^2+l)(c^2+l)))."""
+    from scipy.integrate import quad
+
+    axes = np.asarray(semi_axes, dtype=float)
+    alpha = (
+        np.prod(axes)
+        * quad(lambda s: 1.0 / ((axes[1] ** 2 + s) * np.sqrt(np.prod(axes**2 + s))), 0, np.inf, limit=200)[0]
+    )
+    return density * 4 / 3 * np.pi * np.prod(axes) * alpha / (2 - alpha)
+
+
+def expected_lateral_added_mass(params) -> dict:
+    """Per body, computed here and not by the code under test: strip theory rho pi C_A a^2 L for the
+    ``morison`` links (the float has none), Lamb's ellipsoid for each fluid geom of ``native_complete``
+    (its semi-axes are the boxes' half sizes and the float's wetted ellipsoid), nothing for ``native``."""
+    g, rho, model = params.geometry, params.fluid.density_kg_m3, params.hydro.model
+    if model == "native":
+        return dict.fromkeys(("central_link", "rear_link", "front_link", "float"), 0.0)
+    if model == "morison":
+        strip = rho * np.pi * params.hydro.C_A / 4
+        return {
+            "central_link": strip * g.central_height_m**2 * g.central_length_m,
+            "rear_link": strip * g.link_height_m**2 * g.rear_length_m,
+            "front_link": strip * g.link_height_m**2 * g.front_length_m,
+            "float": 0.0,
+        }
+    f = params.float
+    link = (g.rear_length_m / 2, g.link_thickness_m / 2, g.link_height_m / 2)
+    return {
+        "central_link": lamb_lateral_added_mass(
+            rho, (g.central_length_m / 2, g.central_width_m / 2, g.central_height_m / 2)
+        )
+        + lamb_lateral_added_mass(rho, (f.length_m / 2, f.width_m / 2, f.draft_m / 2)),  # the float's, too
+        "rear_link": lamb_lateral_added_mass(rho, link),
+        "front_link": lamb_lateral_added_mass(rho, (g.front_length_m / 2, *link[1:])),
+        "float": 0.0,
+    }
+
+
 def _lateral_push(params, accel=0.5):
-    """Straight swimmer at rest, each body pushed sideways by accel x (its mass + its added mass):
+    """Straight swimmer at rest, each body pushed sideways by accel x (its mass + its expected added mass):
     returns the resulting accelerations of q = (x, y, theta, rear, front)."""
     plant = TwinPlant(params)
     m, d = plant.model, plant.data
     m.opt.disableflags |= mujoco.mjtDisableBit.mjDSBL_ACTUATION
     bodies = planar_bodies(params)
-    mu = plant.hook.table[5] if plant.hook is not None else np.zeros(4)  # mu_n per element
-    added = {"central_link": mu[0] + mu[3], "rear_link": mu[1], "front_link": mu[2], "float": 0.0}
+    added = expected_lateral_added_mass(params)
     for name in added:
         body = m.body(name).id
         d.xfrc_applied[body, 1] = accel * (m.body_mass[body] + added[name])
@@ -35,8 +75,12 @@ def _lateral_push(params, accel=0.5):
 
 @pytest.mark.parametrize("model", ["morison", "native_complete"])
 def test_sideways_push_accelerates_as_mass_plus_added_mass(symmetric, model):
+    """A uniform acceleration of the straight swimmer, if the twin's added mass is the expected one. The
+    tolerance is MuJoCo's quadrature of the ellipsoid integrals: up to 6e-7 of a link's added mass against
+    Lamb's (measured), over a 7 cm lever arm about 2e-6 rad/s^2 at the joints; a missing or doubled added
+    mass is off by some 10 % of 0.5 m/s^2."""
     qacc, _ = _lateral_push(config.apply(symmetric, dotted={"hydro.model": model}))
-    np.testing.assert_allclose(qacc, [0, 0.5, 0, 0, 0], atol=1e-9)
+    np.testing.assert_allclose(qacc, [0, 0.5, 0, 0, 0], atol=1e-5)
 
 
 def test_native_model_has_no_added_inertia(symmetric):
