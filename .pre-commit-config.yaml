@@ -12,6 +12,12 @@ repos:
         entry: ruff format
         language: system
         types: [python]
+      - id: mypy
+        name: mypy (twin/ and controllers/)
+        entry: mypy
+        language: system
+        pass_filenames: false
+        types: [python]
       - id: import-linter
         name: import contract (three layers, one way)
         entry: lint-imports

@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 from numba import njit
@@ -46,6 +46,8 @@ class PolygonGait:
     corners: np.ndarray  # (n, 2) rad, traversal order, closing back to corners[0]
     period_s: float
     profile: str = "linear"
+    _edges: np.ndarray = field(init=False, repr=False, compare=False)  # (n, 2) rad, corner to next corner
+    _t_edge: np.ndarray = field(init=False, repr=False, compare=False)  # (n + 1,) s, when each edge starts
 
     def __post_init__(self):
         object.__setattr__(self, "corners", np.ascontiguousarray(self.corners, dtype=float))

@@ -17,7 +17,7 @@ import numpy as np
 from scipy.integrate import solve_ivp
 
 from twin import stop
-from twin.coefficients import COEFFICIENTS, ELEMENT_BODY, element_coefficients
+from twin.coefficients import ELEMENT_BODY, element_coefficients
 from twin.errors import SimulationDiverged, stop_status
 from twin.mass_properties import planar_bodies
 from twin.params import Params
@@ -48,7 +48,7 @@ class AnalyticModel:
                 np.concatenate([bodies.inertia_zz, self.co.lambda1]),
             ]
         )
-        self.table = np.concatenate([np.zeros((9, 3)), np.array([getattr(self.co, c) for c in COEFFICIENTS])], axis=1)
+        self.table = np.concatenate([np.zeros((9, 3)), self.co.table], axis=1)
         self.loaded = np.array([False] * 3 + [True] * n_el)
         self.current = np.array([p.fluid.current_x_mps, p.fluid.current_y_mps])
         self.form = int(FORMS[p.hydro.added_mass_form])  # a plain int: numba dispatches an enum slowly

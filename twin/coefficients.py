@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import dataclasses
 import math
+from dataclasses import dataclass
 from functools import lru_cache
 
 import numpy as np
@@ -19,18 +20,23 @@ ELEMENTS = ("central", "rear", "front", "float")
 ELEMENT_BODY = np.array([0, 1, 2, 0])  # body index: 0 central, 1 rear, 2 front
 
 
-class _PerElement:
-    """What every ElementCoefficients has besides its fields."""
+@dataclass(frozen=True)
+class ElementCoefficients:
+    """The coefficient table (9, 4): a row per coefficient, in the order of ``COEFFICIENTS`` (the fields of
+    twin.params.LinkCoefficients, in their units), a column per element; ``co.mu_n`` is a row by name."""
+
+    table: np.ndarray
+
+    def __getattr__(self, name: str) -> np.ndarray:
+        if name in COEFFICIENTS:
+            return self.table[COEFFICIENTS.index(name)]
+        raise AttributeError(name)
 
     def as_dict(self) -> dict:
-        """Element name -> coefficient name -> value (units of twin.params.LinkCoefficients)."""
-        return {name: {c: float(getattr(self, c)[i]) for c in COEFFICIENTS} for i, name in enumerate(ELEMENTS)}
-
-
-# arrays of shape (4,), one entry per element, one field per coefficient of twin.params.LinkCoefficients
-ElementCoefficients = dataclasses.make_dataclass(
-    "ElementCoefficients", [(c, np.ndarray) for c in COEFFICIENTS], bases=(_PerElement,), frozen=True
-)
+        """Element name -> coefficient name -> value."""
+        return {
+            name: {c: float(self.table[k, i]) for k, c in enumerate(COEFFICIENTS)} for i, name in enumerate(ELEMENTS)
+        }
 
 
 def rft_xi_parallel(viscosity: float, length: float, height: float, thickness: float) -> float:
@@ -109,4 +115,4 @@ def element_coefficients(p: Params) -> ElementCoefficients:
         if not getattr(h, switch):
             for row in rows:
                 row.update(dict.fromkeys(names, 0.0))
-    return ElementCoefficients(**{c: np.array([row[c] for row in rows]) for c in COEFFICIENTS})
+    return ElementCoefficients(np.array([[row[c] for row in rows] for c in COEFFICIENTS]))

@@ -6,7 +6,7 @@ import dataclasses
 import json
 import math
 import tomllib
-from collections.abc import Mapping
+from collections.abc import Mapping, Sequence
 from importlib import resources
 from pathlib import Path
 from typing import Any
@@ -60,7 +60,7 @@ def preset_table(name: str) -> dict:
     return _read_toml(text, f"preset {name}")
 
 
-def _check_value(path: str, meta: dict, value: Any) -> Any:
+def _check_value(path: str, meta: Mapping[str, Any], value: Any) -> Any:
     kind = meta["kind"]
     if kind in ("num", "optnum"):
         if isinstance(value, bool) or not isinstance(value, (int, float)):
@@ -154,7 +154,9 @@ def apply(params: Params, table: Mapping | None = None, dotted: Mapping[str, Any
     return params
 
 
-def load(preset: str = DEFAULT_PRESET, files: list[str | Path] = (), dotted: Mapping[str, Any] | None = None) -> Params:
+def load(
+    preset: str = DEFAULT_PRESET, files: Sequence[str | Path] = (), dotted: Mapping[str, Any] | None = None
+) -> Params:
     """Resolve a parameter set: defaults, then the preset, then each TOML file, then dotted overrides."""
     params = _merge(Params(), preset_table(preset), "")
     for f in files:
@@ -220,7 +222,7 @@ def get(params: Params, path: str) -> Any:
 
 def to_dict(obj: Any) -> dict:
     """Nested plain dict of a parameter set; unset optional values are left out."""
-    out = {}
+    out: dict[str, Any] = {}
     for f in dataclasses.fields(obj):
         value = getattr(obj, f.name)
         if dataclasses.is_dataclass(value):

@@ -46,7 +46,7 @@ class AddedMassHook:
         self.offset = np.zeros((len(ELEMENTS), 2))
         if params.hydro.model == "morison":
             co = element_coefficients(params)
-            self.table = np.array([getattr(co, c) for c in COEFFICIENTS])
+            self.table = co.table.copy()
             self.form = int(FORMS[params.hydro.added_mass_form])  # a plain int: numba dispatches an enum slowly
         else:
             self.table = native_added_mass(model, params.fluid.density_kg_m3)
@@ -66,7 +66,7 @@ class AddedMassHook:
         """Keep views of the arrays the hook reads and writes (they live as long as ``data``)."""
         self._views = (data.qpos, data.qvel, data.M, data.qfrc_applied)
         scratch = tuple(np.zeros_like(a) for a in self._views)  # compile now, at start-up
-        _augment(
+        _augment(  # type: ignore[call-arg]  # numba's stubs see a Dispatcher, not the function
             *scratch,
             self.q_qpos,
             self.q_dof,

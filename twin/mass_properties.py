@@ -42,9 +42,9 @@ def _about_origin(p: Part) -> np.ndarray:
 def combine(name: str, parts: list[Part], signs: list[float] | None = None) -> Part:
     """Rigid union (sign +1) or removal (sign -1, for hollow shells) of parts, by the parallel-axis theorem."""
     signs = signs or [1.0] * len(parts)
-    mass = sum(s * p.mass for s, p in zip(signs, parts))
-    com = sum(s * p.mass * p.com for s, p in zip(signs, parts)) / mass
-    inertia_o = sum(s * _about_origin(p) for s, p in zip(signs, parts))
+    mass = float(sum(s * p.mass for s, p in zip(signs, parts)))
+    com = np.sum([s * p.mass * p.com for s, p in zip(signs, parts)], axis=0) / mass
+    inertia_o = np.sum([s * _about_origin(p) for s, p in zip(signs, parts)], axis=0)
     inertia = inertia_o - mass * (com @ com * np.eye(3) - np.outer(com, com))
     return Part(name, mass, com, inertia)
 
@@ -123,7 +123,7 @@ def central_link_parts(p: Params) -> list[Part]:
     )
     motors = (
         [
-            _part(f"motor{i}", _box(MOTOR_SIZE_M, c), p.motor.mass_kg / np.prod(MOTOR_SIZE_M))
+            _part(f"motor{i}", _box(MOTOR_SIZE_M, c), p.motor.mass_kg / float(np.prod(MOTOR_SIZE_M)))
             for i, c in enumerate(motor_centres(p))
         ]
         if p.motor.mass_kg > 0

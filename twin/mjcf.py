@@ -67,8 +67,8 @@ PLA_RGBA, FOAM_RGBA, HOUSING_RGBA = [0.9, 0.9, 0.85, 1], [1.0, 0.55, 0.1, 1], [0
 def mesh_assets(p: Params) -> dict[str, bytes]:
     """The float and housing meshes (trimesh), as OBJ text."""
     return {
-        "float.obj": float_mesh(p).export(file_type="obj").encode(),
-        "housing.obj": housing_outer_mesh(p).export(file_type="obj").encode(),
+        "float.obj": str(float_mesh(p).export(file_type="obj")).encode(),
+        "housing.obj": str(housing_outer_mesh(p).export(file_type="obj")).encode(),
     }
 
 
@@ -142,10 +142,10 @@ def robot_spec(p: Params) -> mujoco.MjSpec:
         )
     central.add_site(name="central_centre", size=[0.003, 0, 0])
     _float_body(spec, central, p)
-    links = {"front": (g.front_length_m, +1.0), "rear": (g.rear_length_m, -1.0)}
+    links: dict[str, tuple[float, float]] = {"front": (g.front_length_m, +1.0), "rear": (g.rear_length_m, -1.0)}
     for name in LATERAL_BUILD_ORDER:
-        length, side = links[name]
-        _lateral_link(spec, central, name, length, p, side)
+        length, sense = links[name]
+        _lateral_link(spec, central, name, length, p, sense)
     _actuators_and_sensors(spec, p)
     return spec
 

@@ -29,11 +29,11 @@ class MotionCapture:
             self._next += 1
         if not times:
             return
-        times = np.array(times)
-        true = np.stack([np.interp(times, t, pose[:, k]) for k in range(3)], axis=1)
-        noise = self.rng.normal(size=(len(times), 3)) * [s.noise_m, s.noise_m, s.noise_rad]
-        kept = self.rng.random(len(times)) >= s.loss
-        self.capture_t.extend(times.tolist())
+        at = np.array(times)
+        true = np.stack([np.interp(at, t, pose[:, k]) for k in range(3)], axis=1)
+        noise = self.rng.normal(size=(len(at), 3)) * [s.noise_m, s.noise_m, s.noise_rad]
+        kept = self.rng.random(len(at)) >= s.loss
+        self.capture_t.extend(at.tolist())
         self.pose.extend(true + noise)
         self.arrived.extend(kept.tolist())
 

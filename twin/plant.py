@@ -116,8 +116,8 @@ class AnalyticPlant:
         self._state = np.concatenate([pose, velocity]).astype(float)
         self._shape = np.asarray(shape, dtype=float) + self.zero
         self._alpha_dot = np.zeros(2)
-        self.reference = None
-        self._log = {"t": [0.0], "state": [self._state.copy()], "alpha": [self._shape.copy()]}
+        self.reference: Shifted | None = None
+        self._log: dict[str, list] = {"t": [0.0], "state": [self._state.copy()], "alpha": [self._shape.copy()]}
 
     def set_reference(self, reference: JointReference, t0: float | None = None) -> None:
         self.reference = Shifted(reference, self._t if t0 is None else t0, self.zero)

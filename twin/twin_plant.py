@@ -48,7 +48,7 @@ class TwinPlant:
         self.encoder = Encoder(params)
         self.zero = joint_zeros(params)
         self.pd = JointPD(params.pd, params.motor.voltage_v, self.control_period_s)
-        self.reference = None
+        self.reference: JointReference | None = None
         self.voltage_override: np.ndarray | None = None
         self.reset()
 
