@@ -155,9 +155,11 @@ def follow(plant: str, path: str, open_loop: bool = False, **dotted):
 @pytest.mark.parametrize("plant", ["analytic", "twin"])
 @pytest.mark.parametrize("path", ["straight", "inclined", "combined"])
 def test_closed_loop_reaches_the_end(plant, path):
+    """Measured today: max |e| 0.21-0.33 m (0.33 m on the twin's combined path, 3.3 e_th: the follower
+    does not keep its band yet); the bound, 1.2 times the worst, fails a follower that strays further."""
     s = follow(plant, path)
     assert s["reached_end"] and s["n_rotation_primitives"] > 0
-    assert s["max_abs_error_m"] < 0.5
+    assert s["max_abs_error_m"] < 0.4
 
 
 def cross_current(path: str, speed: float = 0.01) -> dict:
