@@ -331,12 +331,6 @@ def report(results: dict, out: Path, setting: Setting, wall_s: float, base: Para
         f"{verdict(a['y_amplitude_m'], 0.12)}; it scales with the gait's amplitude (lost in the paper).",
         f"- Final Y drift: {a['final_y_drift_m']:.3f} m (kelasidi {k['final_y_drift_m']:.3f} m) against 0.10 m: "
         f"{verdict(abs(a['final_y_drift_m']), 0.10)} (kelasidi: {verdict(abs(k['final_y_drift_m']), 0.10)})."
-        + (
-            " The ref. [45] terms (skin-friction rotation drag, their added inertia) let the swimmer yaw more "
-            "freely, so its mean path bends more."
-            if abs(k["final_y_drift_m"]) > abs(a["final_y_drift_m"])
-            else ""
-        )
         + " All show the sawtooth trajectory and a mean path that leaves the x axis.",
         "",
     ]
@@ -418,13 +412,11 @@ def report(results: dict, out: Path, setting: Setting, wall_s: float, base: Para
         "",
         f"- Twin, distance per translation primitive: {per_gait:.3f} m against the experiments' 0.036 m: "
         f"{verdict(per_gait, 0.036)}.",
-        f"- Rotation over 30 rotation primitives (twin): {rot:.1f} rad against 5-6 rad: {verdict(rot, (5.0, 6.0))}; "
-        f"with ideal joints (analytic) {rot_ideal:.1f} rad: {verdict(rot_ideal, (5.0, 6.0))}. The twin's motors lag "
-        "the reference, so the bi-square they trace in shape space is smaller than the commanded one.",
-        f"- Negative over positive translation: {ratio:.2f} (the paper saw about 2). Our prototype's imperfections "
-        "are small by design (a few % motor spread, mm offsets, a 2 degree link offset); they bend the path "
-        "(heading drift) more than they change the speed. A twofold asymmetry would need a larger, "
-        "unmodelled cause.",
+        f"- Rotation over 30 rotation primitives: {rot:.1f} rad on the twin, {rot_ideal:.1f} rad with ideal joints "
+        f"(analytic), against the paper's 5-6 rad. Not a test of the model: follow.amplitude_rad = "
+        f"{base.follow.amplitude_rad:g} rad was calibrated to give about this rotation (the paper's amplitude was "
+        f"lost). Motors against ideal joints: {rot - rot_ideal:+.1f} rad.",
+        f"- Negative over positive translation: {ratio:.2f} (the paper saw about 2): {verdict(ratio, 2.0)}.",
         "",
     ]
 

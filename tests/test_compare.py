@@ -2,12 +2,14 @@
 
 from __future__ import annotations
 
+import csv
 import json
 
 import pytest
 
 from purcell_twin import cli
 from purcell_twin.compare import compare
+from purcell_twin.reproduce import verdict
 from twin import config
 
 pytestmark = pytest.mark.slow  # every test here runs the twin for seconds
@@ -86,7 +88,29 @@ def test_reproduce_writes_every_table_and_figure(tmp_path):
     for name in figures:
         assert f"figures/{name}" in report and (out / "figures" / name).stat().st_size > 10_000
     assert len(list((out / "recordings").glob("*.rrd"))) == 9
-    assert "0.19 m" in report and "5-6 rad" in report and "4-22 %" in report
+    # the verdicts are computed from the tables' numbers
+    with open(out / "table_fig8_gait.csv") as fh:
+        rows = {row["metric"]: row for row in csv.DictReader(fh)}
+    ours = float(rows["dx_per_gait_m"]["analytic"])
+    assert f"{ours:.3f} m (kelasidi" in report
+    assert f"in simulation: {verdict(ours, 0.19)} " in report
+    assert "calibrated" in report  # the follower's amplitude was chosen to give the rotation: no match claimed
+
+
+@pytest.mark.parametrize(
+    "ours, paper, expected",
+    [
+        (0.19, 0.19, "matches"),
+        (0.19 * 1.25, 0.19, "matches"),
+        (0.19 * 1.26, 0.19, "same order of magnitude"),
+        (0.19 / 3, 0.19, "same order of magnitude"),
+        (0.19 / 3.1, 0.19, "does not match"),
+        (5.5, (5.0, 6.0), "matches"),
+        (7.6, (5.0, 6.0), "same order of magnitude"),
+    ],
+)
+def test_a_verdict_matches_only_inside_its_stated_tolerance(ours, paper, expected):
+    assert verdict(ours, paper) == expected
 
 
 def test_mujoco_swimmers_get_their_thrust_from_the_kutta_lift(prototype):
