@@ -27,16 +27,38 @@ from twin import config, stop
 from twin.params import Params
 from twin.trajectory import per_cycle
 
-PAPER = {  # what the paper's text states (its tables and most figures were lost)
-    "sim_dx_per_gait_m": 0.19,
-    "sim_y_amplitude_m": 0.12,
-    "sim_final_y_drift_m": 0.10,
-    "flow_dx_reduction_pct": (4.0, 22.0),
-    "flow_y_amplitude_max_m": 0.152,
-    "exp_dx_per_gait_m": 0.036,
-    "exp_y_drift_m": (0.205, 0.268),
-    "exp_rotation_30_rad": (5.0, 6.0),
+
+@dataclass(frozen=True)
+class PaperValue:
+    """A number the paper's text states (its tables and most figures were lost): value or range, unit, where."""
+
+    value: float | tuple[float, float]
+    unit: str
+    where: str
+
+    def __str__(self) -> str:
+        v = self.value
+        shown = f"{v[0]:g}-{v[1]:g}" if isinstance(v, tuple) else f"{v:g}"
+        return f"{shown} {self.unit}" if self.unit != "-" else shown
+
+
+PAPER = {
+    "sim_dx_per_gait_m": PaperValue(0.19, "m", "4.3: one translation primitive in simulation"),
+    "sim_y_amplitude_m": PaperValue(0.12, "m", "4.1, Table 4: sawtooth oscillation, no flow"),
+    "sim_final_y_drift_m": PaperValue(0.10, "m", "4.1, Figure 8b: final Y drift"),
+    "flow_dx_reduction_pct": PaperValue((4.0, 22.0), "%", "4.1, Table 4: X reduction under every flow"),
+    "flow_y_amplitude_max_m": PaperValue(0.152, "m", "4.1, Table 4: largest sawtooth under flow"),
+    "exp_dx_per_gait_m": PaperValue(0.036, "m", "4.3: one translation primitive in the pool"),
+    "exp_y_drift_m": PaperValue((0.205, 0.268), "m", "4.3: Y drift in the pool"),
+    "exp_rotation_30_rad": PaperValue((5.0, 6.0), "rad", "4.2.3, Figure 12c,d: 30 rotation primitives"),
+    "exp_translation_ratio": PaperValue(2.0, "-", "4.2.3: one sense of translation twice the other"),
 }
+SIM_DX, EXP_DX = PAPER["sim_dx_per_gait_m"], PAPER["exp_dx_per_gait_m"]
+SIM_Y_AMPLITUDE, SIM_Y_DRIFT, RATIO = (
+    PAPER["sim_y_amplitude_m"],
+    PAPER["sim_final_y_drift_m"],
+    PAPER["exp_translation_ratio"],
+)
 
 
 @dataclass(frozen=True)
@@ -236,12 +258,18 @@ def write_table(out: Path, name: str, header: list[str], rows: list[list]) -> st
     return "\n".join(lines)
 
 
-def verdict(ours: float, paper: float | tuple) -> str:
-    """'matches' within 25 % (or inside the paper's range), 'same order' within 3x, else 'does not match'."""
-    lo, hi = (paper, paper) if not isinstance(paper, tuple) else paper
-    if lo * 0.75 <= ours <= hi * 1.25:
+MATCH_TOLERANCE = 0.25  # "matches": within 25 % of the paper's value (or of its range's ends)
+SAME_ORDER_FACTOR = 3.0  # "same order of magnitude": within a factor of 3
+
+
+def verdict(ours: float, paper: PaperValue | float | tuple) -> str:
+    """'matches' within MATCH_TOLERANCE, 'same order of magnitude' within SAME_ORDER_FACTOR, else 'does not
+    match'."""
+    value = paper.value if isinstance(paper, PaperValue) else paper
+    lo, hi = value if isinstance(value, tuple) else (value, value)
+    if lo * (1 - MATCH_TOLERANCE) <= ours <= hi * (1 + MATCH_TOLERANCE):
         return "matches"
-    if lo / 3 <= ours <= hi * 3:
+    if lo / SAME_ORDER_FACTOR <= ours <= hi * SAME_ORDER_FACTOR:
         return "same order of magnitude"
     return "does not match"
 
@@ -281,14 +309,17 @@ def report(results: dict, out: Path, setting: Setting, wall_s: float, base: Para
         fig_dir / "fig8b_trajectory.png",
         "open-loop clockwise square gait",
     )
-    experiment = {"dx_per_gait_m": PAPER["exp_dx_per_gait_m"], "final_y_drift_m": "0.205-0.268 (path runs)"}
+    experiment = {
+        "dx_per_gait_m": PAPER["exp_dx_per_gait_m"].value,
+        "final_y_drift_m": f"{PAPER['exp_y_drift_m']} (path runs)",
+    }
     rows = [
         [
             key,
             g["analytic"][key],
             g["kelasidi"][key],
             g["twin"][key],
-            PAPER.get(f"sim_{key}", ""),
+            PAPER[f"sim_{key}"].value if f"sim_{key}" in PAPER else "",
             experiment.get(key, ""),
         ]
         for key in ("dx_per_gait_m", "total_dx_m", "y_amplitude_m", "final_y_drift_m")
@@ -312,25 +343,26 @@ def report(results: dict, out: Path, setting: Setting, wall_s: float, base: Para
         "![](figures/fig8b_trajectory.png)",
         "",
         f"- Displacement per gait: {a['dx_per_gait_m']:.3f} m (kelasidi {k['dx_per_gait_m']:.3f} m) against the "
-        f"paper's 0.19 m in simulation: {verdict(a['dx_per_gait_m'], 0.19)} "
-        f"(kelasidi: {verdict(k['dx_per_gait_m'], 0.19)}); against its experiments' 0.036 m: "
-        f"{verdict(g['twin']['dx_per_gait_m'], 0.036)} (twin). The paper's gait amplitude and period and its "
+        f"paper's {SIM_DX} in simulation: {verdict(a['dx_per_gait_m'], SIM_DX)} "
+        f"(kelasidi: {verdict(k['dx_per_gait_m'], SIM_DX)}); against its experiments' {EXP_DX}: "
+        f"{verdict(g['twin']['dx_per_gait_m'], EXP_DX)} (twin). The paper's gait amplitude and period and its "
         "coefficients were lost and ours are estimates (A = pi/4, T = 4 s, C_D = 2, C_A = 1); 0.19 m is 57 % "
         "of the swimmer's length per cycle"
         + (
             ", more than either of our hydrodynamic models gives for this gait."
-            if max(a["dx_per_gait_m"], k["dx_per_gait_m"]) < 0.19
+            if max(a["dx_per_gait_m"], k["dx_per_gait_m"]) < SIM_DX.value
             else "."
         )
         + (
             " Our twin is nearer the paper's experiment than its simulation."
-            if abs(g["twin"]["dx_per_gait_m"] - 0.036) < abs(g["twin"]["dx_per_gait_m"] - 0.19)
+            if abs(g["twin"]["dx_per_gait_m"] - EXP_DX.value) < abs(g["twin"]["dx_per_gait_m"] - SIM_DX.value)
             else ""
         ),
-        f"- Y oscillation (peak to peak within a cycle): {a['y_amplitude_m']:.3f} m against about 0.12 m: "
-        f"{verdict(a['y_amplitude_m'], 0.12)}; it scales with the gait's amplitude (lost in the paper).",
-        f"- Final Y drift: {a['final_y_drift_m']:.3f} m (kelasidi {k['final_y_drift_m']:.3f} m) against 0.10 m: "
-        f"{verdict(abs(a['final_y_drift_m']), 0.10)} (kelasidi: {verdict(abs(k['final_y_drift_m']), 0.10)})."
+        f"- Y oscillation (peak to peak within a cycle): {a['y_amplitude_m']:.3f} m against about {SIM_Y_AMPLITUDE}: "
+        f"{verdict(a['y_amplitude_m'], SIM_Y_AMPLITUDE)}; it scales with the gait's amplitude (lost in the paper).",
+        f"- Final Y drift: {a['final_y_drift_m']:.3f} m (kelasidi {k['final_y_drift_m']:.3f} m) against {SIM_Y_DRIFT}: "
+        f"{verdict(abs(a['final_y_drift_m']), SIM_Y_DRIFT)} "
+        f"(kelasidi: {verdict(abs(k['final_y_drift_m']), SIM_Y_DRIFT)})."
         + " All show the sawtooth trajectory and a mean path that leaves the x axis.",
         "",
     ]
@@ -370,10 +402,11 @@ def report(results: dict, out: Path, setting: Setting, wall_s: float, base: Para
         "",
         "![](figures/fig9_flow.png)",
         "",
-        f"- X displacement changes by {min(changes):+.1f} % to {max(changes):+.1f} % (paper: reduced by 4-22 % in "
+        f"- X displacement changes by {min(changes):+.1f} % to {max(changes):+.1f} % "
+        f"(paper: reduced by {PAPER['flow_dx_reduction_pct']} in "
         f"every case). {FLOW_MATCHES if max(changes) < 0 else FLOW_DOES_NOT_MATCH}",
         f"- Y oscillation {min(amps):.3f}-{max(amps):.3f} m with the current against {ref['y_amplitude_m']:.3f} m "
-        f"without (paper: 0.12 rising up to 0.152 m): "
+        f"without (paper: {SIM_Y_AMPLITUDE} rising up to {PAPER['flow_y_amplitude_max_m']}): "
         + (
             "the current widens it, as in the paper."
             if max(amps) > ref["y_amplitude_m"]
@@ -410,13 +443,14 @@ def report(results: dict, out: Path, setting: Setting, wall_s: float, base: Para
         "",
         "![](figures/fig12_primitives.png)",
         "",
-        f"- Twin, distance per translation primitive: {per_gait:.3f} m against the experiments' 0.036 m: "
-        f"{verdict(per_gait, 0.036)}.",
+        f"- Twin, distance per translation primitive: {per_gait:.3f} m against the experiments' {EXP_DX}: "
+        f"{verdict(per_gait, EXP_DX)}.",
         f"- Rotation over 30 rotation primitives: {rot:.1f} rad on the twin, {rot_ideal:.1f} rad with ideal joints "
-        f"(analytic), against the paper's 5-6 rad. Not a test of the model: follow.amplitude_rad = "
+        f"(analytic), against the paper's {PAPER['exp_rotation_30_rad']}. Not a test of the model: "
+        f"follow.amplitude_rad = "
         f"{base.follow.amplitude_rad:g} rad was calibrated to give about this rotation (the paper's amplitude was "
         f"lost). Motors against ideal joints: {rot - rot_ideal:+.1f} rad.",
-        f"- Negative over positive translation: {ratio:.2f} (the paper saw about 2): {verdict(ratio, 2.0)}.",
+        f"- Negative over positive translation: {ratio:.2f} (the paper saw about {RATIO}): {verdict(ratio, RATIO)}.",
         "",
     ]
 
