@@ -65,9 +65,7 @@ class AddedMassHook:
     def bind(self, data: mujoco.MjData) -> None:
         """Keep views of the arrays the hook reads and writes (they live as long as ``data``)."""
         self._views = (data.qpos, data.qvel, data.M, data.qfrc_applied)
-        scratch = tuple(np.zeros_like(a) for a in self._views)  # compile now, at start-up
-        _augment(  # type: ignore[call-arg]  # numba's stubs see a Dispatcher, not the function
-            *scratch,
+        self._constants = (
             self.q_qpos,
             self.q_dof,
             self.m_rows,
@@ -81,6 +79,8 @@ class AddedMassHook:
             self.current,
             self.form,
         )
+        scratch = tuple(np.zeros_like(a) for a in self._views)  # compile now, at start-up
+        _augment(*scratch, *self._constants)  # type: ignore[call-arg]  # numba's stubs see a Dispatcher
 
     def terms(self, data: mujoco.MjData):
         """Added mass (5x5, q order) and generalised fluid load minus its velocity-product part (5,)."""
@@ -93,21 +93,7 @@ class AddedMassHook:
     def step(self, model: mujoco.MjModel, data: mujoco.MjData) -> None:
         """One physics step with the added mass inside the mass matrix."""
         mujoco.mj_step1(model, data)
-        _augment(
-            *self._views,
-            self.q_qpos,
-            self.q_dof,
-            self.m_rows,
-            self.m_cols,
-            self.half,
-            self.body,
-            self.offset,
-            self.inertia,
-            self.table,
-            self.loaded,
-            self.current,
-            self.form,
-        )
+        _augment(*self._views, *self._constants)  # type: ignore[call-arg]
         mujoco.mj_factorM(model, data)
         mujoco.mj_step2(model, data)
 
