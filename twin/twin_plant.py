@@ -159,11 +159,11 @@ class TwinPlant:
         else:
             voltage = self.pd.update(self._ref, self.encoder.read(d.qpos[self.qpos_adr]))
         d.ctrl[self.act] = voltage
-        t_start, warnings_before = d.time, self._instability_warnings()
+        t_start = d.time
         step = mujoco.mj_step if self.hook is None else self.hook.step
         for _ in range(self.steps_per_control):
             step(self.model, d)
-        if self._instability_warnings() > warnings_before:  # MuJoCo has also reset the state
+        if self._instability_warnings():  # zero since reset(); MuJoCo has also reset the state
             state = {"qpos": d.qpos.copy(), "qvel": d.qvel.copy()}
             raise SimulationDiverged(
                 "twin diverged (MuJoCo's warning of a non-finite or huge position, velocity or acceleration)",
@@ -175,7 +175,8 @@ class TwinPlant:
 
     def _instability_warnings(self) -> int:
         """MuJoCo's count of bad positions, velocities and accelerations in this data (its own signal)."""
-        return sum(w.number for w in self._warnings)
+        bad_qpos, bad_qvel, bad_qacc = self._warnings
+        return bad_qpos.number + bad_qvel.number + bad_qacc.number
 
     @staticmethod
     def _empty_chunk(n: int) -> dict[str, np.ndarray]:
