@@ -54,8 +54,10 @@ def _add_param_args(parser: argparse.ArgumentParser) -> None:
 
 
 def _resolve(args, extra: dict | None = None):
+    """The parameters: preset, --params files, --set, then every option given that sets a parameter."""
     dotted = dict(_parse_setting(s) for s in args.set)
-    dotted.update({k: v for k, v in (extra or {}).items() if v is not None})
+    given = {path: getattr(args, dest) for dest, path in getattr(args, "param_options", {}).items()}
+    dotted.update({k: v for k, v in {**given, **(extra or {})}.items() if v is not None})
     return config.load(args.preset, args.params, dotted)
 
 
@@ -120,7 +122,7 @@ def cmd_gait(args) -> int:
     from purcell_twin import figures, outputs  # lazy
     from purcell_twin.runs import check_record_fits, run_gait  # lazy
 
-    extra = {**_gait_overrides(args), "gait.plant": args.plant, "sim.regime": args.regime, "hydro.model": args.hydro}
+    extra = _gait_overrides(args)
     if args.current is not None:
         extra["fluid.current_x_mps"], extra["fluid.current_y_mps"] = args.current
     params = _resolve(args, extra)
@@ -212,20 +214,7 @@ def cmd_follow(args) -> int:
     from purcell_twin.follow_run import run_follow  # lazy
     from purcell_twin.runs import check_record_fits  # lazy
 
-    extra = {
-        "follow.plant": args.plant,
-        "follow.path": args.path,
-        "follow.threshold_m": args.threshold,
-        "follow.eval_every": args.eval_every,
-        "follow.open_loop": True if args.open_loop else None,
-        "mocap.rate_hz": args.mocap_rate,
-        "mocap.delay_s": args.mocap_delay,
-        "mocap.noise_m": args.mocap_noise,
-        "mocap.loss": args.mocap_loss,
-        "mocap.seed": args.seed,
-        "hydro.model": args.hydro,
-    }
-    params = _resolve(args, extra)
+    params = _resolve(args)
     f = params.follow
     _refuse_unless(
         args.hydro is None or f.plant == "twin",
@@ -292,8 +281,7 @@ def cmd_compare(args) -> int:
     from purcell_twin.runs import check_record_fits  # lazy
     from twin.trajectory import per_cycle  # lazy
 
-    extra = {**_gait_overrides(args), "hydro.model": args.hydro, "hydro.added_mass_form": args.form}
-    params = _resolve(args, extra)
+    params = _resolve(args, _gait_overrides(args))
     check_record_fits("gait.cycles", params.gait.cycles, params.gait.cycles * params.gait.period_s, params.pd.rate_hz)
     out = _prepare_outputs(args)
     with _viewer(args, f"compare-{args.mode}") as (stream, server):
@@ -416,7 +404,8 @@ def _param_option(parser, flag: str, dotted: str, text: str, **kwargs) -> None:
     meta = config.field_meta(dotted)
     if meta["kind"] == "choice":
         kwargs["choices"] = meta["options"]
-    parser.add_argument(flag, help=_param_help(text, dotted), **kwargs)
+    action = parser.add_argument(flag, help=_param_help(text, dotted), **kwargs)
+    parser.set_defaults(param_options={**(parser.get_default("param_options") or {}), action.dest: dotted})
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -487,12 +476,12 @@ def build_parser() -> argparse.ArgumentParser:
     _add_param_args(f)
     _param_option(f, "--plant", "follow.plant", "plant")
     _param_option(f, "--hydro", "hydro.model", "twin fluid model")
-    f.add_argument(
+    _param_option(
+        f,
         "--path",
+        "follow.path",
+        "a scenario, or a .csv/.toml file of waypoints in m (e.g. examples/pool_path.csv)",
         metavar="straight|inclined|combined|FILE",
-        help=_param_help(
-            "a scenario, or a .csv/.toml file of waypoints in m (e.g. examples/pool_path.csv)", "follow.path"
-        ),
     )
     _param_option(f, "--threshold", "follow.threshold_m", "event threshold e_th", type=float, metavar="M")
     _param_option(
@@ -503,7 +492,14 @@ def build_parser() -> argparse.ArgumentParser:
         type=int,
         metavar="N",
     )
-    f.add_argument("--open-loop", action="store_true", help="translation only, after the initial alignment")
+    _param_option(
+        f,
+        "--open-loop",
+        "follow.open_loop",
+        "translation only, after the initial alignment",
+        action="store_const",
+        const=True,
+    )
     _param_option(f, "--mocap-rate", "mocap.rate_hz", "motion-capture rate", type=float, metavar="HZ")
     _param_option(
         f, "--mocap-delay", "mocap.delay_s", "latency from capture to the controller", type=float, metavar="S"
@@ -538,16 +534,10 @@ def _add_gait_args(parser: argparse.ArgumentParser) -> None:
 
 
 def _gait_overrides(args) -> dict:
-    """The dotted ``gait.*`` overrides of the options added by :func:`_add_gait_args`."""
+    """``gait.corners`` from --corners (the other gait options set their parameters themselves)."""
     from controllers.gaits import parse_corners  # lazy
 
-    extra = {
-        "gait.kind": args.gait,
-        "gait.direction": args.direction,
-        "gait.amplitude_rad": args.amplitude,
-        "gait.period_s": args.period,
-        "gait.cycles": args.cycles,
-    }
+    extra = {}
     if args.corners is not None:
         kind = args.gait or config.get(_resolve(args), "gait.kind")
         _refuse_unless(
