@@ -235,15 +235,6 @@ def run_pool(jobs: dict, workers: int | None, on_stop=None) -> dict:
     return results
 
 
-FLOW_MATCHES = "Matches: every case reduces X."
-FLOW_DOES_NOT_MATCH = (
-    "Does not match: with drag acting on the velocity relative to the water (in every form of our model, the "
-    "paper ref. [45] one included) a current along the swimming direction carries the swimmer farther, over 40 s "
-    "by about the current speed times 40 s. A reduction in every direction would need the displacement measured "
-    "relative to the water, or a current that enters the model otherwise; we cannot tell which from the text."
-)
-
-
 # -- tables ---------------------------------------------------------------------------------------------
 def write_table(out: Path, name: str, header: list[str], rows: list[list]) -> str:
     """CSV file and the same table as Markdown."""
@@ -394,7 +385,13 @@ def flow_section(results: dict, out: Path, fig_dir: Path, setting: Setting, base
         "",
         f"- X displacement changes by {min(changes):+.1f} % to {max(changes):+.1f} % "
         f"(paper: reduced by {PAPER['flow_dx_reduction_pct']} in "
-        f"every case). {FLOW_MATCHES if max(changes) < 0 else FLOW_DOES_NOT_MATCH}",
+        f"every case): "
+        + (
+            "matches, every case reduces X."
+            if max(changes) < 0
+            else f"does not match: in {sum(c >= 0 for c in changes)} of {len(changes)} directions the current "
+            "carries the swimmer farther."
+        ),
         f"- Y oscillation {min(amps):.3f}-{max(amps):.3f} m with the current against {ref['y_amplitude_m']:.3f} m "
         f"without (paper: {SIM_Y_AMPLITUDE} rising up to {PAPER['flow_y_amplitude_max_m']}): "
         + (
