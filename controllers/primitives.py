@@ -63,6 +63,11 @@ def candidate_gaits(amplitude_rad: float, period_s: float) -> dict[str, PolygonG
     }
 
 
+def characterisation_time_s(amplitude_rad: float, period_s: float) -> float:
+    """Simulated time (s) spent characterising every candidate gait before a run."""
+    return len(candidate_gaits(amplitude_rad, period_s)) * CHARACTERISATION_CYCLES * period_s
+
+
 def characterise(plant, gait: PolygonGait) -> tuple[np.ndarray, np.ndarray]:
     """Run a gait from rest on the plant; the body-frame profile of its last cycle (times, motions)."""
     plant.reset(shape=gait.start)

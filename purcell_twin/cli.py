@@ -122,10 +122,10 @@ def cmd_gait(args) -> int:
     from purcell_twin import figures, outputs  # lazy
     from purcell_twin.runs import check_record_fits, run_gait  # lazy
 
-    extra = _gait_overrides(args)
+    extra = {}
     if args.current is not None:
         extra["fluid.current_x_mps"], extra["fluid.current_y_mps"] = args.current
-    params = _resolve(args, extra)
+    params = _resolve_gait(args, extra)
     plant = params.gait.plant
     _refuse_unless(
         args.regime is None or plant == "analytic",
@@ -209,7 +209,7 @@ def cmd_motor(args) -> int:
 
 
 def cmd_follow(args) -> int:
-    from controllers.primitives import CHARACTERISATION_CYCLES, candidate_gaits  # lazy
+    from controllers.primitives import characterisation_time_s  # lazy
     from purcell_twin import figures, outputs  # lazy
     from purcell_twin.follow_run import run_follow  # lazy
     from purcell_twin.runs import check_record_fits  # lazy
@@ -222,7 +222,7 @@ def cmd_follow(args) -> int:
         "it chooses the twin's fluid model, and the plant is the analytic model",
     )
     _refuse_unless(args.threshold is None or not f.open_loop, "--threshold", "an open-loop run fires no events")
-    characterisation_s = len(candidate_gaits(f.amplitude_rad, f.period_s)) * CHARACTERISATION_CYCLES * f.period_s
+    characterisation_s = characterisation_time_s(f.amplitude_rad, f.period_s)
     check_record_fits(
         "follow.time_limit_s", f.time_limit_s, f.time_limit_s + characterisation_s, params.sim.sample_rate_hz
     )
@@ -281,7 +281,7 @@ def cmd_compare(args) -> int:
     from purcell_twin.runs import check_record_fits  # lazy
     from twin.trajectory import per_cycle  # lazy
 
-    params = _resolve(args, _gait_overrides(args))
+    params = _resolve_gait(args)
     check_record_fits("gait.cycles", params.gait.cycles, params.gait.cycles * params.gait.period_s, params.pd.rate_hz)
     out = _prepare_outputs(args)
     with _viewer(args, f"compare-{args.mode}") as (stream, server):
@@ -533,20 +533,20 @@ def _add_gait_args(parser: argparse.ArgumentParser) -> None:
     _param_option(parser, "--cycles", "gait.cycles", "whole cycles", type=int, metavar="N")
 
 
-def _gait_overrides(args) -> dict:
-    """``gait.corners`` from --corners (the other gait options set their parameters themselves)."""
+def _resolve_gait(args, extra: dict | None = None):
+    """The parameters of a command with the gait options; --corners (``gait.corners``) applies to a polygon
+    gait only (the other gait options set their parameters themselves)."""
     from controllers.gaits import parse_corners  # lazy
 
-    extra = {}
-    if args.corners is not None:
-        kind = args.gait or config.get(_resolve(args), "gait.kind")
-        _refuse_unless(
-            kind == "polygon",
-            "--corners",
-            f"it gives a polygon gait's corners, and the gait is {kind} (add --gait polygon)",
-        )
-        extra["gait.corners"] = parse_corners(args.corners)
-    return extra
+    corners = {} if args.corners is None else {"gait.corners": parse_corners(args.corners)}
+    params = _resolve(args, {**corners, **(extra or {})})
+    kind = params.gait.kind
+    _refuse_unless(
+        args.corners is None or kind == "polygon",
+        "--corners",
+        f"it gives a polygon gait's corners, and the gait is {kind} (add --gait polygon)",
+    )
+    return params
 
 
 DEFAULT_BIND = "127.0.0.1"

@@ -11,9 +11,9 @@ from tqdm import tqdm
 
 from controllers.follower import EventTriggeredFollower, FollowLog
 from controllers.path import Path, load_path
-from controllers.primitives import CHARACTERISATION_CYCLES, candidate_gaits, library
+from controllers.primitives import characterisation_time_s, library
 from purcell_twin.runs import make_plant
-from twin import config, stop
+from twin import config
 from twin.errors import SimulationDiverged, stop_status
 from twin.mocap import MotionCapture
 from twin.params import Params
@@ -67,8 +67,6 @@ class _Watcher:
 
     def __call__(self, follower: EventTriggeredFollower | None, plant, final: bool = False) -> None:
         """``follower`` is None while the primitives are characterised (samples only, no error)."""
-        if not final:
-            stop.check()  # a SIGTERM whose exception was swallowed stops the run here
         if follower is not None:
             self.bar.update(round(follower.progress_m(), 2) - self.bar.n)
         if self.recording is not None and (final or time.perf_counter() - self.last_flush >= self.flush_s):
@@ -158,9 +156,7 @@ def run_follow(params: Params, stream=None, progress: bool = False) -> tuple[dic
             **mocap.statistics(),
         },
         "sim_time_s": float(traj.t[-1]) if follower is not None else 0.0,
-        "characterisation_sim_time_s": len(candidate_gaits(f.amplitude_rad, f.period_s))
-        * CHARACTERISATION_CYCLES
-        * f.period_s,
+        "characterisation_sim_time_s": characterisation_time_s(f.amplitude_rad, f.period_s),
         "wall_time_s": wall,
         "params": config.to_dict(params),
     }

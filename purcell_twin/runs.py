@@ -7,14 +7,14 @@ import os
 from tqdm import tqdm
 
 from controllers.gaits import gait_from_params
-from twin import config, stop
+from twin import config
 from twin.analytic import AnalyticModel
 from twin.errors import ConfigError
 from twin.params import Params
 from twin.plant import AnalyticPlant, Shifted
 from twin.sensors import joint_zeros
 from twin.trajectory import Trajectory, gait_summary
-from twin.twin_plant import TwinPlant
+from twin.twin_plant import RECORD_WIDTHS, TwinPlant
 
 
 def swimmer_length(params: Params) -> float:
@@ -32,7 +32,6 @@ def simulate_gait(params: Params, plant: str, keep_partial: bool = False) -> Tra
 
         def on_cycle(done: int) -> None:
             bar.update(done - bar.n)
-            stop.check()
 
         if plant == "analytic":
             return AnalyticModel(params).simulate(
@@ -62,7 +61,7 @@ def make_plant(params: Params, plant: str):
     return AnalyticPlant(params) if plant == "analytic" else TwinPlant(params)
 
 
-RECORD_FLOATS_PER_SAMPLE = 15  # t, pose, velocity, joints and their references, motor voltages and currents
+RECORD_FLOATS_PER_SAMPLE = sum(RECORD_WIDTHS.values())  # the twin's record: t, pose, velocity, joints, motors
 RECORD_COPIES = 3  # the record, the trajectory joined from it, and the series written from that
 
 
