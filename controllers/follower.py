@@ -8,33 +8,19 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from controllers.estimator import CycleMeanEstimator
 from controllers.path import Path
 from controllers.primitives import Primitive
 from twin.mocap import MotionCapture
 from twin.params import Follow
 from twin.se2 import compose, wrap
 
+EVENT_KINDS = ("segment", "deviation", "anticipated")
+
 
 def deviation_event(error_m: float, error_rate_m_s: float, threshold_m: float) -> bool:
     """The paper's trigger: outside the band (|e| >= e_th) and moving away from the path (e * de/dt > 0)."""
     return abs(error_m) >= threshold_m and error_m * error_rate_m_s > 0
-
-
-def estimate_end_pose(
-    t_capture: np.ndarray, poses: np.ndarray, t_start: float, primitive: Primitive, start_guess: np.ndarray
-) -> np.ndarray:
-    """The pose at the end of a primitive from the samples received during it: the start pose that best
-    explains the samples given the primitive's measured in-cycle motion (yaw by circular mean, position by
-    mean), composed with the primitive's net motion. With no samples, dead reckoning from ``start_guess``."""
-    if len(t_capture) == 0:
-        return compose(start_guess, primitive.net)
-    expected = primitive.at(t_capture - t_start)
-    yaw = math.atan2(np.mean(np.sin(poses[:, 2] - expected[:, 2])), np.mean(np.cos(poses[:, 2] - expected[:, 2])))
-    yaw += 2 * np.pi * np.round((start_guess[2] - yaw) / (2 * np.pi))  # keep the heading unwrapped
-    c, s = math.cos(yaw), math.sin(yaw)
-    offset = np.c_[c * expected[:, 0] - s * expected[:, 1], s * expected[:, 0] + c * expected[:, 1]]
-    xy = np.mean(poses[:, :2] - offset, axis=0)
-    return compose(np.array([xy[0], xy[1], yaw]), primitive.net)
 
 
 @dataclass
@@ -44,13 +30,20 @@ class FollowLog:
     primitives: list[dict] = field(default_factory=list)  # {name, t_start_s, t_end_s, segment}
     events: list[dict] = field(default_factory=list)  # {t_s, kind, error_m, segment}
     evaluations: list[dict] = field(default_factory=list)  # {t_s, error_m, error_rate_m_s, segment}
-    estimates: list[np.ndarray] = field(default_factory=list)  # pose estimate at each primitive end
+    estimates: list[dict] = field(default_factory=list)  # belief at each primitive end {t_s, pose, error_m, segment}
     reached_end: bool = False
     stalled: bool = False  # no progress along the path over follow.stall_primitives primitives
 
 
 class EventTriggeredFollower:
-    """Runs primitives on a plant until the swimmer passes the end of the path or the time limit."""
+    """Runs primitives on a plant until the swimmer passes the end of the path or the time limit.
+
+    The point it regulates is the swimmer's cycle-mean position (the centre of the central link's wobble),
+    estimated by :class:`CycleMeanEstimator`; e is its signed distance to the active segment's line. A
+    segment event fires at the end of the primitive in which the estimate passes the segment's end; the
+    deviation condition is evaluated every ``eval_every`` translations, and only once two translation cycles
+    after the last correction have been observed (a correction waits for its effect to be measurable), so a
+    slow motion capture postpones an evaluation rather than deciding on predictions alone."""
 
     def __init__(
         self, settings: Follow, path: Path, primitives: dict[str, Primitive], mocap: MotionCapture, observer=None
@@ -60,93 +53,163 @@ class EventTriggeredFollower:
         self.settings, self.path, self.primitives, self.mocap = settings, path, primitives, mocap
         self.observer = observer
         self.log = FollowLog()
-        translate = primitives["translate"]
-        # direction of travel of the translation primitive relative to the swimmer's orientation
-        self.course_offset_rad = math.atan2(translate.net[1], translate.net[0]) - translate.mean_yaw_rad
+        self.estimator = CycleMeanEstimator(mocap, primitives["translate"], (0.0, 0.0, 0.0))
 
     def run(self, plant, start_pose) -> FollowLog:
         """The run; ``self.log`` holds it as far as it got if it is interrupted or diverges."""
-        s, path = self.settings, self.path
+        s = self.settings
         log = self.log = FollowLog()
         start = np.asarray(start_pose, dtype=float)
         plant.reset(pose=start, shape=self.primitives["translate"].gait.start)
-        self.estimate, self.segment, self.last_primitive = start.copy(), 0, "translate"
-        self.best_progress_m, self.since_progress = 0.0, 0
+        self.estimator = CycleMeanEstimator(self.mocap, self.primitives["translate"], start)
+        self.segment, self.best_progress_m, self.since_progress = 0, 0.0, 0
+        self.last_correction_s, self.drift_mps = plant.time_s(), None
         self._event(log, plant.time_s(), "segment")
-        self._rotate_to(plant, log, path.heading(0))
-        since_eval, evaluated_segment = 0, 0
+        self._correct(plant, log)
+        since_eval, entered = 0, 0
         while not log.reached_end and not log.stalled and self._time_left(plant):
             self._run(plant, log, "translate")
             since_eval += 1
-            if s.open_loop or since_eval < s.eval_every:
+            if s.open_loop:
                 continue
-            since_eval = 0
-            error = float(path.cross_track(self.segment, self.estimate[:2]))
-            rate = self._error_rate(log)
+            if self.segment != entered:  # the new segment's heading, toward it if outside the band
+                entered, since_eval = self.segment, 0
+                self._event(log, plant.time_s(), "segment")
+                self._correct(plant, log)
+                continue
+            rate = self._measured_rate()
+            if since_eval < s.eval_every or rate is None:
+                continue
+            since_eval, error = 0, self.error_m()
             log.evaluations.append(
                 {"t_s": plant.time_s(), "error_m": error, "error_rate_m_s": rate, "segment": self.segment}
             )
-            if self.segment != evaluated_segment:  # the new segment's heading, toward it if outside the band
-                evaluated_segment = self.segment
-                self._event(log, plant.time_s(), "segment")
-                outside = abs(error) >= s.threshold_m
-                self._rotate_to(plant, log, self._intercept_heading(error) if outside else path.heading(self.segment))
-            elif deviation_event(error, rate, s.threshold_m):
+            if deviation_event(error, rate, s.threshold_m):
                 self._event(log, plant.time_s(), "deviation")
-                self._rotate_to(plant, log, self._intercept_heading(error))
+                self._correct(plant, log)
+            elif s.anticipate and abs(self.predicted_error_m()) >= s.threshold_m:
+                self._event(log, plant.time_s(), "anticipated")
+                self._correct(plant, log)
         return log
+
+    # -- the belief ---------------------------------------------------------------------------------
+    def centre(self) -> np.ndarray:
+        """The estimated cycle-mean pose now (x m, y m, yaw rad)."""
+        return self.estimator.now()
+
+    def error_m(self) -> float:
+        """The estimated e now: the cycle-mean position's signed distance to the active segment's line."""
+        return float(self.path.cross_track(self.segment, self.centre()[:2]))
+
+    def predicted_error_m(self) -> float:
+        """The e expected at the next evaluation if translation goes on: the cycle mean moved on by
+        ``eval_every`` translation cycles (their turn included) and carried by the measured drift, m."""
+        translate, pose = self.primitives["translate"], self.centre()
+        for _ in range(self.settings.eval_every):
+            pose = compose(compose(pose, translate.half_step), translate.half_step)
+        if self.drift_mps is not None:
+            pose[:2] += self.drift_mps * self.window_s()
+        return float(self.path.cross_track(self.segment, pose[:2]))
+
+    def course_rad(self) -> float:
+        """The direction a translation started now would swim in, rad from world x."""
+        return float(self.centre()[2]) + self.primitives["translate"].course_rad
+
+    def _measured_rate(self) -> float | None:
+        """de/dt (m/s) fitted to the measured cycle means of the translations since the last correction (at
+        most ``eval_every`` + 1 of them); None until two have been observed."""
+        t, poses = self.estimator.observed_since(self.last_correction_s, "translate")
+        if len(t) < 2:
+            return None
+        t, poses = t[-(self.settings.eval_every + 1) :], poses[-(self.settings.eval_every + 1) :]
+        return float(np.polyfit(t, self.path.cross_track(self.segment, poses[:, :2]), 1)[0])
 
     # -- internals ----------------------------------------------------------------------------------
     def _time_left(self, plant) -> bool:
         return plant.time_s() + self.primitives["translate"].period_s <= self.settings.time_limit_s + 1e-9
 
-    def _error_rate(self, log: FollowLog) -> float:
-        """de/dt from the estimates at the ends of the last two primitives (same phase of the gait)."""
-        if len(log.primitives) < 2:
-            return 0.0
-        (p0, p1), dt = log.estimates[-2:], log.primitives[-1]["t_end_s"] - log.primitives[-2]["t_end_s"]
-        return float((self.path.cross_track(self.segment, p1[:2]) - self.path.cross_track(self.segment, p0[:2])) / dt)
-
     def _event(self, log: FollowLog, t: float, kind: str) -> None:
-        error = float(self.path.cross_track(self.segment, self.estimate[:2]))
+        centre = self.centre()
         log.events.append(
             {
                 "t_s": t,
                 "kind": kind,
-                "error_m": error,
+                "error_m": self.error_m(),
                 "segment": self.segment,
-                "x_m": float(self.estimate[0]),
-                "y_m": float(self.estimate[1]),
+                "x_m": float(centre[0]),
+                "y_m": float(centre[1]),
             }
         )
 
-    def _heading(self) -> float:
-        """The course a translation primitive started now would take, from the current estimate."""
-        return self.primitives[self.last_primitive].orientation(self.estimate[2]) + self.course_offset_rad
+    def window_s(self) -> float:
+        """The time between two evaluations when no event fires, s."""
+        return self.settings.eval_every * self.primitives["translate"].period_s
 
-    def _intercept_heading(self, error_m: float) -> float:
-        """Target after a deviation: the segment heading turned toward the path by the intercept angle;
-        if the swimmer already points that way and still moves away (a current, a drift), by one intercept
-        more than it does now, at most square to the path."""
-        s, seg = self.settings, self.path.heading(self.segment)
-        toward = -math.copysign(1.0, error_m) * float(wrap(self._heading() - seg))
-        angle = s.intercept_rad if toward < s.intercept_rad - s.heading_tolerance_rad else toward + s.intercept_rad
-        return seg - math.copysign(min(angle, math.pi / 2), error_m)
+    def lead_rad(self) -> float:
+        """How much a correction aims short of its target heading: a translation turns by its own net
+        rotation every cycle (the prototype's asymmetries), so the swimmer is aimed at the target less half
+        an evaluation window's turn, and its mean course over the window is the target."""
+        return 0.5 * self.settings.eval_every * float(self.primitives["translate"].net[2])
 
-    def _rotate_to(self, plant, log: FollowLog, target_rad: float) -> None:
-        """Rotation primitives toward the target heading until it is within tolerance (or half a step)."""
+    def _goal_rad(self) -> float:
+        """The direction over the ground to make good after an event, from the estimate now: toward the path
+        at ``follow.intercept_rad`` to the segment when outside the band, along the segment inside it."""
+        error, along = self.error_m(), self.path.heading(self.segment)
+        if abs(error) >= self.settings.threshold_m:
+            return along - math.copysign(self.settings.intercept_rad, error)
+        return along
+
+    def swim_speed_mps(self) -> float:
+        """The translation's speed through the water, m/s."""
+        translate = self.primitives["translate"]
+        return float(np.linalg.norm(translate.net[:2])) / translate.period_s
+
+    def _measure_drift(self) -> None:
+        """The water's drift (a current, and whatever else carries the swimmer off its characterised motion):
+        the measured velocity of the cycle means of the translations observed since the last correction (at
+        most ``eval_every`` + 1 of them) less the velocity their headings give in still water, m/s. Kept
+        through a correction until the translations after it measure it anew."""
+        t, poses = self.estimator.observed_since(self.last_correction_s, "translate")
+        if len(t) < 2:
+            return
+        t, poses = t[-(self.settings.eval_every + 1) :], poses[-(self.settings.eval_every + 1) :]
+        ground = np.polyfit(t, poses[:, :2], 1)[0]
+        course = poses[:, 2] + self.primitives["translate"].course_rad
+        water = self.swim_speed_mps() * np.array([np.mean(np.cos(course)), np.mean(np.sin(course))])
+        self.drift_mps = self.estimator.drift_mps = ground - water
+
+    def _course_for(self, ground_rad: float) -> float:
+        """The course through the water that makes good ``ground_rad`` over the ground against the measured
+        drift (the crab angle), rad."""
+        if self.drift_mps is None:
+            return ground_rad
+        across = -math.sin(ground_rad) * self.drift_mps[0] + math.cos(ground_rad) * self.drift_mps[1]
+        return ground_rad - math.asin(float(np.clip(across / self.swim_speed_mps(), -1.0, 1.0)))
+
+    def _correct(self, plant, log: FollowLog) -> None:
+        """Rotation primitives of one sense until the course over the ground (the measured bias included)
+        points at the goal (:meth:`_goal_rad`, less the lead against the translation's own turn), renewed
+        from the estimate after each rotation, within tolerance (or half a rotation). A correction never
+        turns back: an overshoot is left to the next evaluation, which sees it measured."""
+
+        def miss_rad() -> float:
+            return float(wrap(self._course_for(self._goal_rad()) - self.lead_rad() - self.course_rad()))
+
+        miss = miss_rad()
+        sense = math.copysign(1.0, miss)
+        name = "rotate_left" if sense > 0 else "rotate_right"
+        enough = max(self.settings.heading_tolerance_rad, abs(self.primitives[name].net[2]) / 2)
         for _ in range(self.settings.max_rotations):
-            miss = float(wrap(target_rad - self._heading()))
-            name = "rotate_left" if miss > 0 else "rotate_right"
-            step = abs(self.primitives[name].net[2])
-            if abs(miss) <= max(self.settings.heading_tolerance_rad, step / 2) or not self._time_left(plant):
-                return
+            if sense * miss <= enough or not self._time_left(plant):
+                break
             self._run(plant, log, name)
             if log.reached_end or log.stalled:
-                return
+                break
+            miss = miss_rad()
+        self.last_correction_s = plant.time_s()
 
     def _run(self, plant, log: FollowLog, name: str) -> None:
-        """One primitive, whole; then the mocap samples it produced, a new estimate, segment bookkeeping."""
+        """One primitive, whole; then the mocap samples it produced, the new belief, segment bookkeeping."""
         prim = self.primitives[name]
         t_start = plant.time_s()
         plant.set_reference(prim.gait)
@@ -154,16 +217,16 @@ class EventTriggeredFollower:
         t_end = plant.time_s()
         traj = plant.trajectory()
         self.mocap.observe(traj.t, traj.pose)
-        t_cap, poses = self.mocap.received(t_end, since_s=t_start)
-        self.estimate = estimate_end_pose(t_cap, poses, t_start, prim, self.estimate)
-        self.last_primitive = name
+        self.estimator.add(prim, t_start, t_end)
+        if name == "translate":
+            self._measure_drift()
         log.primitives.append({"name": name, "t_start_s": t_start, "t_end_s": t_end, "segment": self.segment})
-        log.estimates.append(self.estimate.copy())
-        path, xy = self.path, self.estimate[:2]
+        path, xy = self.path, self.centre()[:2]
         while self.segment < path.n_segments - 1 and path.along(self.segment, xy) >= path.length(self.segment):
             self.segment += 1
         last = path.n_segments - 1
         log.reached_end = bool(self.segment == last and path.along(last, xy) >= path.length(last))
+        log.estimates.append({"t_s": t_end, "pose": self.centre(), "error_m": self.error_m(), "segment": self.segment})
         self._note_progress(log)
         if self.observer is not None:
             self.observer(self, plant)
@@ -182,4 +245,4 @@ class EventTriggeredFollower:
         """Distance along the path covered so far (by the estimate), m."""
         path, i = self.path, self.segment
         done = sum(path.length(k) for k in range(i))
-        return done + float(np.clip(path.along(i, self.estimate[:2]), 0.0, path.length(i)))
+        return done + float(np.clip(path.along(i, self.centre()[:2]), 0.0, path.length(i)))

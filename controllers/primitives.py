@@ -4,6 +4,7 @@ rotate, all starting and ending at the shape (A, A); each characterised by runni
 from __future__ import annotations
 
 import dataclasses
+import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -33,15 +34,28 @@ class Primitive:
         return self.profile[-1]
 
     @property
-    def mean_yaw_rad(self) -> float:
-        """Cycle-mean yaw relative to the yaw at the cycle's start (the gait's own wobble offset)."""
-        return float(np.trapezoid(self.profile[:, 2], self.profile_t) / self.period_s)
+    def mean_pose(self) -> np.ndarray:
+        """The cycle-mean pose (the centre of the wobble) relative to the pose at the cycle's start: the
+        time-averages of the body-frame dx (m), dy (m) and dtheta (rad) over one cycle."""
+        return np.trapezoid(self.profile, self.profile_t, axis=0) / self.period_s
 
-    def orientation(self, end_yaw_rad: float) -> float:
-        """The swimmer's orientation at the end of a cycle whose end yaw (at the start shape) is given:
-        the cycle-mean yaw advanced by half the cycle's rotation. Unlike the yaw at the start shape, which
-        sits at a different point of each gait's wobble, it carries over from one primitive to the next."""
-        return end_yaw_rad - self.net[2] / 2 + self.mean_yaw_rad
+    @property
+    def half_step(self) -> np.ndarray:
+        """How far the cycle-mean pose moves in half a cycle, in the frame of the cycle-mean pose: the
+        centred one-cycle average half a cycle later (at the cycle's end) is ``compose(mean, half_step)``."""
+        yaw = self.mean_pose[2]
+        c, s = np.cos(yaw), np.sin(yaw)
+        dx, dy, dtheta = self.net / 2
+        return np.array([c * dx + s * dy, -s * dx + c * dy, dtheta])
+
+    @property
+    def course_rad(self) -> float:
+        """Direction of the cycle-mean motion relative to the cycle-mean yaw."""
+        return math.atan2(self.half_step[1], self.half_step[0])
+
+    def wobble(self, phase_s: np.ndarray) -> np.ndarray:
+        """Pose at phases within the cycle relative to the cycle-mean pose, (n, 3)."""
+        return relative(self.mean_pose, self.at(phase_s))
 
     def at(self, phase_s: np.ndarray) -> np.ndarray:
         """The profile interpolated at phases within the cycle, (n, 3)."""

@@ -358,10 +358,12 @@ class Follow:
         600.0,
     )
     intercept_rad: float = num(
-        0.35,
+        0.22,
         "rad",
         "estimate",
-        "after a deviation event, turn to the segment heading plus this angle toward the path",
+        "after an event the swimmer heads back at this angle to the segment from the band's edge on, in "
+        "proportion to e inside it; 0.22 rad lets one evaluation window (4 x 5.8 cm) cross at most half of "
+        "case 1's band",
         0.0,
         PI_2,
     )
@@ -382,6 +384,12 @@ class Follow:
         "(estimated) has not grown by follow.tolerance_m over this many primitives",
         4,
         100000,
+    )
+    anticipate: bool = flag(
+        True,
+        "also fire an event (kind anticipated) at an evaluation without a deviation when the error predicted "
+        "for the next evaluation lies outside the band (leaving it, or coming back too slowly); false is the "
+        "paper's trigger alone",
     )
     open_loop: bool = flag(False, "translation only after the initial alignment, no events")
 
