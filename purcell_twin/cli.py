@@ -253,8 +253,12 @@ def cmd_follow(args) -> int:
             _say(
                 args,
                 f"{f.plant}: path {f.path}, {mode}: {outcome} in {summary['sim_time_s']:.0f} s; MSE "
-                f"{summary['mse_m2'] * 1e4:.1f} cm^2, max |e| {summary['max_abs_error_m'] * 100:.1f} cm; "
-                f"{len(summary['events'])} events, {summary['n_translation_primitives']} translation and "
+                f"{summary['mse_m2'] * 1e4:.1f} cm^2 (cycle mean {summary['mse_cycle_mean_m2'] * 1e4:.1f}), "
+                f"max |e| {summary['max_abs_error_m'] * 100:.1f} cm (cycle mean "
+                f"{summary['max_abs_cycle_mean_error_m'] * 100:.1f}), in the band "
+                f"{summary['in_band_fraction'] * 100:.0f} % of the time; events "
+                + ", ".join(f"{n} {kind}" for kind, n in summary["events_by_kind"].items())
+                + f"; {summary['n_translation_primitives']} translation and "
                 f"{summary['n_rotation_primitives']} rotation primitives; wall {summary['wall_time_s']:.1f} s",
             )
         return _finish(summary["status"], server)

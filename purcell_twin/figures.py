@@ -56,22 +56,35 @@ def trajectory(series: dict, path: Path, title: str) -> Path:
 
 
 def _events(ax, series: dict, colour="tab:purple") -> None:
-    """Event markers: squares for segment events, circles for deviations."""
+    """Event markers: squares for segment events, circles for deviations, triangles for anticipated ones."""
     if not len(series.get("event_t", [])):
         return
     xy = series["event_xy"]
-    for kind, marker in (("segment", "s"), ("deviation", "o")):
+    for kind, marker in (("segment", "s"), ("deviation", "o"), ("anticipated", "^")):
         sel = series["event_kind"] == kind
         if sel.any():
             ax.plot(xy[sel, 0], xy[sel, 1], marker, color=colour, fillstyle="none", markersize=9, label=f"{kind} event")
 
 
 def error_bands(runs: dict[str, dict], thresholds: dict[str, float], path: Path, title: str) -> Path:
-    """e against normalised time t / t_f for each run, with each threshold's band (paper Figure 15)."""
+    """e against normalised time t / t_f for each run (true, true cycle mean, and the follower's estimate at
+    each primitive end), with each threshold's band (paper Figure 15)."""
     fig, ax = plt.subplots(figsize=(7, 3.5))
     for (label, series), colour in zip(runs.items(), plt.rcParams["axes.prop_cycle"].by_key()["color"]):
         t = series["t"]
-        ax.plot(t / t[-1], series["error_m"], color=colour, linewidth=1, label=f"e, {label}")
+        ax.plot(t / t[-1], series["error_m"], color=colour, linewidth=0.6, alpha=0.6, label=f"e, {label}")
+        if "error_cycle_mean_m" in series:
+            mean = series["error_cycle_mean_m"]
+            ax.plot(t / t[-1], mean, color=colour, linewidth=1.6, label=f"e cycle mean, {label}")
+        if len(series.get("estimate_t", [])):
+            ax.plot(
+                series["estimate_t"] / t[-1],
+                series["estimate_error_m"],
+                ".",
+                color=colour,
+                markersize=4,
+                label=f"e estimated by the follower, {label}",
+            )
         if label in thresholds:
             th = thresholds[label]
             ax.axhline(th, color=colour, linewidth=0.8, linestyle="--")

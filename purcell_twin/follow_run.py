@@ -12,6 +12,7 @@ from tqdm import tqdm
 from controllers.follower import EventTriggeredFollower, FollowLog
 from controllers.path import Path, load_path
 from controllers.primitives import characterisation_time_s, library
+from purcell_twin.follow_score import SCORE_KEYS, cycle_mean_errors, score, true_errors
 from purcell_twin.runs import make_plant
 from twin import config
 from twin.errors import SimulationDiverged, stop_status
@@ -20,17 +21,14 @@ from twin.params import Params
 from twin.trajectory import Trajectory
 
 
-def true_errors(path: Path, log: FollowLog, t: np.ndarray, pose: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """Cross-track error (m) of every recorded sample to the segment (its ends included) active when it was
-    taken, and that segment's index."""
-    segment = np.zeros(len(t), dtype=int)
-    for prim in log.primitives:
-        segment[(t > prim["t_start_s"] + 1e-9) & (t <= prim["t_end_s"] + 1e-9)] = prim["segment"]
-    error = np.empty(len(t))
-    for i in np.unique(segment):
-        mask = segment == i
-        error[mask] = path.segment_error(int(i), pose[mask, :2])
-    return error, segment
+def still_water_plant(params: Params, plant):
+    """The plant the primitives are characterised on: in still water, as in a tank before the flow is on
+    (a current is a disturbance the follower measures, not part of the primitives); ``plant`` itself when
+    there is no current."""
+    if params.fluid.current_x_mps == params.fluid.current_y_mps == 0.0:
+        return plant
+    still = config.apply(params, dotted={"fluid.current_x_mps": 0.0, "fluid.current_y_mps": 0.0})
+    return make_plant(still, params.follow.plant)
 
 
 def at_rest(pose) -> Trajectory:
@@ -79,6 +77,7 @@ class _Watcher:
             error, _ = true_errors(follower.path, follower.log, traj.t[start:], traj.pose[start:])
             self.recording.samples(traj, error)
             self.recording.events(follower.log.events)
+            self.recording.estimates(follower.log.estimates)
             self.recording.mocap(follower.mocap)
 
     def close(self) -> None:
@@ -86,7 +85,7 @@ class _Watcher:
 
 
 def run_follow(params: Params, stream=None, progress: bool = False) -> tuple[dict, dict]:
-    """Characterise the primitives on the plant (``follow.plant``), follow ``follow.path`` from its start
+    """Characterise the primitives on the plant (``follow.plant``) in still water, follow ``follow.path`` from its start
     (heading along world x, as the swimmer is put in the pool), and score the run on the true trajectory.
     A run stopped by Ctrl-C, SIGTERM or a divergence, in the characterisation or on the path, is summarised
     up to then (``status``, ``stopped_in``); one that makes no progress ends early as ``stalled``."""
@@ -105,7 +104,7 @@ def run_follow(params: Params, stream=None, progress: bool = False) -> tuple[dic
 
             recording = watcher.recording = RunRecording(stream, params, frame_xy=path.points)
             recording.path(path.points, None if f.open_loop else f.threshold_m)
-        primitives = library(plant, f.amplitude_rad, f.period_s)
+        primitives = library(still_water_plant(params, plant), f.amplitude_rad, f.period_s)
         stage = "path"
         follower = EventTriggeredFollower(f, path, primitives, mocap, observer=watcher)
         follower.run(plant, (*path.points[0], 0.0))
@@ -124,10 +123,12 @@ def run_follow(params: Params, stream=None, progress: bool = False) -> tuple[dic
     wall = time.perf_counter() - start_clock
     if follower is not None:
         error, segment = true_errors(path, log, traj.t, traj.pose)
+        mean_error = cycle_mean_errors(path, log, traj.t, traj.pose)
+        figures = score(path, log, traj.t, traj.pose, f.threshold_m, follower.window_s())
     else:  # the samples are of a characterisation run, not on the path
         error, segment = np.full(len(traj.t), np.nan), np.zeros(len(traj.t), dtype=int)
+        mean_error, figures = error, dict.fromkeys(SCORE_KEYS)
     names = [p["name"] for p in log.primitives]
-    scored = follower is not None and len(error) > 0
     summary = {
         "status": status,
         "stopped_in": stage,
@@ -138,9 +139,9 @@ def run_follow(params: Params, stream=None, progress: bool = False) -> tuple[dic
         "eval_every": f.eval_every,
         "open_loop": f.open_loop,
         "seed": params.mocap.seed,
-        "mse_m2": float(np.mean(error**2)) if scored else None,
-        "max_abs_error_m": float(np.max(np.abs(error))) if scored else None,
+        **figures,
         "events": log.events,
+        "evaluations": log.evaluations,
         "n_translation_primitives": names.count("translate"),
         "n_rotation_primitives": len(names) - names.count("translate"),
         "reached_end": log.reached_end,
@@ -166,7 +167,11 @@ def run_follow(params: Params, stream=None, progress: bool = False) -> tuple[dic
         "alpha": traj.alpha,
         "alpha_ref": traj.alpha_ref,
         "error_m": error,
+        "error_cycle_mean_m": mean_error,
         "segment": segment,
+        "estimate_t": np.array([b["t_s"] for b in log.estimates]),
+        "estimate_pose": np.array([b["pose"] for b in log.estimates]).reshape(-1, 3),
+        "estimate_error_m": np.array([b["error_m"] for b in log.estimates]),
         "mocap_t": np.asarray(mocap.capture_t),
         "mocap_pose": np.asarray(mocap.pose).reshape(-1, 3),
         "mocap_arrived": np.asarray(mocap.arrived, dtype=bool),

@@ -2,7 +2,7 @@
 poses, the trajectory, the path, events, the error, joint and motor plots; and a default blueprint.
 
 Entity paths (a contract for users' blueprints and scripts): ``world/swimmer/<body>[/<geom>]``,
-``world/trajectory``, ``world/path``, ``world/events``, ``world/mocap``, ``plots/error/...``,
+``world/trajectory``, ``world/path``, ``world/events``, ``world/mocap``, ``plots/error/{e,estimated,threshold_*}``,
 ``plots/joints/<joint>/{reference,measured}``, ``plots/motors/<joint>/{voltage,current}``, ``log/events``.
 """
 
@@ -112,6 +112,7 @@ class RunRecording:
         self.body_ids = [self.model.body(b).id for b in BODIES]
         self.sent = 0
         self.events_sent = 0
+        self.estimates_sent = 0
         self.mocap_sent = 0
         rec = self.rec
         lo, hi = np.min(frame_xy, axis=0), np.max(frame_xy, axis=0)
@@ -143,6 +144,11 @@ class RunRecording:
         self.rec.log("world/path", rr.LineStrips3D([xyz], colors=[[40, 160, 60]], radii=[0.003]), static=True)
         self.rec.log("world/path/waypoints", rr.Points3D(xyz, colors=[[40, 160, 60]], radii=[0.01]), static=True)
         self.rec.log("plots/error/e", rr.SeriesLines(colors=[[200, 30, 30]], names="e"), static=True)
+        self.rec.log(
+            "plots/error/estimated",
+            rr.SeriesPoints(colors=[[30, 90, 200]], markers="circle", marker_sizes=3.0, names="e estimated"),
+            static=True,
+        )
         if threshold_m is not None:
             for side in ("upper", "lower"):
                 self.rec.log(
@@ -206,6 +212,15 @@ class RunRecording:
                 ),
             )
         self.events_sent = len(events)
+
+    def estimates(self, beliefs: list[dict]) -> None:
+        """What the follower believed at each primitive end not sent yet: its estimate of e (its
+        cycle-mean position's distance to the active segment), at the time it held it."""
+        new = beliefs[self.estimates_sent :]
+        if new:
+            time = [rr.TimeColumn(TIMELINE, duration=[b["t_s"] for b in new])]
+            self._series("plots/error/estimated", time, np.array([b["error_m"] for b in new]))
+        self.estimates_sent = len(beliefs)
 
     def mocap(self, capture) -> None:
         """Samples of a ``MotionCapture`` not sent yet that reached the controller, at their capture times."""

@@ -7,10 +7,10 @@ import json
 import pytest
 
 from purcell_twin import cli
+from purcell_twin.follow_score import SCORE_KEYS
 
 FOLLOW_KEYS = {
-    "mse_m2",
-    "max_abs_error_m",
+    *SCORE_KEYS,
     "events",
     "n_translation_primitives",
     "n_rotation_primitives",

@@ -24,6 +24,7 @@ ENTITIES = [
     "/world/path",
     "/world/events",
     "/plots/error/e",
+    "/plots/error/estimated",
     "/plots/joints/rear/reference",
     "/plots/joints/front/measured",
     "/plots/motors/rear/voltage",
@@ -60,6 +61,7 @@ def test_recording_has_the_entity_layout_and_counts(recorded_run):
     assert temporal["/world/trajectory"] == len(series["t"])
     assert temporal["/world/swimmer/central_link"] == len(series["t"])
     assert temporal["/log/events"] == temporal["/world/events"] == len(summary["events"])
+    assert temporal["/plots/error/estimated"] == len(series["estimate_t"]) > 0  # the follower's belief
     reader = RrdReader(str(recorded_run / "run.rrd"))
     assert [r.application_id for r in reader.recordings()] == ["purcell-twin"]
     assert reader.blueprints()  # the default layout travels with the recording
@@ -72,7 +74,10 @@ def test_run_outputs_are_written_and_round_trip(recorded_run):
         data = (out / name).read_bytes()
         assert data[:8] == b"\x89PNG\r\n\x1a\n" and len(data) > 10_000
     series = np.load(out / "series.npz")
-    assert {"t", "pose", "alpha", "alpha_ref", "voltage", "mocap_t", "mocap_pose", "event_t", "error_m"} <= set(series)
+    assert {
+        *("t", "pose", "alpha", "alpha_ref", "voltage", "mocap_t", "mocap_pose", "event_t", "error_m"),
+        *("error_cycle_mean_m", "estimate_t", "estimate_pose", "estimate_error_m"),
+    } <= set(series)
     assert np.all(np.diff(series["t"]) > 0)
     params = (out / "params.toml").read_text()
     assert "threshold_m = 0.1" in params
