@@ -137,8 +137,17 @@ def test_entering_a_new_segment_is_an_event_and_turns_to_its_heading(prototype):
 
 
 def test_a_correction_never_turns_back(prototype):
-    """Every run of rotation primitives turns one way (no alternating left and right rotations)."""
-    log, _ = kinematic_run(prototype, path="combined", drift=0.03)
+    """Rotations that turn 2.5 times what they did when characterised overshoot the target by more than
+    half a step: the correction stops there, it does not turn back (no left and right rotations in turn);
+    the next evaluation, after translations, sees the overshoot measured."""
+    params = config.apply(prototype, dotted={"mocap.noise_m": 0.0, "mocap.noise_rad": 0.0})
+    f = params.follow
+    plant = KinematicPlant(f.amplitude_rad, f.period_s, drift=0.03)
+    prims = library(plant, f.amplitude_rad, f.period_s)
+    plant.motion = [(g, (m[0], m[1], 2.5 * m[2]) if m[0] == 0 else m) for g, m in plant.motion]
+    follower = EventTriggeredFollower(f, scenario("combined", f.path_length_m), prims, MotionCapture(params.mocap))
+    log = follower.run(plant, (0.0, 0.0, 0.0))
+    assert sum(p["name"] != "translate" for p in log.primitives) >= 3
     assert_no_alternating_rotations(log.primitives)
 
 
@@ -354,7 +363,7 @@ def test_the_true_error_counts_the_distance_past_a_segments_end():
 def swaying_run(offset_m: float, n: int = 6, period: float = 2.0):
     """Translations along x whose lateral position sways +-4 cm about ``offset_m`` (a pure wobble)."""
     t = np.linspace(0.0, n * period, n * 200 + 1)
-    pose = np.c_[0.025 * t, offset_m + 0.04 * np.sin(2 * np.pi * t / period), np.zeros_like(t)]
+    pose = np.c_[0.025 * t, offset_m + 0.04 * np.cos(2 * np.pi * t / period), np.zeros_like(t)]
     log = FollowLog(
         primitives=[
             {"name": "translate", "t_start_s": k * period, "t_end_s": (k + 1) * period, "segment": 0} for k in range(n)
