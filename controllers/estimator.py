@@ -90,6 +90,22 @@ class CycleMeanEstimator:
         mean[:2] += self.drift_mps * 0.5 * (run.t_end_s - previous.t_start_s)
         return mean
 
+    def measured_drift_mps(self, pairs: int) -> np.ndarray | None:
+        """The water's drift (a current, and whatever else carries the swimmer off its characterised
+        motion), m/s: how fast the measured cycle means moved off the still-water prediction from the one
+        before (the half steps), averaged over the last ``pairs`` consecutive observed pairs; rotations,
+        which hardly swim, measure it as well as translations. None until one pair is observed."""
+        rates = []
+        for k in range(len(self.history) - 1, 0, -1):
+            before, run = self.history[k - 1], self.history[k]
+            if not (before.observed and run.observed) or before.measured is None or run.measured is None:
+                continue
+            still = compose(compose(before.measured, before.primitive.half_step), run.primitive.half_step)
+            rates.append((run.measured[:2] - still[:2]) / (0.5 * (run.t_end_s - before.t_start_s)))
+            if len(rates) == pairs:
+                break
+        return np.mean(rates, axis=0) if rates else None
+
     def now(self) -> np.ndarray:
         """The centred cycle-mean pose at the end of the last primitive (x m, y m, yaw rad)."""
         if not self.history:
