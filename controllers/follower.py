@@ -63,7 +63,8 @@ class EventTriggeredFollower:
         plant.reset(pose=start, shape=self.primitives["translate"].gait.start)
         self.estimator = CycleMeanEstimator(self.mocap, self.primitives["translate"], start)
         self.segment, self.best_progress_m, self.since_progress = 0, 0.0, 0
-        self.last_correction_s, self.drift_mps = plant.time_s(), None
+        self.last_correction_s = plant.time_s()
+        self.drift_mps: np.ndarray | None = None  # measured once two primitives have been observed
         self._event(log, plant.time_s(), "segment")
         self._correct(plant, log)
         since_eval, entered = 0, 0
@@ -87,7 +88,7 @@ class EventTriggeredFollower:
             if deviation_event(error, rate, s.threshold_m):
                 self._event(log, plant.time_s(), "deviation")
                 self._correct(plant, log)
-            elif s.anticipate and abs(self.predicted_error_m()) >= s.threshold_m:
+            elif s.anticipate and abs(self.predicted_error_m()) >= s.threshold_m and not self._ends_within_a_window():
                 self._event(log, plant.time_s(), "anticipated")
                 self._correct(plant, log)
         return log
@@ -141,6 +142,14 @@ class EventTriggeredFollower:
             }
         )
 
+    def _ends_within_a_window(self) -> bool:
+        """Whether the path's end comes before the next evaluation (translation steps of one window on),
+        where a prediction for that evaluation no longer applies."""
+        last = self.path.n_segments - 1
+        window_m = self.settings.eval_every * float(np.linalg.norm(self.primitives["translate"].net[:2]))
+        left_m = self.path.length(last) - float(self.path.along(last, self.centre()[:2]))
+        return self.segment == last and left_m < window_m
+
     def window_s(self) -> float:
         """The time between two evaluations when no event fires, s."""
         return self.settings.eval_every * self.primitives["translate"].period_s
@@ -163,20 +172,6 @@ class EventTriggeredFollower:
         """The translation's speed through the water, m/s."""
         translate = self.primitives["translate"]
         return float(np.linalg.norm(translate.net[:2])) / translate.period_s
-
-    def _measure_drift(self) -> None:
-        """The water's drift (a current, and whatever else carries the swimmer off its characterised motion):
-        the measured velocity of the cycle means of the translations observed since the last correction (at
-        most ``eval_every`` + 1 of them) less the velocity their headings give in still water, m/s. Kept
-        through a correction until the translations after it measure it anew."""
-        t, poses = self.estimator.observed_since(self.last_correction_s, "translate")
-        if len(t) < 2:
-            return
-        t, poses = t[-(self.settings.eval_every + 1) :], poses[-(self.settings.eval_every + 1) :]
-        ground = np.polyfit(t, poses[:, :2], 1)[0]
-        course = poses[:, 2] + self.primitives["translate"].course_rad
-        water = self.swim_speed_mps() * np.array([np.mean(np.cos(course)), np.mean(np.sin(course))])
-        self.drift_mps = self.estimator.drift_mps = ground - water
 
     def _course_for(self, ground_rad: float) -> float:
         """The course through the water that makes good ``ground_rad`` over the ground against the measured
@@ -218,8 +213,9 @@ class EventTriggeredFollower:
         traj = plant.trajectory()
         self.mocap.observe(traj.t, traj.pose)
         self.estimator.add(prim, t_start, t_end)
-        if name == "translate":
-            self._measure_drift()
+        drift = self.estimator.measured_drift_mps(self.settings.eval_every)
+        if drift is not None:
+            self.drift_mps = self.estimator.drift_mps = drift
         log.primitives.append({"name": name, "t_start_s": t_start, "t_end_s": t_end, "segment": self.segment})
         path, xy = self.path, self.centre()[:2]
         while self.segment < path.n_segments - 1 and path.along(self.segment, xy) >= path.length(self.segment):
