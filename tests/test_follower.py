@@ -33,6 +33,7 @@ class KinematicPlant:
     control_period_s = 0.005
 
     def __init__(self, amplitude, period, step=0.05, turn=0.15, drift=0.0):
+        self.current = np.zeros(2)  # m/s, a uniform water velocity that carries the swimmer along
         gaits = candidate_gaits(amplitude, period)
         self.motion = [
             (gaits["square_cw"], (step, 0.0, drift)),
@@ -51,7 +52,8 @@ class KinematicPlant:
     def advance(self, duration_s):
         start, n = self.poses[-1], round(duration_s * 100)
         for k in range(1, n + 1):
-            self.poses.append(compose(start, self.delta * k / n))
+            carried = np.append(self.current * duration_s * k / n, 0.0)
+            self.poses.append(compose(start, self.delta * k / n) + carried)
             self.times.append(self.t + duration_s * k / n)
         self.t += duration_s
 
@@ -223,6 +225,29 @@ def test_primitives_not_observed_yet_are_predicted_from_the_last_observed():
     np.testing.assert_allclose(estimator.now(), plant.pose(), atol=1e-9)  # no wobble: the centre is the pose
 
 
+def test_the_drift_is_measured_from_any_two_observed_primitives():
+    """A current carries a swimmer whose primitives were characterised in still water: the estimator
+    measures it from consecutive cycle means, rotations included, and predicts with it."""
+    params = config.load(dotted={"mocap.noise_m": 0.0, "mocap.noise_rad": 0.0})
+    plant = KinematicPlant(params.follow.amplitude_rad, params.follow.period_s)
+    prims = library(plant, params.follow.amplitude_rad, params.follow.period_s)
+    plant.current = np.array([0.004, -0.007])
+    mocap = MotionCapture(params.mocap)
+    plant.reset()
+    estimator = CycleMeanEstimator(mocap, prims["translate"], (0.0, 0.0, 0.0))
+    measured = []
+    for name in ["rotate_left"] * 2 + ["translate"] * 2:
+        t0 = plant.time_s()
+        plant.set_reference(prims[name].gait)
+        plant.advance(prims[name].period_s)
+        mocap.observe(plant.trajectory().t, plant.trajectory().pose)
+        estimator.add(prims[name], t0, plant.time_s())
+        measured.append(estimator.measured_drift_mps(pairs=4))
+    assert measured[0] is None  # one primitive is no pair
+    for drift in measured[1:]:
+        np.testing.assert_allclose(drift, plant.current, atol=1e-9)
+
+
 # -- both plants ---------------------------------------------------------------------------------------
 SEEDS = (0, 1, 2, 3, 4, 5, 6, 7)
 SEED = random.choice(SEEDS)  # one per test process, so that the tests of a plant and path share their runs
@@ -254,7 +279,7 @@ def test_the_follower_keeps_its_band(plant, path, case):
     """After the first alignment the true cycle-mean |e| stays within e_th plus one evaluation window's drift
     for 90 % of the run and never beyond 1.5 e_th, and no event the truth called for was missed. Measured on
     every seed of the set: 100 % of the time within e_th plus the drift, the largest |e| 1.11 e_th (case 1)
-    and 1.04 e_th (case 2)."""
+    and 1.16 e_th (case 2)."""
     threshold = CASES[case]
     s = follow(plant, path, **{"follow.threshold_m": threshold})
     assert s["reached_end"], SEED
@@ -272,7 +297,12 @@ def test_the_lower_threshold_gives_the_lower_mse_and_at_least_as_many_correction
     with how late a correction comes (the twin's straight path: case 1 corrects once with 2 rotations, case
     2 once, later, with 3)."""
     one, two = (follow(plant, path, **{"follow.threshold_m": th}) for th in CASES.values())
-    assert one["mse_m2"] < two["mse_m2"] and one["mse_cycle_mean_m2"] < two["mse_cycle_mean_m2"], SEED
+    if one["events"] == two["events"] and one["final_pose"] == two["final_pose"]:
+        # the same run: neither came near case 1's band, so no threshold made a difference (the analytic
+        # combined path on some seeds); a tie is not "lower", and is allowed only then
+        assert one["max_abs_cycle_mean_error_m"] < CASES["case 1"], SEED
+    else:
+        assert one["mse_m2"] < two["mse_m2"] and one["mse_cycle_mean_m2"] < two["mse_cycle_mean_m2"], SEED
 
     def corrections(s):
         return s["events_by_kind"]["deviation"] + s["events_by_kind"]["anticipated"]
@@ -312,14 +342,14 @@ def test_a_late_lossy_mocap_reaches_the_end_without_a_limit_cycle(path, delay):
     assert s["reached_end"], SEED
     assert_no_alternating_rotations([{"name": str(n)} for n in series["primitive_name"]])
     prompt = follow("twin", path)
-    assert s["n_rotation_primitives"] <= prompt["n_rotation_primitives"] + 4, SEED  # measured: -3 to +2
+    assert s["n_rotation_primitives"] <= prompt["n_rotation_primitives"] + 4, SEED  # measured: -4 to +2
     assert 0.25 < s["mocap"]["lost"] / s["mocap"]["captured"] < 0.35
 
 
 @pytest.mark.slow
 def test_the_estimate_follows_the_truth_through_noise_delay_and_loss():
     """1 cm of noise, a 2 s delay and 30 % loss: at every evaluation the follower's e is within 1.5 cm of the
-    true cycle mean's (measured on every seed of the set: at most 0.84 cm), and two seeds give different
+    true cycle mean's (measured on every seed of the set: at most 0.80 cm), and two seeds give different
     beliefs (the samples are used)."""
     mocap = {"mocap.noise_m": 0.01, "mocap.delay_s": 2.0, "mocap.loss": 0.3}
     beliefs = []
