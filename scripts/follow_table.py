@@ -56,6 +56,7 @@ def verdicts(results: dict) -> list[str]:
     two = {k: results[(*k, "case 2 (0.20 m)")] for k in pairs}
     opened = {k: results[(*k, "open loop")] for k in pairs}
     lower_mse = sum(one[k]["mse_m2"] < two[k]["mse_m2"] for k in pairs)
+    same = [f"{plant} {path}" for plant, path in pairs if one[(plant, path)]["mse_m2"] == two[(plant, path)]["mse_m2"]]
     more_rotations = [k for k in pairs if one[k]["n_rotation_primitives"] >= two[k]["n_rotation_primitives"]]
     fewer = ", ".join(f"{plant} {path}" for plant, path in pairs if (plant, path) not in more_rotations)
 
@@ -71,8 +72,10 @@ def verdicts(results: dict) -> list[str]:
         s["max_abs_cycle_mean_error_m"] / s["threshold_m"] for key, s in results.items() if key[2].startswith("case")
     )
     return [
-        f"- The lower threshold gives the lower MSE in {lower_mse} of {len(pairs)} plant and path pairs, and at "
-        f"least as many rotation primitives in {len(more_rotations)}" + (f" (not: {fewer})." if fewer else "."),
+        f"- The lower threshold gives the lower MSE in {lower_mse} of {len(pairs)} plant and path pairs"
+        + (f" (the same run, no threshold reached: {', '.join(same)})" if same else "")
+        + f", and at least as many rotation primitives in {len(more_rotations)}"
+        + (f" (not: {fewer})." if fewer else "."),
         f"- Closed loop beats open loop in MSE in {beats_open(one)} pairs in case 1, {beats_open(two)} in case 2.",
         f"- In still water the cycle-mean |e| peaks at {worst:.2f} e_th over both cases, plants and paths.",
     ]
