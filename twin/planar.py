@@ -151,16 +151,15 @@ def planar_terms(q, qd, half, body, offset, inertia, co, loaded, current, form):
     for p in range(body.shape[0]):
         c, s = math.cos(heading[p]), math.sin(heading[p])
         mt, mn = inertia[0, p], inertia[1, p]
-        w = np.array(
-            [
-                [mt * c * c + mn * s * s, (mt - mn) * c * s, 0.0],
-                [(mt - mn) * c * s, mt * s * s + mn * c * c, 0.0],
-                [0.0, 0.0, inertia[2, p]],
-            ]
-        )
-        jw = jac[p].T @ w
-        mass += jw @ jac[p]
-        h += jw @ acc[p]
+        # W, the point's inertia in the world frame: [[wxx, wxy, 0], [wxy, wyy, 0], [0, 0, j]]
+        wxx, wxy, wyy, wj = mt * c * c + mn * s * s, (mt - mn) * c * s, mt * s * s + mn * c * c, inertia[2, p]
+        for i in range(NQ):  # J^T W, row i, then its products with J and with Jdot qdot (explicit: 3x5)
+            jw0 = jac[p, 0, i] * wxx + jac[p, 1, i] * wxy
+            jw1 = jac[p, 0, i] * wxy + jac[p, 1, i] * wyy
+            jw2 = jac[p, 2, i] * wj
+            for j in range(NQ):
+                mass[i, j] += jw0 * jac[p, 0, j] + jw1 * jac[p, 1, j] + jw2 * jac[p, 2, j]
+            h[i] += jw0 * acc[p, 0] + jw1 * acc[p, 1] + jw2 * acc[p, 2]
         if loaded[p]:
             fx, fy, tau = element_load(
                 heading[p], vel[p, 0], vel[p, 1], vel[p, 2], current[0], current[1], co[:, p], form
