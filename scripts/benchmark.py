@@ -85,6 +85,26 @@ def follow_rows(repeats: int) -> list[tuple[str, float, float]]:
     ]
 
 
+def startup_s(repeats: int) -> tuple[float, float]:
+    """Wall time (s) of the whole command ``purcell-twin follow`` in a new process: the first run with an
+    empty numba cache (as after an install, the kernels compiled), then the best of later runs."""
+    import os
+    import subprocess
+    import sys
+    import tempfile
+
+    command = [sys.executable, "-c", "from purcell_twin.cli import main; raise SystemExit(main(['follow']))"]
+    with tempfile.TemporaryDirectory() as cache, tempfile.TemporaryDirectory() as work:
+        env = {**os.environ, "NUMBA_CACHE_DIR": cache}
+
+        def once() -> None:
+            subprocess.run(command, cwd=work, env=env, check=True, capture_output=True)
+
+        cold = best_of(once, 1)
+        warm = best_of(once, repeats)
+    return cold, warm
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__)
     parser.add_argument("--repeats", type=int, default=3)
@@ -100,6 +120,8 @@ def main() -> None:
     headless = next(w for n, w in walls.items() if n.endswith("headless"))
     recorded = next(w for n, w in walls.items() if n.endswith(".rrd"))
     print(f"\nrerun recording adds {100 * (recorded / headless - 1):.0f} % to the main job's wall time")
+    cold, warm = startup_s(args.repeats)
+    print(f"`purcell-twin follow` in a new process: {cold:.1f} s with an empty numba cache, {warm:.1f} s after")
 
 
 if __name__ == "__main__":
