@@ -6,14 +6,14 @@ from __future__ import annotations
 
 import argparse
 import math
-import re
 from multiprocessing import Pool
 from pathlib import Path
+
+from readme_block import replace_block
 
 from purcell_twin.follow_run import run_follow
 from twin import config
 
-START, END = "<!-- follow-tables:start -->", "<!-- follow-tables:end -->"
 PATHS = ("straight", "inclined", "combined")
 PLANTS = ("twin", "analytic")
 MODES = {
@@ -120,11 +120,7 @@ def main() -> None:
     if args.write is None:
         print(block)
         return
-    text = args.write.read_text()
-    pattern = re.compile(re.escape(START) + ".*?" + re.escape(END), re.S)
-    if not pattern.search(text):
-        raise SystemExit(f"{args.write}: no {START} ... {END} block to replace")
-    args.write.write_text(pattern.sub(lambda _: f"{START}\n{block}\n{END}", text))
+    replace_block(args.write, "follow-tables", block)
 
 
 if __name__ == "__main__":

@@ -1,0 +1,42 @@
+"""The README's summary of the paper's results: ``purcell-twin reproduce`` on the defaults, and the verdict
+lines of its report, section by section. ``--write README.md`` replaces the block between the markers."""
+
+from __future__ import annotations
+
+import argparse
+import tempfile
+from pathlib import Path
+
+from readme_block import replace_block
+
+from purcell_twin import cli
+
+
+def verdicts(report: str) -> list[str]:
+    """Each section's title and its bullet lines (the verdicts), as the report words them."""
+    lines: list[str] = []
+    for line in report.splitlines():
+        if line.startswith("## "):
+            lines += ["", f"**{line[3:]}**", ""]
+        elif line.startswith("- "):
+            lines.append(line)
+    return lines[1:]
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__)
+    parser.add_argument("--write", type=Path, help="replace the block between the markers in this file")
+    args = parser.parse_args()
+    with tempfile.TemporaryDirectory() as tmp:
+        out = Path(tmp) / "paper"
+        if cli.main(["reproduce", "--out", str(out)]) != 0:
+            raise SystemExit("reproduce failed")
+        block = "\n".join(verdicts((out / "report.md").read_text()))
+    if args.write is None:
+        print(block)
+        return
+    replace_block(args.write, "paper-summary", block)
+
+
+if __name__ == "__main__":
+    main()
