@@ -81,6 +81,13 @@ def main() -> None:
         f"Each cell: the last cycle's motion, its error against {finest * 1e3:g} ms, the real-time factor. The "
         f"largest step within {TOLERANCE * 100:g} % for every gait and hydro mode: {largest * 1e3:g} ms.",
     ]
+    coarser = [step for step in STEPS_S if step > largest]
+    if coarser:
+        step = min(coarser)
+        worst = max(
+            (abs(results[(g, h, step)][0] / results[(g, h, finest)][0] - 1), g, h) for g in GAITS for h in HYDRO
+        )
+        lines[-1] += f" At {step * 1e3:g} ms the worst error is {worst[0] * 100:.2f} % ({worst[1]}, {worst[2]})."
     block = "\n".join(lines)
     if args.write is None:
         print(block)
