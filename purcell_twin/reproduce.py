@@ -5,25 +5,21 @@ recordings, each of our numbers next to the paper's where its text gives one."""
 from __future__ import annotations
 
 import csv
-import ctypes
 import math
-import multiprocessing
 import os
-import signal
-import sys
 import time
 from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
-from tqdm import tqdm
 
 from controllers.primitives import candidate_gaits, library
 from purcell_twin import figures, outputs
 from purcell_twin.follow_run import run_follow
+from purcell_twin.pool import run_pool
 from purcell_twin.runs import make_plant, simulate_gait
 from purcell_twin.viewer import new_stream
-from twin import config, stop
+from twin import config
 from twin.params import Params
 from twin.trajectory import per_cycle
 
@@ -185,54 +181,6 @@ def run_study(base: Params, out: Path, setting: Setting, workers: int | None = N
             f.unlink(missing_ok=True)
 
     return run_pool(jobs, workers, on_stop=remove_partial_recordings)
-
-
-def _worker_init() -> None:
-    """Workers leave Ctrl-C to the parent (which ends them), die with SIGTERM, and on Linux are sent
-    SIGTERM if the parent dies, so that none is left orphaned."""
-    signal.signal(signal.SIGINT, signal.SIG_IGN)
-    signal.signal(signal.SIGTERM, signal.SIG_DFL)
-    if sys.platform.startswith("linux"):
-        PR_SET_PDEATHSIG = 1
-        ctypes.CDLL(None, use_errno=True).prctl(PR_SET_PDEATHSIG, signal.SIGTERM)
-
-
-def _call(item: tuple) -> tuple:
-    key, (fn, *args) = item
-    return key, fn(*args)
-
-
-def run_pool(jobs: dict, workers: int | None, on_stop=None) -> dict:
-    """Run ``{key: (function, *args)}`` on a pool of worker processes; the results by key. On Ctrl-C,
-    SIGTERM or a failed job the queued jobs are dropped and the workers ended at once; then ``on_stop()``
-    (remove what they had half written), and the exception goes on."""
-    n = max(1, min(workers or os.cpu_count() or 1, len(jobs)))
-    pool = multiprocessing.get_context("fork" if sys.platform.startswith("linux") else "spawn").Pool(
-        n, initializer=_worker_init
-    )
-    results = {}
-    try:
-        done = pool.imap_unordered(_call, jobs.items())
-        with tqdm(
-            total=len(jobs), desc="runs", unit="run", delay=2.0, leave=False, disable=None
-        ) as bar:  # off when stderr is not a terminal
-            while len(results) < len(jobs):
-                stop.check()
-                try:
-                    key, result = done.next(timeout=0.2)
-                except multiprocessing.TimeoutError:
-                    continue
-                results[key] = result
-                bar.update()
-        pool.close()
-    except BaseException:
-        pool.terminate()
-        pool.join()
-        if on_stop is not None:
-            on_stop()
-        raise
-    pool.join()
-    return results
 
 
 # -- tables ---------------------------------------------------------------------------------------------
