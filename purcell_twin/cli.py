@@ -1,4 +1,4 @@
-"""The ``purcell-twin`` command (params, gait, motor, follow, compare, reproduce); bad input is one line."""
+"""The ``purcell-twin`` command (params, gait, motor, follow, compare, reproduce, sweep); bad input is one line."""
 
 # Each command imports what it runs inside its own function (marked "# lazy"): mujoco, rerun, scipy and
 # matplotlib load only for the command that needs them, so --help, --version and bad input answer at once.
@@ -344,6 +344,23 @@ def cmd_reproduce(args) -> int:
     return 0
 
 
+def cmd_sweep(args) -> int:
+    from purcell_twin import sweep  # lazy: pyarrow, and dask for --executor dask
+    from purcell_twin.sweep_spec import load_sweep
+
+    if args.workers < 1:
+        raise ConfigError(f"--workers {args.workers}: expected at least 1 worker process")
+    _refuse_unless(args.executor == "dask" or args.scheduler is None, "--scheduler", "it is the dask scheduler")
+    if args.executor == "dask" and args.scheduler is None:
+        raise ConfigError("--executor dask: give --scheduler ADDR, the address of the dask.distributed scheduler")
+    _refuse_unless(args.executor == "local" or args.workers == 1, "--workers", "the dask cluster has its workers")
+    spec = load_sweep(args.sweep)
+    out = sweep.prepare_out(spec, args.out, args.force)
+    summary = sweep.run_sweep(spec, out, args.workers, args.executor, args.scheduler)
+    print(sweep.describe(summary))
+    return EXIT_CODES.get(summary["status"], 0)
+
+
 def _serve_until_interrupted(server) -> int:
     """With --serve, keep the web viewer up after the run until Ctrl-C or SIGTERM."""
     if server is None:
@@ -475,6 +492,15 @@ def build_parser() -> argparse.ArgumentParser:
     r.add_argument("--quick", action="store_true", help="a reduced study (few cycles, short paths), for tests")
     r.add_argument("--workers", type=int, metavar="N", help="worker processes, at least 1 (default: one per core)")
     r.set_defaults(func=cmd_reproduce)
+
+    w = sub.add_parser("sweep", help="run a command over a grid or samples of parameters into DIR/sweep.parquet")
+    w.add_argument("sweep", metavar="SWEEP.toml", help="the sweep: command, base, design, axes, repetitions")
+    w.add_argument("--out", metavar="DIR", required=True, help="folder for sweep.parquet and sweep.toml")
+    w.add_argument("--force", action="store_true", help="replace a previous run's outputs in --out (only those)")
+    w.add_argument("--workers", type=int, metavar="N", default=1, help="local worker processes (default 1)")
+    w.add_argument("--executor", choices=("local", "dask"), default="local", help="a local process pool, or dask")
+    w.add_argument("--scheduler", metavar="ADDR", help="the dask.distributed scheduler, e.g. tcp://host:8786")
+    w.set_defaults(func=cmd_sweep)
 
     f = sub.add_parser("follow", help="follow a path with the event-triggered controller (or open loop)")
     _add_param_args(f)

@@ -28,6 +28,8 @@ RUN_OUTPUTS = (
     "motor_step.png",
     "motor_ramp.png",
     "report.md",
+    "sweep.toml",
+    "sweep.parquet",
     "table*.csv",
     "figures/*.png",
     "recordings/*.rrd",
@@ -129,6 +131,19 @@ def prepare(directory: str | Path, force: bool = False, option: str = "--out") -
     return path
 
 
+def prepare_resume(directory: str | Path, own: tuple[str, ...], option: str = "--out") -> Path:
+    """An existing folder a run continues in: a real folder holding only the files named in ``own``, and
+    writable; nothing in it is removed."""
+    path = Path(directory).expanduser()
+    if path.is_symlink():
+        raise ConfigError(f"{option} {path}: is a symbolic link; give {path.resolve()}")
+    others = sorted(entry.name for entry in path.iterdir() if entry.name not in own)
+    if others:
+        raise ConfigError(f"{option} {path}: holds files of its own ({', '.join(others[:3])}); give a new folder")
+    _probe_writable(path, option, path)
+    return path
+
+
 def _ours(path: Path) -> bool:
     """Whether an existing file is a previous run's JSON summary or rerun recording."""
     try:
@@ -161,7 +176,7 @@ def prepare_file(file: str, option: str) -> Path:
     return path
 
 
-def _write_whole(path: Path, write) -> Path:
+def write_whole(path: Path, write) -> Path:
     """Call ``write(file object)`` on a temporary file beside ``path``, then rename it into place."""
     fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".partial")
     try:
@@ -176,7 +191,7 @@ def _write_whole(path: Path, write) -> Path:
 
 def write_text(path: Path, text: str) -> Path:
     """Write a text file whole."""
-    return _write_whole(Path(path), lambda fh: fh.write(text.encode()))
+    return write_whole(Path(path), lambda fh: fh.write(text.encode()))
 
 
 def write_json(path: str | Path, data: dict) -> Path:
@@ -187,5 +202,5 @@ def write_json(path: str | Path, data: dict) -> Path:
 def write_run(directory: Path, params: Params, summary: dict, series: dict[str, np.ndarray]) -> list[Path]:
     """params.toml, summary.json and series.npz (flat arrays keyed by name) in ``directory``."""
     toml = write_text(directory / "params.toml", config.dumps(params, "toml"))
-    npz = _write_whole(directory / "series.npz", lambda fh: np.savez_compressed(fh, **series))
+    npz = write_whole(directory / "series.npz", lambda fh: np.savez_compressed(fh, **series))
     return [toml, write_json(directory / "summary.json", summary), npz]

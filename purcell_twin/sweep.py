@@ -1,0 +1,163 @@
+"""Run a sweep: every run of a SWEEP.toml on a local process pool or a dask.distributed cluster, one Parquet
+row per run (its overrides, the command's scalar metrics, status, error, wall time), written as runs finish,
+so that Ctrl-C leaves a valid table and a rerun skips the finished runs."""
+
+from __future__ import annotations
+
+import time
+from pathlib import Path
+
+import pyarrow as pa
+import pyarrow.parquet as pq
+from tqdm import tqdm
+
+from purcell_twin import outputs
+from purcell_twin.pool import run_pool
+from purcell_twin.sweep_spec import Run, SweepSpec
+from twin import config, stop
+from twin.errors import ConfigError, SimulationDiverged, stop_status
+
+TABLE, SPEC = "sweep.parquet", "sweep.toml"
+SAVE_EVERY_S = 1.0  # the table is rewritten at most this often while runs finish (and at the end)
+
+
+def _summary(command: str, params) -> dict:
+    if command == "gait":
+        from purcell_twin.runs import run_gait
+
+        return run_gait(params)[0]
+    if command == "follow":
+        from purcell_twin.follow_run import run_follow
+
+        return run_follow(params)[0]
+    from purcell_twin.compare import compare
+
+    return compare(params)[0]
+
+
+def metrics(summary: dict, prefix: str = "") -> dict:
+    """The summary's scalars (numbers, flags, strings), nested tables flattened to dotted names; lists (per
+    cycle, events) and the resolved parameters are left out."""
+    out: dict = {}
+    for key, value in summary.items():
+        if key == "params" or isinstance(value, list):
+            continue
+        if isinstance(value, dict):
+            out.update(metrics(value, f"{prefix}{key}."))
+        elif value is None or isinstance(value, bool | int | float | str):
+            out[f"{prefix}{key}"] = value
+    return out
+
+
+def execute(command: str, preset: str, dotted: dict) -> dict:
+    """One run, in a worker: its row. A run that fails or diverges is a row with its status and error; it
+    does not stop the sweep."""
+    start = time.perf_counter()
+    row: dict = {"status": "completed", "error": None}
+    try:
+        summary = _summary(command, config.load(preset, dotted=dotted))
+        row.update(metrics(summary))
+    except (ConfigError, SimulationDiverged) as exc:
+        row.update(status="diverged" if isinstance(exc, SimulationDiverged) else "failed", error=str(exc))
+    except Exception as exc:  # a failed run is recorded, whatever failed in it
+        row.update(status="failed", error=f"{type(exc).__name__}: {exc}")
+    row["wall_time_s"] = time.perf_counter() - start
+    return row
+
+
+class Table:
+    """The sweep's rows by run id, saved whole (temporary name, then rename) as Parquet."""
+
+    def __init__(self, path: Path):
+        self.path, self.rows, self.saved = path, {}, time.perf_counter()
+        if path.exists():
+            self.rows = {row["run_id"]: row for row in pq.read_table(path).to_pylist()}
+
+    def add(self, run: Run, row: dict) -> None:
+        self.rows[run.run_id] = {"run_id": run.run_id, **{f"param.{k}": v for k, v in run.dotted.items()}, **row}
+        if time.perf_counter() - self.saved >= SAVE_EVERY_S:
+            self.save()
+
+    def save(self) -> None:
+        columns: dict = {}
+        for row in self.rows.values():
+            columns.update(dict.fromkeys(row))
+        rows = [{name: row.get(name) for name in columns} for row in self.rows.values()]
+        table = pa.Table.from_pylist(rows) if rows else pa.table({"run_id": pa.array([], pa.string())})
+        outputs.write_whole(self.path, lambda fh: pq.write_table(table, fh))
+        self.saved = time.perf_counter()
+
+
+def prepare_out(spec: SweepSpec, out: str, force: bool) -> Path:
+    """The output folder: a folder holding this same sweep is resumed; otherwise it must be new, empty, or
+    (with --force) hold only a previous run's outputs, which are replaced."""
+    folder = Path(out)
+    kept = folder / SPEC
+    if kept.is_file() and not force:
+        if kept.read_text() != spec.source:
+            raise ConfigError(f"--out {out}: holds another sweep ({SPEC} differs); give a new folder, or --force")
+        return outputs.prepare_resume(folder, (SPEC, TABLE))
+    return outputs.prepare(folder, force=force)
+
+
+def run_sweep(spec: SweepSpec, folder: Path, workers: int, executor: str, scheduler: str | None) -> dict:
+    """Every run not in the folder's table yet; the counts and the status of the sweep."""
+    outputs.write_text(folder / SPEC, spec.source)
+    table = Table(folder / TABLE)
+    runs = {run.run_id: run for run in spec.runs()}
+    pending = {key: run for key, run in runs.items() if key not in table.rows}
+    status = "completed"
+    try:
+        if executor == "dask":
+            _on_dask(spec, pending, table, scheduler)
+        elif pending:
+            jobs = {key: (execute, spec.command, spec.preset, run.dotted) for key, run in pending.items()}
+            run_pool(jobs, workers, on_result=lambda key, row: table.add(pending[key], row))
+    except KeyboardInterrupt as exc:
+        status = stop_status(exc)
+    finally:
+        table.save()
+    done = [row for key, row in table.rows.items() if key in runs]
+    return {
+        "status": status,
+        "runs": len(runs),
+        "skipped_as_finished": len(runs) - len(pending),
+        "finished": len(done),
+        "by_status": {s: sum(row["status"] == s for row in done) for s in sorted({r["status"] for r in done})},
+        "table": str(folder / TABLE),
+    }
+
+
+def _on_dask(spec: SweepSpec, pending: dict, table: Table, scheduler: str | None) -> None:
+    """Submit the runs to the dask.distributed scheduler at ``scheduler`` (the user's cluster) and take their
+    rows as they finish; on Ctrl-C or SIGTERM the runs not finished are cancelled."""
+    from distributed import Client, as_completed  # dask loads only for --executor dask
+
+    with Client(scheduler, timeout="10s") as client:
+        futures = {
+            client.submit(execute, spec.command, spec.preset, run.dotted, key=f"purcell-twin-{key}", pure=False): key
+            for key, run in pending.items()
+        }
+        finished = as_completed(list(futures))
+        try:
+            with tqdm(total=len(futures), desc="runs", unit="run", delay=2.0, leave=False, disable=None) as bar:
+                while not finished.is_empty():
+                    stop.check()
+                    if not finished.has_ready():
+                        time.sleep(0.1)
+                        continue
+                    for future in finished.next_batch(block=False):
+                        key = futures[future]
+                        table.add(pending[key], future.result())
+                        bar.update()
+        finally:
+            client.cancel([f for f in futures if not f.done()])
+
+
+def describe(summary: dict) -> str:
+    """The result line of a sweep."""
+    counts = ", ".join(f"{n} {s}" for s, n in summary["by_status"].items()) or "none"
+    return (
+        f"sweep {summary['status']}: {summary['finished']} of {summary['runs']} runs in the table ({counts}; "
+        f"{summary['skipped_as_finished']} finished before): {summary['table']}"
+    )

@@ -1,0 +1,152 @@
+"""A sweep's definition (SWEEP.toml): the command, the base overrides, the axes over dotted parameter paths
+(a grid, or random or Latin-hypercube samples, seeded) and the repetitions over mocap seeds; validated and
+expanded into runs, each a pure function of its overrides (its id is a hash of them)."""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import tomllib
+from dataclasses import dataclass
+from itertools import product
+from pathlib import Path
+
+import numpy as np
+from scipy.stats import qmc
+
+from twin import config
+from twin.errors import ConfigError
+from twin.input_files import read_input
+
+COMMANDS = ("gait", "follow", "compare")
+DESIGNS = ("grid", "random", "lhs")
+TOP_LEVEL = {"command", "preset", "repetitions", "base", "design", "axes"}
+
+
+@dataclass(frozen=True)
+class Run:
+    """One run of a sweep: its overrides of the preset (dotted paths) and its id."""
+
+    dotted: dict
+
+    @property
+    def run_id(self) -> str:
+        return hashlib.sha1(json.dumps(self.dotted, sort_keys=True).encode()).hexdigest()[:12]
+
+
+@dataclass(frozen=True)
+class SweepSpec:
+    command: str
+    preset: str
+    repetitions: int
+    base: dict
+    design: str
+    samples: int
+    seed: int
+    axes: dict  # path -> list of values (grid) or (low, high, integer) (random, lhs)
+    source: str  # the file's text, kept beside the table so that a resumed sweep is the same sweep
+
+    def runs(self) -> list[Run]:
+        """Every run: the axes' points times the repetitions (mocap.seed 0 .. repetitions - 1)."""
+        paths = list(self.axes)
+        if self.design == "grid":
+            points = [dict(zip(paths, values)) for values in product(*(self.axes[p] for p in paths))]
+        else:
+            unit = (
+                qmc.LatinHypercube(d=len(paths), seed=self.seed).random(self.samples)
+                if self.design == "lhs"
+                else np.random.default_rng(self.seed).random((self.samples, len(paths)))
+            )
+            low = np.array([self.axes[p][0] for p in paths])
+            high = np.array([self.axes[p][1] for p in paths])
+            integer = [self.axes[p][2] for p in paths]
+            points = [
+                {p: (round(v) if i else float(v)) for p, v, i in zip(paths, low + u * (high - low), integer)}
+                for u in unit
+            ]
+        seeds = [{"mocap.seed": k} for k in range(self.repetitions)] if self.repetitions > 1 else [{}]
+        return [Run({**self.base, **point, **seed}) for point in points for seed in seeds]
+
+
+def _entry(file: str, entry: str, why: str) -> ConfigError:
+    return ConfigError(f"{file}: {entry}: {why}")
+
+
+def _check_path(file: str, entry: str, path: str) -> dict:
+    try:
+        return dict(config.field_meta(path))
+    except ConfigError:
+        raise _entry(file, entry, f"unknown parameter {path!r}") from None
+
+
+def load_sweep(file: str | Path) -> SweepSpec:
+    """Read and check a SWEEP.toml; every run's parameters are resolved here, so that a bad value fails
+    before any run starts, with the entry named."""
+    name = str(file)
+    text = read_input(Path(file), f"SWEEP {name}", "a .toml file")
+    try:
+        table = tomllib.loads(text)
+    except tomllib.TOMLDecodeError as exc:
+        raise ConfigError(f"{name}: not valid TOML ({exc})") from None
+    unknown = sorted(set(table) - TOP_LEVEL)
+    if unknown:
+        raise _entry(name, unknown[0], f"unknown entry (valid: {', '.join(sorted(TOP_LEVEL))})")
+    command = table.get("command")
+    if command not in COMMANDS:
+        raise _entry(name, "command", f"{command!r} is not one of {', '.join(COMMANDS)}")
+    preset = table.get("preset", config.DEFAULT_PRESET)
+    if preset not in config.preset_names():
+        raise _entry(name, "preset", f"{preset!r} is not one of {', '.join(config.preset_names())}")
+    repetitions = table.get("repetitions", 1)
+    if not isinstance(repetitions, int) or isinstance(repetitions, bool) or not 1 <= repetitions <= 10_000:
+        raise _entry(name, "repetitions", f"{repetitions!r}: a whole number from 1 to 10000")
+    if repetitions > 1 and command != "follow":
+        raise _entry(name, "repetitions", f"repeats over mocap seeds, which only follow uses, not {command}")
+    base = table.get("base", {})
+    if not isinstance(base, dict):
+        raise _entry(name, "base", "a table of dotted parameter paths")
+    for path in base:
+        _check_path(name, f"base.{path}", path)
+    design_table = table.get("design", {})
+    if not isinstance(design_table, dict):
+        raise _entry(name, "design", "a table (kind, samples, seed)")
+    design = design_table.get("kind", "grid")
+    if design not in DESIGNS:
+        raise _entry(name, "design.kind", f"{design!r} is not one of {', '.join(DESIGNS)}")
+    extra = sorted(set(design_table) - ({"kind"} if design == "grid" else {"kind", "samples", "seed"}))
+    if extra:
+        raise _entry(name, f"design.{extra[0]}", f"does not apply to a {design} design")
+    samples, seed = design_table.get("samples", 0), design_table.get("seed", 0)
+    if design != "grid" and (not isinstance(samples, int) or not 1 <= samples <= 100_000):
+        raise _entry(name, "design.samples", f"{samples!r}: a whole number from 1 to 100000")
+    if not isinstance(seed, int) or seed < 0:
+        raise _entry(name, "design.seed", f"{seed!r}: a whole number >= 0")
+    axes_table = table.get("axes", {})
+    if not isinstance(axes_table, dict) or not axes_table:
+        raise _entry(name, "axes", "a table of at least one dotted parameter path")
+    axes = {}
+    for path, values in axes_table.items():
+        meta = _check_path(name, f"axes.{path}", path)
+        if path in base:
+            raise _entry(name, f"axes.{path}", "is also in base")
+        if design == "grid":
+            if not isinstance(values, list) or not values:
+                raise _entry(name, f"axes.{path}", "a grid axis is a non-empty list of values")
+            axes[path] = values
+        else:
+            if not isinstance(values, dict) or set(values) != {"low", "high"}:
+                raise _entry(name, f"axes.{path}", f"a {design} axis is {{low = ..., high = ...}}")
+            if meta.get("kind") not in ("num", "int"):
+                raise _entry(name, f"axes.{path}", f"a {design} axis needs a number, not a {meta.get('kind')}")
+            low, high = values["low"], values["high"]
+            lo, hi = meta.get("lo"), meta.get("hi")
+            if not low < high or (lo is not None and low < lo) or (hi is not None and high > hi):
+                raise _entry(name, f"axes.{path}", f"[{low}, {high}] must be a range within [{lo}, {hi}]")
+            axes[path] = (low, high, meta.get("kind") == "int")
+    spec = SweepSpec(command, preset, repetitions, base, design, samples, seed, axes, text)
+    for run in spec.runs():
+        try:
+            config.load(preset, dotted=run.dotted)
+        except ConfigError as exc:
+            raise ConfigError(f"{name}: run {json.dumps(run.dotted, sort_keys=True)}: {exc}") from None
+    return spec
