@@ -6,6 +6,7 @@ from __future__ import annotations
 
 import hashlib
 import json
+import math
 import tomllib
 from dataclasses import dataclass
 from itertools import product
@@ -21,6 +22,7 @@ from twin.input_files import read_input
 COMMANDS = ("gait", "follow", "compare")
 DESIGNS = ("grid", "random", "lhs")
 TOP_LEVEL = {"command", "preset", "repetitions", "base", "design", "axes"}
+MAX_RUNS = 100_000
 
 
 @dataclass(frozen=True)
@@ -143,6 +145,9 @@ def load_sweep(file: str | Path) -> SweepSpec:
             if not low < high or (lo is not None and low < lo) or (hi is not None and high > hi):
                 raise _entry(name, f"axes.{path}", f"[{low}, {high}] must be a range within [{lo}, {hi}]")
             axes[path] = (low, high, meta.get("kind") == "int")
+    points = math.prod(len(v) for v in axes.values()) if design == "grid" else samples
+    if points * repetitions > MAX_RUNS:
+        raise _entry(name, "axes", f"{points * repetitions} runs; a sweep holds at most {MAX_RUNS}")
     spec = SweepSpec(command, preset, repetitions, base, design, samples, seed, axes, text)
     for run in spec.runs():
         try:

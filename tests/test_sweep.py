@@ -155,6 +155,11 @@ BAD = [
     ('command = "gait"\n[design]\nseed = 1\n[axes]\n"hydro.C_D" = [1]\n', "design.seed: does not apply to a grid"),
     ('command = "gait"\nrepetitions = 3\n[axes]\n"hydro.C_D" = [1]\n', "repetitions: repeats over mocap seeds"),
     ('command = "gait"\n[axes\n', "not valid TOML"),
+    (
+        'command = "follow"\nrepetitions = 10000\n[design]\nkind = "random"\nsamples = 100\n[axes]\n'
+        '"hydro.C_D" = {low = 1, high = 2}\n',
+        "1000000 runs; a sweep holds at most 100000",
+    ),
 ]
 
 
