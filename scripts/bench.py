@@ -1,0 +1,225 @@
+"""Throughput benchmark: each plant against baselines measured in the same run (a bare mj_step loop on the
+twin's model, Gymnasium's Swimmer-v5 with random actions), the speed-up of two worker processes over one,
+and the start-up of the main command; prints a Markdown table and writes the figures as JSON (--json)."""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+from readme_block import replace_block
+
+from controllers.gaits import gait_from_params
+from purcell_twin.pool import run_pool
+from twin import config
+from twin.analytic import AnalyticModel
+
+
+def best_of(fn, repeats: int) -> float:
+    """Smallest wall time of ``repeats`` calls, s (the least disturbed by the shared machine)."""
+    times = []
+    for _ in range(repeats):
+        start = time.perf_counter()
+        fn()
+        times.append(time.perf_counter() - start)
+    return min(times)
+
+
+def analytic_rows(repeats: int) -> list[tuple]:
+    """(key, name, simulated s, wall s, step s) of the analytic model, 10 cycles of the default square."""
+    params = config.load(dotted={"gait.cycles": 10})
+    gait = gait_from_params(params)
+    rows = []
+    for regime, key in (("inertial", "analytic_rtf"), ("stokes", "analytic_stokes_rtf")):
+        model = AnalyticModel(config.apply(params, dotted={"sim.regime": regime}))
+        model.simulate(gait, 1)  # compile and warm up
+        wall = best_of(lambda model=model: model.simulate(gait, 10), repeats)
+        rows.append((key, f"analytic {regime}, 10 x 4 s square", 10 * gait.period_s, wall, None))
+    return rows
+
+
+def twin_gait(hydro: str, cycles: int) -> float:
+    """Wall time (s) of the twin running ``cycles`` of the default square gait (a worker's job)."""
+    from twin.twin_plant import TwinPlant
+
+    params = config.load(dotted={"hydro.model": hydro})
+    plant = TwinPlant(params)
+    start = time.perf_counter()
+    plant.run_gait(gait_from_params(params), cycles)
+    return time.perf_counter() - start
+
+
+def twin_rows(repeats: int) -> list[tuple]:
+    """The twin (1 ms step, PD at 200 Hz) in every hydro mode and a bare mj_step loop on its model."""
+    import mujoco
+
+    from twin.twin_plant import TwinPlant
+
+    params = config.load()
+    gait = gait_from_params(params)
+    duration = 2 * gait.period_s
+    step = params.sim.timestep_s
+    bare = TwinPlant(config.apply(params, dotted={"hydro.model": "native"}))
+    n_steps = round(duration / bare.model.opt.timestep)
+
+    def bare_loop():
+        for _ in range(n_steps):
+            mujoco.mj_step(bare.model, bare.data)
+
+    rows = [("bare_mj_step_rtf", "bare mj_step loop (native model)", duration, best_of(bare_loop, repeats), step)]
+    for model in ("native", "native_complete", "morison"):
+        plant = TwinPlant(config.apply(params, dotted={"hydro.model": model}))
+        plant.run_gait(gait, 1)  # compile and warm up
+        wall = best_of(lambda plant=plant: plant.run_gait(gait, 2), repeats)
+        rows.append((f"twin_{model}_python_rtf", f"twin {model} + Python PD", duration, wall, step))
+    return rows
+
+
+def gym_rows(repeats: int) -> list[tuple]:
+    """Gymnasium's Swimmer-v5 (``gymnasium.make``) stepped with random actions; none without gymnasium."""
+    try:
+        import gymnasium as gym
+    except ImportError:
+        return []
+    env = gym.make("Swimmer-v5")
+    env.reset(seed=0)
+    env.action_space.seed(0)
+    steps = 2000
+
+    def loop():
+        for _ in range(steps):
+            *_, terminated, truncated, _ = env.step(env.action_space.sample())
+            if terminated or truncated:
+                env.reset()
+
+    loop()  # warm up
+    wall = best_of(loop, repeats)
+    dt = env.unwrapped.dt
+    return [
+        ("gym_swimmer_rtf", "Gymnasium Swimmer-v5, random actions", steps * dt, wall, env.unwrapped.model.opt.timestep)
+    ]
+
+
+def follow_rows(repeats: int) -> list[tuple]:
+    """The main job, ``purcell-twin follow`` on the defaults, characterisation included; headless, and
+    recorded to an .rrd file (the cost of rerun logging)."""
+    import rerun as rr
+
+    from purcell_twin.follow_run import run_follow
+
+    params = config.load()
+    headless = [run_follow(params)[0] for _ in range(repeats)]
+    recorded = []
+    with tempfile.TemporaryDirectory() as tmp:
+        for k in range(repeats):
+            stream = rr.RecordingStream("purcell-twin", recording_id=f"bench-{k}")
+            stream.set_sinks(rr.FileSink(f"{tmp}/run{k}.rrd"))
+            recorded.append(run_follow(params, stream=stream)[0])
+    sim = headless[0]["sim_time_s"] + headless[0]["characterisation_sim_time_s"]
+    step = params.sim.timestep_s
+    return [
+        (
+            "follow_rtf",
+            "follow combined, twin morison (main job), headless",
+            sim,
+            min(r["wall_time_s"] for r in headless),
+            step,
+        ),
+        (
+            "follow_rrd_rtf",
+            "follow combined, twin morison, recorded to .rrd",
+            sim,
+            min(r["wall_time_s"] for r in recorded),
+            step,
+        ),
+    ]
+
+
+def parallel_speedup(jobs: int = 8) -> float:
+    """Throughput of two worker processes over one, on ``jobs`` independent twins (morison, 4 cycles)."""
+    work = {k: (twin_gait, "morison", 4) for k in range(jobs)}
+    run_pool(dict(list(work.items())[:1]), 1)  # compile into the cache before timing
+    one = best_of(lambda: run_pool(work, 1), 1)
+    two = best_of(lambda: run_pool(work, 2), 1)
+    return one / two
+
+
+def sweep_speedup() -> float:
+    """Wall time of a sweep (8 analytic follow runs) on one worker over that on two."""
+    sweep = Path(__file__).parents[1] / "examples" / "bench_sweep.toml"
+    command = [sys.executable, "-c", "from purcell_twin.cli import main; raise SystemExit(main())", "sweep", str(sweep)]
+    walls = []
+    with tempfile.TemporaryDirectory() as tmp:
+        for workers in (1, 2):
+            start = time.perf_counter()
+            out = f"{tmp}/w{workers}"
+            subprocess.run([*command, "--workers", str(workers), "--out", out], check=True, capture_output=True)
+            walls.append(time.perf_counter() - start)
+    return walls[0] / walls[1]
+
+
+def startup_s(repeats: int) -> tuple[float, float]:
+    """Wall time (s) of the whole command ``purcell-twin follow`` in a new process: the first run with an
+    empty numba cache (as after an install, the kernels compiled), then the best of later runs."""
+    command = [sys.executable, "-c", "from purcell_twin.cli import main; raise SystemExit(main(['follow']))"]
+    with tempfile.TemporaryDirectory() as cache, tempfile.TemporaryDirectory() as work:
+        env = {**os.environ, "NUMBA_CACHE_DIR": cache}
+
+        def once() -> None:
+            subprocess.run(command, cwd=work, env=env, check=True, capture_output=True)
+
+        cold = best_of(once, 1)
+        warm = best_of(once, repeats)
+    return cold, warm
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__)
+    parser.add_argument("--repeats", type=int, default=3)
+    parser.add_argument("--json", type=Path, help="also write the figures to this JSON file")
+    parser.add_argument("--write", type=Path, help="replace the benchmark block between the markers in this file")
+    args = parser.parse_args()
+    rows = analytic_rows(args.repeats) + twin_rows(args.repeats) + gym_rows(args.repeats) + follow_rows(args.repeats)
+    rtf = {key: sim / wall for key, _, sim, wall, _ in rows}
+    lines = [
+        "| run | step (ms) | simulated (s) | wall (s) | x real time | vs bare mj_step | vs Swimmer-v5 |",
+        "|---|---|---|---|---|---|---|",
+    ]
+    for key, name, sim, wall, step in rows:
+        bare = f"{rtf[key] / rtf['bare_mj_step_rtf']:.2f}" if key.startswith(("twin", "follow", "bare")) else "-"
+        gym = f"{rtf[key] / rtf['gym_swimmer_rtf']:.2f}" if "gym_swimmer_rtf" in rtf else "(gymnasium not installed)"
+        shown = "-" if step is None else f"{step * 1e3:g}"
+        lines.append(f"| {name} | {shown} | {sim:.0f} | {wall:.3f} | {rtf[key]:.0f} | {bare} | {gym} |")
+    figures = {
+        **rtf,
+        "twin_morison_rtf": None,  # the compiled control-period loop is not built yet: only the Python loop
+        "timestep_s": {key: step for key, *_, step in rows},
+        "parallel_speedup_2_workers": parallel_speedup(),
+        "sweep_speedup_2_workers": sweep_speedup(),
+        "rrd_overhead": rtf["follow_rtf"] / rtf["follow_rrd_rtf"] - 1,
+    }
+    figures["startup_cold_s"], figures["startup_warm_s"] = startup_s(args.repeats)
+    lines += [
+        "",
+        f"Rerun recording adds {100 * figures['rrd_overhead']:.0f} % to the main job's wall time. Two worker "
+        f"processes give {figures['parallel_speedup_2_workers']:.2f}x the throughput of one on independent twins "
+        f"and {figures['sweep_speedup_2_workers']:.2f}x on a sweep. `purcell-twin follow` in a new process takes "
+        f"{figures['startup_cold_s']:.1f} s with an empty numba cache (as after an install) and "
+        f"{figures['startup_warm_s']:.1f} s after.",
+    ]
+    block = "\n".join(lines)
+    print(block)
+    if args.write:
+        replace_block(args.write, "bench", block)
+    if args.json:
+        args.json.write_text(json.dumps(figures, indent=2) + "\n")
+
+
+if __name__ == "__main__":
+    main()
