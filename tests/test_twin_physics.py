@@ -218,3 +218,19 @@ def test_building_the_links_in_the_other_order_changes_nothing(prototype, monkey
     assert dof_a != dof_b
     np.testing.assert_allclose(b.pose, a.pose, rtol=0, atol=1e-9)
     np.testing.assert_allclose(b.alpha, a.alpha, rtol=0, atol=1e-9)
+
+
+@pytest.mark.parametrize("hydro", ["native", "native_complete", "morison"])
+def test_the_compiled_loop_gives_the_python_references_trajectory(hydro):
+    """The control period's physics steps compiled into one numba loop calling MuJoCo's C library
+    (sim.loop = compiled, the default) against the Python loop over the bindings: the same calls in the same
+    order, so the same trajectory to the last bit."""
+    from controllers.gaits import gait_from_params
+    from twin.twin_plant import TwinPlant
+
+    runs = {}
+    for loop in ("compiled", "python"):
+        params = config.load(dotted={"hydro.model": hydro, "sim.loop": loop, "gait.period_s": 1.0})
+        runs[loop] = TwinPlant(params).run_gait(gait_from_params(params), 1)
+    np.testing.assert_array_equal(runs["compiled"].pose, runs["python"].pose)
+    np.testing.assert_array_equal(runs["compiled"].alpha, runs["python"].alpha)

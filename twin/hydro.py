@@ -15,6 +15,7 @@ from numba import njit
 
 from twin.coefficients import COEFFICIENTS, ELEMENT_BODY, ELEMENTS, element_coefficients
 from twin.mjcf import Addresses
+from twin.mujoco_c import mj_factorM, mj_step1, mj_step2
 from twin.params import Params
 from twin.planar import FORMS, LAMBDA1, MU_N, MU_T, Form, planar_terms
 
@@ -90,6 +91,11 @@ class AddedMassHook:
         )
         return mass, load - bias
 
+    def steps(self, model: mujoco.MjModel, data: mujoco.MjData, n: int) -> None:
+        """``n`` physics steps in one compiled loop (:func:`_steps`); the same trajectory as ``n`` calls of
+        :meth:`step`, the reference."""
+        _steps(model._address, data._address, n, self._views, self._constants)
+
     def step(self, model: mujoco.MjModel, data: mujoco.MjData) -> None:
         """One physics step with the added mass inside the mass matrix."""
         mujoco.mj_step1(model, data)
@@ -111,6 +117,18 @@ def _augment(
         csr[k] += mass[m_rows[k], m_cols[k]]
     for i in range(5):
         qfrc[q_dof[i]] = load[i] - bias[i]
+
+
+@njit(nogil=True)
+def _steps(model_ptr, data_ptr, n, views, constants):
+    """``n`` physics steps with the added mass inside the mass matrix, compiled whole: the same calls as
+    :meth:`AddedMassHook.step`, without returning to Python between steps (and without the GIL).
+    ``views`` and ``constants`` are the arguments of :func:`_augment`."""
+    for _ in range(n):
+        mj_step1(model_ptr, data_ptr)
+        _augment(*views, *constants)
+        mj_factorM(model_ptr, data_ptr)
+        mj_step2(model_ptr, data_ptr)
 
 
 def configure(model: mujoco.MjModel, params: Params) -> AddedMassHook | None:

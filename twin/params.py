@@ -305,6 +305,12 @@ class Sim:
     rtol: float = num(1e-6, "-", "option", "solve_ivp relative tolerance of the analytic model", 1e-13, 1e-2)
     atol: float = num(1e-9, "-", "option", "solve_ivp absolute tolerance (m, rad, m/s, rad/s)", 1e-15, 1e-2)
     sample_rate_hz: float = num(100.0, "Hz", "option", "rate of recorded samples", 1.0, 10000.0)
+    loop: str = choice(
+        "compiled",
+        ("compiled", "python"),
+        "the twin's physics steps of a control period: one numba loop calling MuJoCo's C library, or the "
+        "Python reference (the same trajectory, slower)",
+    )
 
 
 @dataclass(frozen=True)

@@ -7,7 +7,7 @@ import time
 import mujoco
 import numpy as np
 
-from twin import config, hydro, stop
+from twin import config, hydro, mujoco_c, stop
 from twin.errors import SimulationDiverged, stop_status
 from twin.firmware import JointPD
 from twin.mjcf import JOINTS, Addresses, compile_model
@@ -160,9 +160,15 @@ class TwinPlant:
             voltage = self.pd.update(self._ref, self.encoder.read(d.qpos[self.qpos_adr]))
         d.ctrl[self.act] = voltage
         t_start = d.time
-        step = mujoco.mj_step if self.hook is None else self.hook.step
-        for _ in range(self.steps_per_control):
-            step(self.model, d)
+        if self.params.sim.loop == "compiled":
+            if self.hook is None:
+                mujoco_c.steps(self.model._address, d._address, self.steps_per_control)
+            else:
+                self.hook.steps(self.model, d, self.steps_per_control)
+        else:
+            step = mujoco.mj_step if self.hook is None else self.hook.step
+            for _ in range(self.steps_per_control):
+                step(self.model, d)
         if self._instability_warnings():  # zero since reset(); MuJoCo has also reset the state
             state = {"qpos": d.qpos.copy(), "qvel": d.qvel.copy()}
             raise SimulationDiverged(
