@@ -56,7 +56,8 @@ def twin_gait(hydro: str, cycles: int) -> float:
 
 
 def twin_rows(repeats: int) -> list[tuple]:
-    """The twin (1 ms step, PD at 200 Hz) in every hydro mode and a bare mj_step loop on its model."""
+    """The twin (1 ms step, PD at 200 Hz) in every hydro mode with its compiled physics steps, the Python
+    reference loop, and a bare mj_step loop on its model."""
     import mujoco
 
     from twin.twin_plant import TwinPlant
@@ -73,11 +74,12 @@ def twin_rows(repeats: int) -> list[tuple]:
             mujoco.mj_step(bare.model, bare.data)
 
     rows = [("bare_mj_step_rtf", "bare mj_step loop (native model)", duration, best_of(bare_loop, repeats), step)]
-    for model in ("native", "native_complete", "morison"):
-        plant = TwinPlant(config.apply(params, dotted={"hydro.model": model}))
+    cases = [(model, "compiled", f"twin_{model}_rtf") for model in ("native", "native_complete", "morison")]
+    for model, loop, key in [*cases, ("morison", "python", "twin_morison_python_rtf")]:
+        plant = TwinPlant(config.apply(params, dotted={"hydro.model": model, "sim.loop": loop}))
         plant.run_gait(gait, 1)  # compile and warm up
         wall = best_of(lambda plant=plant: plant.run_gait(gait, 2), repeats)
-        rows.append((f"twin_{model}_python_rtf", f"twin {model} + Python PD", duration, wall, step))
+        rows.append((key, f"twin {model}, {loop} steps, PD and encoders", duration, wall, step))
     return rows
 
 
@@ -198,7 +200,6 @@ def main() -> None:
         lines.append(f"| {name} | {shown} | {sim:.0f} | {wall:.3f} | {rtf[key]:.0f} | {bare} | {gym} |")
     figures = {
         **rtf,
-        "twin_morison_rtf": None,  # the compiled control-period loop is not built yet: only the Python loop
         "timestep_s": {key: step for key, *_, step in rows},
         "parallel_speedup_2_workers": parallel_speedup(),
         "sweep_speedup_2_workers": sweep_speedup(),
