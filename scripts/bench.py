@@ -152,6 +152,20 @@ def parallel_speedup(jobs: int = 8) -> float:
     return one / two
 
 
+def thread_speedup(jobs: int = 8) -> float:
+    """Throughput of two threads over one, on ``jobs`` independent twins (morison, 4 cycles) in one process:
+    the compiled physics steps release the GIL, the PD and the recording between them hold it."""
+    from concurrent.futures import ThreadPoolExecutor
+
+    twin_gait("morison", 1)  # compile before timing
+
+    def run(threads: int) -> None:
+        with ThreadPoolExecutor(threads) as pool:
+            list(pool.map(lambda _: twin_gait("morison", 4), range(jobs)))
+
+    return best_of(lambda: run(1), 1) / best_of(lambda: run(2), 1)
+
+
 def sweep_speedup() -> float:
     """Wall time of a sweep (8 analytic follow runs) on one worker over that on two."""
     sweep = Path(__file__).parents[1] / "examples" / "bench_sweep.toml"
@@ -202,6 +216,7 @@ def main() -> None:
         **rtf,
         "timestep_s": {key: step for key, *_, step in rows},
         "parallel_speedup_2_workers": parallel_speedup(),
+        "thread_speedup_2_threads": thread_speedup(),
         "sweep_speedup_2_workers": sweep_speedup(),
         "rrd_overhead": rtf["follow_rtf"] / rtf["follow_rrd_rtf"] - 1,
     }
@@ -210,7 +225,8 @@ def main() -> None:
         "",
         f"Rerun recording adds {100 * figures['rrd_overhead']:.0f} % to the main job's wall time. Two worker "
         f"processes give {figures['parallel_speedup_2_workers']:.2f}x the throughput of one on independent twins "
-        f"and {figures['sweep_speedup_2_workers']:.2f}x on a sweep. `purcell-twin follow` in a new process takes "
+        f"(two threads in one process {figures['thread_speedup_2_threads']:.2f}x) and "
+        f"{figures['sweep_speedup_2_workers']:.2f}x on a sweep. `purcell-twin follow` in a new process takes "
         f"{figures['startup_cold_s']:.1f} s with an empty numba cache (as after an install) and "
         f"{figures['startup_warm_s']:.1f} s after.",
     ]
