@@ -12,7 +12,10 @@ import pyarrow.parquet as pq
 from tqdm import tqdm
 
 from purcell_twin import outputs
+from purcell_twin.compare import compare
+from purcell_twin.follow_run import run_follow
 from purcell_twin.pool import run_pool
+from purcell_twin.runs import run_gait
 from purcell_twin.sweep_spec import Run, SweepSpec
 from twin import config, stop
 from twin.errors import ConfigError, SimulationDiverged, stop_status
@@ -22,16 +25,11 @@ SAVE_EVERY_S = 1.0  # the table is rewritten at most this often while runs finis
 
 
 def _summary(command: str, params) -> dict:
+    """The JSON summary of one run of the command."""
     if command == "gait":
-        from purcell_twin.runs import run_gait
-
         return run_gait(params)[0]
     if command == "follow":
-        from purcell_twin.follow_run import run_follow
-
         return run_follow(params)[0]
-    from purcell_twin.compare import compare
-
     return compare(params)[0]
 
 
