@@ -46,12 +46,23 @@ def rft_xi_parallel(viscosity: float, length: float, height: float, thickness: f
     return 2 * math.pi * viscosity / max(math.log(length / r_eq), 1.0)
 
 
+def xi_parallel(p: Params, length: float, height: float, thickness: float) -> float:
+    """The tangential resistance per unit length of a link (N s/m^2): its own slender-body value, or with
+    ``hydro.viscous_resistance = uniform`` the one value of the classic Purcell swimmer, that of a rod as
+    long as the whole swimmer with the lateral links' section."""
+    g = p.geometry
+    if p.hydro.viscous_resistance == "uniform":
+        whole = g.central_length_m + g.rear_length_m + g.front_length_m
+        return rft_xi_parallel(p.fluid.viscosity_pa_s, whole, g.link_height_m, g.link_thickness_m)
+    return rft_xi_parallel(p.fluid.viscosity_pa_s, length, height, thickness)
+
+
 def link_coefficients(p: Params, length: float, height: float, thickness: float) -> dict:
     """Coefficients of a rectangular link of immersed height ``height`` (2a) and thickness (2b)."""
     h = p.hydro
     rho = p.fluid.density_kg_m3
     a, b, half = height / 2, thickness / 2, length / 2
-    xi = rft_xi_parallel(p.fluid.viscosity_pa_s, length, height, thickness)
+    xi = xi_parallel(p, length, height, thickness)
     mu_n = rho * math.pi * h.C_A * a**2 * length
     return dict(
         c_t=0.5 * rho * math.pi * h.C_f * (a + b) / 2 * length,

@@ -236,6 +236,13 @@ class Hydro:
         "strip", ("strip", "kelasidi"), "added moment of inertia: strip theory mu_n L^2/12, or the ref [45] formula"
     )
     float_drag: bool = flag(True, "drag of the float's immersed part (the paper suspects it is unmodelled)")
+    viscous_resistance: str = choice(
+        "per_link",
+        ("per_link", "uniform"),
+        "resistive-force (low-Reynolds) drag per unit length: each link's own slender-body value, or the "
+        "classic Purcell swimmer's, one value for every link (that of a rod as long as the whole swimmer "
+        "with the lateral links' section)",
+    )
     central: LinkCoefficients = section(LinkCoefficients)
     front: LinkCoefficients = section(LinkCoefficients)
     rear: LinkCoefficients = section(LinkCoefficients)
