@@ -121,6 +121,7 @@ def cmd_gait(args) -> int:
     from controllers.gaits import gait_from_params  # lazy
     from purcell_twin import figures, outputs  # lazy
     from purcell_twin.runs import check_record_fits, run_gait  # lazy
+    from twin.twin_plant import check_regime  # lazy: mujoco
 
     extra = {}
     if args.current is not None:
@@ -137,6 +138,8 @@ def cmd_gait(args) -> int:
         "--hydro",
         "it chooses the twin's fluid model, and the plant is the analytic model",
     )
+    if plant == "twin":
+        check_regime(params)
     gait_from_params(params)
     check_record_fits(
         "gait.cycles", params.gait.cycles, params.gait.cycles * params.gait.period_s, params.sim.sample_rate_hz
@@ -213,6 +216,7 @@ def cmd_follow(args) -> int:
     from purcell_twin import figures, outputs  # lazy
     from purcell_twin.follow_run import run_follow  # lazy
     from purcell_twin.runs import check_record_fits  # lazy
+    from twin.twin_plant import check_regime  # lazy: mujoco
 
     params = _resolve(args)
     f = params.follow
@@ -222,6 +226,8 @@ def cmd_follow(args) -> int:
         "it chooses the twin's fluid model, and the plant is the analytic model",
     )
     _refuse_unless(args.threshold is None or not f.open_loop, "--threshold", "an open-loop run fires no events")
+    if f.plant == "twin":
+        check_regime(params)
     characterisation_s = characterisation_time_s(f.amplitude_rad, f.period_s)
     check_record_fits(
         "follow.time_limit_s", f.time_limit_s, f.time_limit_s + characterisation_s, params.sim.sample_rate_hz
@@ -284,8 +290,10 @@ def cmd_compare(args) -> int:
     from purcell_twin.compare import compare  # lazy
     from purcell_twin.runs import check_record_fits  # lazy
     from twin.trajectory import per_cycle  # lazy
+    from twin.twin_plant import check_regime  # lazy: mujoco
 
     params = _resolve_gait(args)
+    check_regime(params)
     check_record_fits("gait.cycles", params.gait.cycles, params.gait.cycles * params.gait.period_s, params.pd.rate_hz)
     out = _prepare_outputs(args)
     with _viewer(args, f"compare-{args.mode}") as (stream, server):

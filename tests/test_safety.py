@@ -46,6 +46,8 @@ def snapshot(root: Path) -> dict:
 
 
 BAD_INPUT = [  # (arguments, what the one line must say)
+    (["gait", "--preset", "purcell-classic", "--plant", "twin", "--out", "r"], "sim.regime = stokes: the analytic"),
+    (["follow", "--preset", "purcell-classic", "--plant", "twin", "--out", "r"], "twin (MuJoCo) is always inertial"),
     (["gait", "--out", "afile/x"], "--out afile/x: cannot create the folder"),
     (["gait", "--out", "/proc/x"], "--out /proc/x: cannot create the folder"),
     (["gait", "--json", "other"], "--json other: is a folder"),

@@ -8,7 +8,7 @@ import mujoco
 import numpy as np
 
 from twin import config, hydro, mujoco_c, stop
-from twin.errors import SimulationDiverged, stop_status
+from twin.errors import ConfigError, SimulationDiverged, stop_status
 from twin.firmware import JointPD
 from twin.mjcf import JOINTS, Addresses, compile_model
 from twin.params import Params
@@ -24,10 +24,20 @@ INSTABILITY_WARNINGS = (
 RECORD_WIDTHS = {"t": 1, "pose": 3, "velocity": 3, "alpha": 2, "alpha_ref": 2, "voltage": 2, "current": 2}
 
 
+def check_regime(params: Params) -> None:
+    """The twin is MuJoCo's inertial model: a parameter set in another regime is refused, not ignored."""
+    if params.sim.regime != "inertial":
+        raise ConfigError(
+            f"sim.regime = {params.sim.regime}: the analytic model's kinematic limit; the twin (MuJoCo) is "
+            "always inertial: use the analytic plant, or sim.regime = inertial"
+        )
+
+
 class TwinPlant:
     """MuJoCo model of the prototype with its hydrodynamics, dcmotors, encoders and joint PD loops."""
 
     def __init__(self, params: Params):
+        check_regime(params)
         self.params = params
         self.model = compile_model(params)
         self.data = mujoco.MjData(self.model)
