@@ -57,6 +57,7 @@ class CycleMeanEstimator:
         self.start_mean = compose(np.asarray(start_pose, dtype=float), translate.mean_pose)
         self.history: list[Executed] = []
         self.means: list[np.ndarray] = []  # the current belief of every executed primitive's cycle mean
+        self._settled = 0  # index of the last primitive measured for good (the chain is renewed from it)
         self.drift_mps = np.zeros(2)  # the water's drift (m/s) as the follower measures it
 
     def add(self, primitive: Primitive, t_start_s: float, t_end_s: float) -> None:
@@ -65,9 +66,14 @@ class CycleMeanEstimator:
         self._update(t_end_s)
 
     def _update(self, now_s: float) -> None:
+        """Take in the samples arrived by ``now_s`` and renew the chain of beliefs from the last primitive
+        whose samples have all arrived and were enough: its mean is measured for good, so the beliefs before
+        it no longer feed anything and are kept."""
         delay = self.mocap.settings.delay_s
-        means: list[np.ndarray] = []
-        for k, run in enumerate(self.history):
+        means = self.means[: self._settled]
+        settled = self._settled
+        for k in range(self._settled, len(self.history)):
+            run = self.history[k]
             predicted = self._predict(means[-1] if means else None, self.history[k - 1] if k else None, run)
             if not run.final:
                 t, poses = self.mocap.received(now_s, since_s=run.t_start_s)
@@ -79,7 +85,9 @@ class CycleMeanEstimator:
                     )
                 run.final = now_s >= run.t_end_s + delay - 1e-9
             means.append(run.measured if run.observed and run.measured is not None else predicted)
-        self.means = means
+            if run.final and run.observed:
+                settled = k
+        self.means, self._settled = means, settled
 
     def _predict(self, previous_mean, previous: Executed | None, run: Executed) -> np.ndarray:
         """The cycle mean of ``run`` from the one before it: half of each primitive's step, and the water's
