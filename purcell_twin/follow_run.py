@@ -12,7 +12,7 @@ from tqdm import tqdm
 from controllers.follower import EventTriggeredFollower, FollowLog
 from controllers.path import Path, load_path
 from controllers.primitives import characterisation_time_s, library
-from purcell_twin.follow_score import SCORE_KEYS, cycle_mean_errors, score, true_errors
+from purcell_twin.follow_score import SCORE_KEYS, measure_truth, score, true_errors
 from purcell_twin.runs import make_plant
 from twin import config
 from twin.errors import SimulationDiverged, stop_status
@@ -122,9 +122,9 @@ def run_follow(params: Params, stream=None, progress: bool = False) -> tuple[dic
     traj = plant.trajectory() if plant is not None else at_rest((*path.points[0], 0.0))
     wall = time.perf_counter() - start_clock
     if follower is not None:
-        error, segment = true_errors(path, log, traj.t, traj.pose)
-        mean_error = cycle_mean_errors(path, log, traj.t, traj.pose)
-        figures = score(path, log, traj.t, traj.pose, f.threshold_m, follower.window_s())
+        truth = measure_truth(path, log, traj.t, traj.pose)
+        error, segment, mean_error = truth.error, truth.segment, truth.mean_error
+        figures = score(path, log, traj.t, truth, f.threshold_m, follower.window_s())
     else:  # the samples are of a characterisation run, not on the path
         error, segment = np.full(len(traj.t), np.nan), np.zeros(len(traj.t), dtype=int)
         mean_error, figures = error, dict.fromkeys(SCORE_KEYS)

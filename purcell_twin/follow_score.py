@@ -3,6 +3,8 @@ cycle mean, time in the band, events by kind, and an audit of the trigger agains
 
 from __future__ import annotations
 
+from dataclasses import dataclass
+
 import numpy as np
 
 from controllers.follower import EVENT_KINDS, FollowLog
@@ -61,26 +63,40 @@ def primitive_means(log: FollowLog, t: np.ndarray, pose: np.ndarray) -> tuple[li
     return whole, np.array(mids), np.array(means).reshape(-1, 2)
 
 
-def cycle_mean_track(log: FollowLog, t: np.ndarray, pose: np.ndarray) -> np.ndarray:
+def cycle_mean_track(t: np.ndarray, pose: np.ndarray, mids: np.ndarray, means: np.ndarray) -> np.ndarray:
     """The true cycle-mean position at every sample (m): the primitives' means joined linearly, held at the
     ends; the raw position where no primitive has run whole."""
-    _, mids, means = primitive_means(log, t, pose)
     if len(mids) == 0:
         return pose[:, :2].copy()
     return np.c_[np.interp(t, mids, means[:, 0]), np.interp(t, mids, means[:, 1])]
 
 
-def cycle_mean_errors(path: Path, log: FollowLog, t: np.ndarray, pose: np.ndarray) -> np.ndarray:
-    """Cross-track error (m) of the true cycle-mean position, like :func:`true_errors`."""
-    track = np.c_[cycle_mean_track(log, t, pose), pose[:, 2]]
-    return true_errors(path, log, t, track)[0]
+@dataclass(frozen=True)
+class Truth:
+    """What the true trajectory says about a run, computed once: the error of every sample and of its cycle
+    mean (m), the active segments, and the primitives run whole with their mid-times (s) and true means (m)."""
+
+    error: np.ndarray
+    segment: np.ndarray
+    mean_error: np.ndarray
+    whole: list[dict]
+    mids: np.ndarray
+    means: np.ndarray
 
 
-def audit_trigger(path: Path, log: FollowLog, t: np.ndarray, pose: np.ndarray, threshold_m: float) -> dict:
+def measure_truth(path: Path, log: FollowLog, t: np.ndarray, pose: np.ndarray) -> Truth:
+    """The run's :class:`Truth` from its recorded samples."""
+    error, segment = true_errors(path, log, t, pose)
+    whole, mids, means = primitive_means(log, t, pose)
+    track = np.c_[cycle_mean_track(t, pose, mids, means), pose[:, 2]]
+    return Truth(error, segment, true_errors(path, log, t, track)[0], whole, mids, means)
+
+
+def audit_trigger(path: Path, log: FollowLog, truth: Truth, threshold_m: float) -> dict:
     """At every evaluation, whether the truth said an event was due (the true cycle-mean |e| >= e_th and
     moving away, e and de/dt from the last two primitives' true means, e extrapolated to the evaluation)
     against whether one fired; evaluations within the audit margins of the trigger's edges are not judged."""
-    _, mids, means = primitive_means(log, t, pose)
+    mids, means = truth.mids, truth.means
     fired = {round(e["t_s"], 6) for e in log.events if e["kind"] == "deviation"}
     missed, spurious, judged = [], [], 0
     for ev in log.evaluations:
@@ -102,11 +118,11 @@ def audit_trigger(path: Path, log: FollowLog, t: np.ndarray, pose: np.ndarray, t
     return {"judged": judged, "missed_t_s": missed, "spurious_t_s": spurious}
 
 
-def window_drift_m(path: Path, log: FollowLog, t: np.ndarray, pose: np.ndarray, window_s: float) -> float:
+def window_drift_m(path: Path, truth: Truth, window_s: float) -> float:
     """How far the true cycle mean strays in one evaluation window at the fastest the run's translations
     moved across their segment: the largest |de/dt| between consecutive translations' means, times the
     window (m)."""
-    whole, mids, means = primitive_means(log, t, pose)
+    whole, mids, means = truth.whole, truth.mids, truth.means
     rates = [
         abs(float(np.diff(path.cross_track(a["segment"], means[k : k + 2]))[0]) / (mids[k + 1] - mids[k]))
         for k, (a, b) in enumerate(zip(whole, whole[1:]))
@@ -115,11 +131,11 @@ def window_drift_m(path: Path, log: FollowLog, t: np.ndarray, pose: np.ndarray, 
     return max(rates, default=0.0) * window_s
 
 
-def score(path: Path, log: FollowLog, t: np.ndarray, pose: np.ndarray, threshold_m: float, window_s: float) -> dict:
-    """The run's figures on the truth; time in the band counts from the end of the first alignment."""
-    error, _ = true_errors(path, log, t, pose)
-    mean_error = cycle_mean_errors(path, log, t, pose)
-    drift = window_drift_m(path, log, t, pose, window_s)
+def score(path: Path, log: FollowLog, t: np.ndarray, truth: Truth, threshold_m: float, window_s: float) -> dict:
+    """The run's figures on the truth (samples at ``t``); time in the band counts from the end of the first
+    alignment."""
+    error, mean_error = truth.error, truth.mean_error
+    drift = window_drift_m(path, truth, window_s)
     first = next((p["t_start_s"] for p in log.primitives if p["name"] == "translate"), t[-1])
     after = t >= first - 1e-9
     events = [e["kind"] for e in log.events]
@@ -134,6 +150,6 @@ def score(path: Path, log: FollowLog, t: np.ndarray, pose: np.ndarray, threshold
             float(np.mean(np.abs(mean_error[after]) < threshold_m + drift)) if after.any() else 0.0
         ),
         "events_by_kind": {kind: events.count(kind) for kind in EVENT_KINDS},
-        "trigger_audit": audit_trigger(path, log, t, pose, threshold_m),
+        "trigger_audit": audit_trigger(path, log, truth, threshold_m),
         "time_to_end_s": float(log.primitives[-1]["t_end_s"]) if log.reached_end else None,
     }

@@ -19,7 +19,7 @@ from controllers.follower import EventTriggeredFollower, FollowLog, deviation_ev
 from controllers.path import scenario
 from controllers.primitives import Primitive, candidate_gaits, library
 from purcell_twin.follow_run import run_follow
-from purcell_twin.follow_score import SCORE_KEYS, audit_trigger, score, true_errors
+from purcell_twin.follow_score import SCORE_KEYS, audit_trigger, measure_truth, score, true_errors
 from twin import config
 from twin.mocap import MotionCapture
 from twin.se2 import compose
@@ -404,7 +404,8 @@ def swaying_run(offset_m: float, n: int = 6, period: float = 2.0):
 
 def test_the_cycle_mean_error_cancels_the_wobble():
     log, t, pose = swaying_run(0.03)
-    figures = score(scenario("straight", 1.0), log, t, pose, threshold_m=0.05, window_s=8.0)
+    path = scenario("straight", 1.0)
+    figures = score(path, log, t, measure_truth(path, log, t, pose), threshold_m=0.05, window_s=8.0)
     assert set(figures) == set(SCORE_KEYS)
     assert figures["max_abs_error_m"] == pytest.approx(0.07, abs=1e-4)  # 3 cm off, 4 cm of sway
     assert figures["max_abs_cycle_mean_error_m"] == pytest.approx(0.03, abs=1e-6)
@@ -420,7 +421,7 @@ def test_the_audit_reports_an_event_that_was_due_and_did_not_fire():
     pose[:, 1] += 0.01 * t  # leaving the path to the left
     log.evaluations = [{"t_s": 8.0, "segment": 0}, {"t_s": 10.0, "segment": 0}]
     log.events = [{"t_s": 10.0, "kind": "deviation"}]
-    audit = audit_trigger(path, log, t, pose, threshold_m=0.05)
+    audit = audit_trigger(path, log, measure_truth(path, log, t, pose), threshold_m=0.05)
     assert audit == {"judged": 2, "missed_t_s": [8.0], "spurious_t_s": []}
     pose[:, 1] = 0.10 - 0.01 * t  # coming back
-    assert audit_trigger(path, log, t, pose, threshold_m=0.05)["spurious_t_s"] == [10.0]
+    assert audit_trigger(path, log, measure_truth(path, log, t, pose), threshold_m=0.05)["spurious_t_s"] == [10.0]
