@@ -7,9 +7,8 @@ from __future__ import annotations
 import argparse
 import math
 from multiprocessing import Pool
-from pathlib import Path
 
-from readme_block import replace_block
+from readme_block import add_write_option, publish
 
 from purcell_twin.follow_run import run_follow
 from twin import config
@@ -99,7 +98,7 @@ def disturbance_verdicts(results: dict, still: dict) -> list[str]:
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__)
-    parser.add_argument("--write", type=Path, help="replace the block between the markers in this file")
+    add_write_option(parser)
     parser.add_argument("--workers", type=int, default=2)
     args = parser.parse_args()
     base = [(plant, path, label, dotted) for plant in PLANTS for path in PATHS for label, dotted in MODES.items()]
@@ -117,10 +116,7 @@ def main() -> None:
     lines += [HEADER, *(row(*key, s) for key, s in disturbances.items()), ""]
     lines += disturbance_verdicts(disturbances, still)
     block = "\n".join(lines)
-    if args.write is None:
-        print(block)
-        return
-    replace_block(args.write, "follow-tables", block)
+    publish(block, args.write, "follow-tables")
 
 
 if __name__ == "__main__":

@@ -7,7 +7,7 @@ import argparse
 import tempfile
 from pathlib import Path
 
-from readme_block import replace_block
+from readme_block import add_write_option, publish
 
 from purcell_twin import cli
 
@@ -25,17 +25,14 @@ def verdicts(report: str) -> list[str]:
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__)
-    parser.add_argument("--write", type=Path, help="replace the block between the markers in this file")
+    add_write_option(parser)
     args = parser.parse_args()
     with tempfile.TemporaryDirectory() as tmp:
         out = Path(tmp) / "paper"
         if cli.main(["reproduce", "--out", str(out)]) != 0:
             raise SystemExit("reproduce failed")
         block = "\n".join(verdicts((out / "report.md").read_text()))
-    if args.write is None:
-        print(block)
-        return
-    replace_block(args.write, "paper-summary", block)
+    publish(block, args.write, "paper-summary")
 
 
 if __name__ == "__main__":

@@ -14,7 +14,7 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402  after choosing the headless backend
 import numpy as np  # noqa: E402
 import pyarrow.parquet as pq  # noqa: E402
-from readme_block import replace_block  # noqa: E402
+from readme_block import add_write_option, replace_block  # noqa: E402
 
 THRESHOLD, CX, CY, MOTOR = (
     "param.follow.threshold_m",
@@ -77,7 +77,7 @@ def reading(mse: dict, runs: int, failed: int) -> list[str]:
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__)
     parser.add_argument("folder", type=Path, help="the sweep's --out folder")
-    parser.add_argument("--write", type=Path, help="replace the block between the markers in this file")
+    add_write_option(parser)
     args = parser.parse_args()
     rows = pq.read_table(args.folder / "sweep.parquet").to_pylist()
     mse = mean_mse(rows)

@@ -8,10 +8,9 @@ from __future__ import annotations
 import argparse
 import math
 from multiprocessing import Pool
-from pathlib import Path
 
 import numpy as np
-from readme_block import replace_block
+from readme_block import add_write_option, publish
 
 from purcell_twin.runs import simulate_gait
 from twin import config
@@ -48,7 +47,7 @@ def run(job: tuple[str, str, float]) -> tuple[str, str, float, float, float]:
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__)
-    parser.add_argument("--write", type=Path, help="replace the block between the markers in this file")
+    add_write_option(parser)
     parser.add_argument("--workers", type=int, default=2)
     args = parser.parse_args()
     jobs = [(gait, hydro, step) for gait in GAITS for hydro in HYDRO for step in STEPS_S]
@@ -89,10 +88,7 @@ def main() -> None:
         )
         lines[-1] += f" At {step * 1e3:g} ms the worst error is {worst[0] * 100:.2f} % ({worst[1]}, {worst[2]})."
     block = "\n".join(lines)
-    if args.write is None:
-        print(block)
-        return
-    replace_block(args.write, "timestep-study", block)
+    publish(block, args.write, "timestep-study")
 
 
 if __name__ == "__main__":
