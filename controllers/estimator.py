@@ -51,19 +51,24 @@ class CycleMeanEstimator:
     """Cycle-mean poses of the primitives run so far: measured where enough samples have arrived, predicted
     from the previous one by the primitives' half steps where not (a delayed or lossy motion capture)."""
 
-    def __init__(self, mocap: MotionCapture, translate: Primitive, start_pose):
-        self.mocap = mocap
+    def __init__(self, mocap: MotionCapture, translate: Primitive, start_pose, drift_pairs: int):
+        """``drift_pairs``: how many consecutive observed pairs of primitives the drift is averaged over."""
+        self.mocap, self.drift_pairs = mocap, drift_pairs
         # before any motion: the centre of the wobble a translation started at the start pose would have
         self.start_mean = compose(np.asarray(start_pose, dtype=float), translate.mean_pose)
         self.history: list[Executed] = []
         self.means: list[np.ndarray] = []  # the current belief of every executed primitive's cycle mean
         self._settled = 0  # index of the last primitive measured for good (the chain is renewed from it)
-        self.drift_mps = np.zeros(2)  # the water's drift (m/s) as the follower measures it
+        self.drift_mps = np.zeros(2)  # the water's drift (m/s), as last measured (none until a pair is observed)
 
     def add(self, primitive: Primitive, t_start_s: float, t_end_s: float) -> None:
-        """A primitive has run from t_start_s to t_end_s (now): take in every sample that has arrived."""
+        """A primitive has run from t_start_s to t_end_s (now): take in every sample that has arrived, then
+        measure the drift anew."""
         self.history.append(Executed(primitive, t_start_s, t_end_s))
         self._update(t_end_s)
+        drift = self.measured_drift_mps(self.drift_pairs)
+        if drift is not None:
+            self.drift_mps = drift
 
     def _update(self, now_s: float) -> None:
         """Take in the samples arrived by ``now_s`` and renew the chain of beliefs from the last primitive

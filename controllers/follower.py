@@ -53,7 +53,7 @@ class EventTriggeredFollower:
         self.settings, self.path, self.primitives, self.mocap = settings, path, primitives, mocap
         self.observer = observer
         self.log = FollowLog()
-        self.estimator = CycleMeanEstimator(mocap, primitives["translate"], (0.0, 0.0, 0.0))
+        self.estimator = CycleMeanEstimator(mocap, primitives["translate"], (0.0, 0.0, 0.0), settings.eval_every)
 
     def run(self, plant, start_pose) -> FollowLog:
         """The run; ``self.log`` holds it as far as it got if it is interrupted or diverges."""
@@ -61,10 +61,9 @@ class EventTriggeredFollower:
         log = self.log = FollowLog()
         start = np.asarray(start_pose, dtype=float)
         plant.reset(pose=start, shape=self.primitives["translate"].gait.start)
-        self.estimator = CycleMeanEstimator(self.mocap, self.primitives["translate"], start)
+        self.estimator = CycleMeanEstimator(self.mocap, self.primitives["translate"], start, s.eval_every)
         self.segment, self.best_progress_m, self.since_progress = 0, 0.0, 0
         self.last_correction_s = plant.time_s()
-        self.drift_mps: np.ndarray | None = None  # measured once two primitives have been observed
         self._event(log, plant.time_s(), "segment")
         self._correct(plant, log)
         since_eval, entered = 0, 0
@@ -108,8 +107,7 @@ class EventTriggeredFollower:
         translate, pose = self.primitives["translate"], self.centre()
         for _ in range(self.settings.eval_every):
             pose = compose(compose(pose, translate.half_step), translate.half_step)
-        if self.drift_mps is not None:
-            pose[:2] += self.drift_mps * self.window_s()
+        pose[:2] += self.estimator.drift_mps * self.window_s()
         return float(self.path.cross_track(self.segment, pose[:2]))
 
     def course_rad(self) -> float:
@@ -176,14 +174,13 @@ class EventTriggeredFollower:
     def _course_for(self, ground_rad: float) -> float:
         """The course through the water that makes good ``ground_rad`` over the ground against the measured
         drift (the crab angle), rad."""
-        if self.drift_mps is None:
-            return ground_rad
-        across = -math.sin(ground_rad) * self.drift_mps[0] + math.cos(ground_rad) * self.drift_mps[1]
+        drift = self.estimator.drift_mps
+        across = -math.sin(ground_rad) * drift[0] + math.cos(ground_rad) * drift[1]
         return ground_rad - math.asin(float(np.clip(across / self.swim_speed_mps(), -1.0, 1.0)))
 
     def _correct(self, plant, log: FollowLog) -> None:
-        """Rotation primitives of one sense until the course over the ground (the measured bias included)
-        points at the goal (:meth:`_goal_rad`, less the lead against the translation's own turn), renewed
+        """Rotation primitives of one sense until the course over the ground (crabbing against the measured
+        drift) points at the goal (:meth:`_goal_rad`, less the lead against the translation's own turn), renewed
         from the estimate after each rotation, within tolerance (or half a rotation). A correction never
         turns back: an overshoot is left to the next evaluation, which sees it measured."""
 
@@ -213,9 +210,6 @@ class EventTriggeredFollower:
         traj = plant.trajectory()
         self.mocap.observe(traj.t, traj.pose)
         self.estimator.add(prim, t_start, t_end)
-        drift = self.estimator.measured_drift_mps(self.settings.eval_every)
-        if drift is not None:
-            self.drift_mps = self.estimator.drift_mps = drift
         log.primitives.append({"name": name, "t_start_s": t_start, "t_end_s": t_end, "segment": self.segment})
         path, xy = self.path, self.centre()[:2]
         while self.segment < path.n_segments - 1 and path.along(self.segment, xy) >= path.length(self.segment):

@@ -214,7 +214,7 @@ def test_primitives_not_observed_yet_are_predicted_from_the_last_observed():
     prims = library(plant, params.follow.amplitude_rad, params.follow.period_s)
     mocap = MotionCapture(params.mocap)
     plant.reset()
-    estimator = CycleMeanEstimator(mocap, prims["translate"], (0.0, 0.0, 0.0))
+    estimator = CycleMeanEstimator(mocap, prims["translate"], (0.0, 0.0, 0.0), drift_pairs=4)
     for name in ["translate"] * 3 + ["rotate_left"] * 2 + ["translate"] * 2:
         t0 = plant.time_s()
         plant.set_reference(prims[name].gait)
@@ -234,7 +234,7 @@ def test_the_drift_is_measured_from_any_two_observed_primitives():
     plant.current = np.array([0.004, -0.007])
     mocap = MotionCapture(params.mocap)
     plant.reset()
-    estimator = CycleMeanEstimator(mocap, prims["translate"], (0.0, 0.0, 0.0))
+    estimator = CycleMeanEstimator(mocap, prims["translate"], (0.0, 0.0, 0.0), drift_pairs=4)
     measured = []
     for name in ["rotate_left"] * 2 + ["translate"] * 2:
         t0 = plant.time_s()
