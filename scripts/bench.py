@@ -169,7 +169,7 @@ def thread_speedup(jobs: int = 8) -> float:
 def sweep_speedup() -> float:
     """Wall time of a sweep (8 analytic follow runs) on one worker over that on two."""
     sweep = Path(__file__).parents[1] / "examples" / "bench_sweep.toml"
-    command = [sys.executable, "-c", "from purcell_twin.cli import main; raise SystemExit(main())", "sweep", str(sweep)]
+    command = [sys.executable, "-m", "purcell_twin.cli", "sweep", str(sweep)]
     walls = []
     with tempfile.TemporaryDirectory() as tmp:
         for workers in (1, 2):
@@ -183,7 +183,7 @@ def sweep_speedup() -> float:
 def startup_s(repeats: int) -> tuple[float, float]:
     """Wall time (s) of the whole command ``purcell-twin follow`` in a new process: the first run with an
     empty numba cache (as after an install, the kernels compiled), then the best of later runs."""
-    command = [sys.executable, "-c", "from purcell_twin.cli import main; raise SystemExit(main(['follow']))"]
+    command = [sys.executable, "-m", "purcell_twin.cli", "follow"]
     with tempfile.TemporaryDirectory() as cache, tempfile.TemporaryDirectory() as work:
         env = {**os.environ, "NUMBA_CACHE_DIR": cache}
 

@@ -106,7 +106,7 @@ def test_ctrl_c_leaves_a_valid_table_of_the_finished_runs(tmp_path):
 "mocap.seed" = [0, 1]
 """
     spec, out = write(tmp_path, text), tmp_path / "out"
-    command = [sys.executable, "-c", "from purcell_twin.cli import main; raise SystemExit(main())"]
+    command = [sys.executable, "-m", "purcell_twin.cli"]
     child = subprocess.Popen(
         [*command, "sweep", str(spec), "--out", str(out), "--workers", "2"],
         stdout=subprocess.PIPE,
