@@ -39,9 +39,10 @@ def test_vanishing_inertia_with_linear_drag_tends_to_stokes():
 
 def test_rate_independence_with_quadratic_drag_and_added_mass(prototype):
     """Inertia + added mass + quadratic drag only: t -> c t scales every force by 1/c^2 alike, so the
-    path per cycle is the same at any period (to the integration tolerance)."""
+    path per cycle is the same at any period (to the integration tolerance). Both are sampled at the same
+    phases, so that the sampled lateral peak-to-peak is compared at the same points of the path."""
     model = AnalyticModel(config.apply(prototype, dotted={"hydro.linear_drag": False, **TIGHT}))
-    slow, fast = (per_cycle(model.simulate(square(period=T), 2)) for T in (8.0, 2.0))
+    slow, fast = (per_cycle(model.simulate(square(period=T), 2, samples_per_cycle=400)) for T in (8.0, 2.0))
     for s, f in zip(slow, fast):
         for key in ("dx_m", "dy_m", "dtheta_rad", "y_peak_to_peak_m"):
             assert f[key] == pytest.approx(s[key], rel=1e-6, abs=1e-10)

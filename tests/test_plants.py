@@ -6,6 +6,7 @@ import numpy as np
 import pytest
 
 from controllers.gaits import make_gait
+from twin import config
 from twin.analytic import AnalyticModel
 from twin.plant import AnalyticPlant, Plant, Shifted
 from twin.sensors import joint_zeros
@@ -61,3 +62,29 @@ def test_every_joint_reference_implements_the_protocol(prototype):
         alpha, alpha_dot, alpha_ddot = reference(np.array([0.0, 0.25]))
         assert alpha.shape == alpha_dot.shape == alpha_ddot.shape == (2, 2)
         np.testing.assert_allclose(reference(0.0)[0], reference.start, atol=1e-12)
+
+
+@pytest.mark.parametrize("estimate", ["ellipsoid", "strip"])
+def test_both_plants_see_the_same_effect_of_the_float_added_mass(prototype, estimate):
+    """The float's added mass, in the analytic model's mass matrix and in the twin's data.M, changes the
+    distance of a square gait's cycles 3-4 (past the start) alike on both plants: the changes measured 0.8 %
+    (ellipsoid) and 1.2 % (strip) apart (the motors' lag changes the shape path a little), for changes of
+    1.8 % and 8 % of the distance; the float's added mass left out of one plant puts them 100 % apart."""
+    gait = make_gait("square", np.pi / 4, 4.0)
+
+    def distance_of_cycles_3_and_4(plant: Plant) -> float:
+        start = drive(plant, gait, 2)
+        for _ in range(2):
+            plant.set_reference(gait)
+            plant.advance(gait.period_s)
+        return float(np.hypot(*(plant.pose()[:2] - start[:2])))
+
+    change = {}
+    for plant_class in (TwinPlant, AnalyticPlant):
+        with_float, without = (
+            distance_of_cycles_3_and_4(plant_class(config.apply(prototype, dotted={"hydro.float_added_mass": m})))
+            for m in (estimate, "none")
+        )
+        change[plant_class] = with_float - without
+        assert abs(change[plant_class]) > 0.01 * without
+    assert change[TwinPlant] == pytest.approx(change[AnalyticPlant], rel=0.05)

@@ -5,11 +5,12 @@ from __future__ import annotations
 
 import math
 
+import mujoco
 import numpy as np
 import pytest
 
 from twin import config
-from twin.coefficients import element_coefficients
+from twin.coefficients import element_coefficients, lamb_ellipsoid
 from twin.firmware import JointPD
 from twin.mjcf import JOINTS, Addresses, compile_model
 from twin.params import PD
@@ -102,7 +103,40 @@ def test_link_coefficients_follow_their_formulas(prototype):
     }
     for name, value in expected.items():
         assert getattr(co, name)[1] == pytest.approx(value, rel=1e-12), name
-    assert co.mu_n[3] == 0.0 and co.c_n[3] > 0  # the float: drag, no added mass
+    f = p.float  # the float with hydro.float_added_mass = strip: half of a plate of depth 2 draft, rho pi d^2 / 2
+    strip = element_coefficients(config.apply(p, dotted={"hydro.float_added_mass": "strip"}))
+    assert strip.c_n[3] == pytest.approx(0.5 * rho * f.C_D * f.draft_m * f.length_m, rel=1e-12)
+    assert strip.mu_n[3] == pytest.approx(rho * math.pi * f.draft_m**2 / 2 * f.length_m, rel=1e-12)
+    assert strip.mu_t[3] == pytest.approx(rho * math.pi * f.draft_m**2 / 2 * f.width_m, rel=1e-12)
+    assert strip.lambda1[3] == pytest.approx(rho * math.pi * f.draft_m**2 / 2 * (f.length_m**3 + f.width_m**3) / 12)
+
+
+@pytest.mark.parametrize("semi_axes", [(0.06, 0.04, 0.022), (0.04, 0.06, 0.022), (0.1, 0.01, 0.05), (0.03, 0.03, 0.03)])
+def test_float_ellipsoid_added_mass_is_mujocos(semi_axes):
+    """Lamb's ellipsoid (twin.coefficients, scipy quadrature) against MuJoCo's own virtual masses and inertia
+    of an ellipsoid geom (its quadrature, in geom_fluid): measured within 3e-7 relative (MuJoCo integrates
+    numerically); a wrong shape integral or a swapped axis is off by tens of %."""
+    spec = mujoco.MjSpec()
+    body = spec.worldbody.add_body(name="b")
+    body.add_freejoint()
+    body.add_geom(type=mujoco.mjtGeom.mjGEOM_ELLIPSOID, size=list(semi_axes), fluid_ellipsoid=1)
+    fluid = spec.compile().geom_fluid[0]
+    m_x, m_y, i_z = lamb_ellipsoid(*semi_axes, density=1.0)
+    assert m_x == pytest.approx(fluid[6], rel=1e-6)
+    assert m_y == pytest.approx(fluid[7], rel=1e-6)
+    assert i_z == pytest.approx(fluid[11], rel=1e-6, abs=1e-9 * fluid[7] * max(semi_axes) ** 2)
+
+
+def test_float_added_mass_is_half_its_double_body(prototype):
+    """The default float: half of Lamb's ellipsoid of depth 2 draft; a sphere's added mass is half its
+    displaced mass (exact)."""
+    f, rho = prototype.float, prototype.fluid.density_kg_m3
+    co = element_coefficients(prototype)
+    full = lamb_ellipsoid(f.length_m / 2, f.width_m / 2, f.draft_m, rho)
+    assert (co.mu_t[3], co.mu_n[3], co.lambda1[3]) == pytest.approx(tuple(v / 2 for v in full), rel=1e-12)
+    assert lamb_ellipsoid(1.0, 1.0, 1.0, 1.0) == pytest.approx((2 * math.pi / 3, 2 * math.pi / 3, 0.0), rel=1e-9)
+    none = element_coefficients(config.apply(prototype, dotted={"hydro.float_added_mass": "none"}))
+    assert none.mu_n[3] == none.mu_t[3] == none.lambda1[3] == 0.0
 
 
 def test_per_link_overrides_and_switches_reach_the_coefficients(prototype):

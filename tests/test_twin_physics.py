@@ -32,20 +32,26 @@ def lamb_lateral_added_mass(density: float, semi_axes) -> float:
 
 def expected_lateral_added_mass(params) -> dict:
     """Per body, computed here and not by the code under test: strip theory rho pi C_A a^2 L for the
-    ``morison`` links (the float has none), Lamb's ellipsoid for each fluid geom of ``native_complete``
+    ``morison`` links and the float's ``hydro.float_added_mass`` (its element is on the central link),
+    Lamb's ellipsoid for each fluid geom of ``native_complete``
     (its semi-axes are the boxes' half sizes and the float's wetted ellipsoid), nothing for ``native``."""
     g, rho, model = params.geometry, params.fluid.density_kg_m3, params.hydro.model
     if model == "native":
         return dict.fromkeys(("central_link", "rear_link", "front_link", "float"), 0.0)
+    f = params.float
     if model == "morison":
         strip = rho * np.pi * params.hydro.C_A / 4
+        half_double_body = {  # the float's immersed part, half of its double body (mirrored in the surface)
+            "strip": rho * np.pi * f.draft_m**2 / 2 * f.length_m,
+            "ellipsoid": lamb_lateral_added_mass(rho, (f.length_m / 2, f.width_m / 2, f.draft_m)) / 2,
+            "none": 0.0,
+        }[params.hydro.float_added_mass]
         return {
-            "central_link": strip * g.central_height_m**2 * g.central_length_m,
+            "central_link": strip * g.central_height_m**2 * g.central_length_m + half_double_body,
             "rear_link": strip * g.link_height_m**2 * g.rear_length_m,
             "front_link": strip * g.link_height_m**2 * g.front_length_m,
             "float": 0.0,
         }
-    f = params.float
     link = (g.rear_length_m / 2, g.link_thickness_m / 2, g.link_height_m / 2)
     return {
         "central_link": lamb_lateral_added_mass(
@@ -73,13 +79,17 @@ def _lateral_push(params, accel=0.5):
     return d.qacc[Addresses(m).dof], bodies
 
 
-@pytest.mark.parametrize("model", ["morison", "native_complete"])
-def test_sideways_push_accelerates_as_mass_plus_added_mass(symmetric, model):
+@pytest.mark.parametrize(
+    "model, float_added_mass",
+    [("morison", "strip"), ("morison", "ellipsoid"), ("morison", "none"), ("native_complete", "strip")],
+)
+def test_sideways_push_accelerates_as_mass_plus_added_mass(symmetric, model, float_added_mass):
     """A uniform acceleration of the straight swimmer, if the twin's added mass is the expected one. The
     tolerance is MuJoCo's quadrature of the ellipsoid integrals: up to 6e-7 of a link's added mass against
     Lamb's (measured), over a 7 cm lever arm about 2e-6 rad/s^2 at the joints; a missing or doubled added
     mass is off by some 10 % of 0.5 m/s^2."""
-    qacc, _ = _lateral_push(config.apply(symmetric, dotted={"hydro.model": model}))
+    params = config.apply(symmetric, dotted={"hydro.model": model, "hydro.float_added_mass": float_added_mass})
+    qacc, _ = _lateral_push(params)
     np.testing.assert_allclose(qacc, [0, 0.5, 0, 0, 0], atol=1e-5)
 
 

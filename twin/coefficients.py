@@ -1,7 +1,8 @@
 """Per-element hydrodynamic coefficients (DESIGN section 2), derived once from the parameters.
 
 Elements, in this order: the central link, the rear link, the front link (each centred on its body),
-and the float's immersed part (on the central body). Link-frame axes: t along the link, n across it.
+and the float's immersed part (on the central body: drag and added mass). Link-frame axes: t along the
+link, n across it.
 """
 
 from __future__ import annotations
@@ -12,6 +13,7 @@ from dataclasses import dataclass
 from functools import lru_cache
 
 import numpy as np
+from scipy import integrate
 
 from twin.params import Params
 from twin.planar import COEFFICIENTS
@@ -85,19 +87,58 @@ def link_coefficients(p: Params, length: float, height: float, thickness: float)
     )
 
 
+def lamb_ellipsoid(a: float, b: float, c: float, density: float) -> tuple[float, float, float]:
+    """Added masses along x and y (kg) and added moment of inertia about z (kg m^2) of an ellipsoid of
+    semi-axes a, b, c (m) in unbounded ideal fluid (Lamb, Hydrodynamics, section 373 and 374)."""
+
+    def shape_integral(axis: float) -> float:
+        def integrand(s: float) -> float:
+            return 1.0 / ((axis**2 + s) * math.sqrt((a**2 + s) * (b**2 + s) * (c**2 + s)))
+
+        return a * b * c * integrate.quad(integrand, 0.0, math.inf)[0]
+
+    alpha0, beta0 = shape_integral(a), shape_integral(b)
+    volume = 4 / 3 * math.pi * a * b * c
+    m_x = density * volume * alpha0 / (2 - alpha0)
+    m_y = density * volume * beta0 / (2 - beta0)
+    spread = a**2 - b**2
+    denominator = 2 * spread + (a**2 + b**2) * (alpha0 - beta0)
+    i_z = density * volume / 5 * spread**2 * (beta0 - alpha0) / denominator if spread else 0.0
+    return m_x, m_y, i_z
+
+
+def float_added_mass(p: Params) -> tuple[float, float, float]:
+    """Added mass along and across the float (kg) and added yaw inertia (kg m^2) of its immersed part: half
+    of its double body (the part mirrored in the free surface, a rigid lid at the swimmer's Froude number)
+    in unbounded fluid. ``strip``: strips of a plate of depth 2 draft, rho pi draft^2 / 2 per unit length
+    (in the plane of the motion the float's section does not matter), rotated by both axes' strips;
+    ``ellipsoid``: Lamb's ellipsoid of semi-axes (length/2, width/2, draft)."""
+    f, rho, model = p.float, p.fluid.density_kg_m3, p.hydro.float_added_mass
+    if model == "none" or f.draft_m == 0:
+        return 0.0, 0.0, 0.0
+    if model == "ellipsoid":
+        m_along, m_across, i_yaw = lamb_ellipsoid(f.length_m / 2, f.width_m / 2, f.draft_m, rho)
+        return m_along / 2, m_across / 2, i_yaw / 2
+    per_length = rho * math.pi * f.draft_m**2 / 2
+    return per_length * f.width_m, per_length * f.length_m, per_length * (f.length_m**3 + f.width_m**3) / 12
+
+
 def float_coefficients(p: Params) -> dict:
-    """Quadratic drag of the float's immersed part (a bluff block of depth ``draft``); no added mass."""
+    """The float's immersed part (a bluff block of depth ``draft``): quadratic drag, if ``hydro.float_drag``,
+    and the added mass of ``hydro.float_added_mass``."""
     f, rho = p.float, p.fluid.density_kg_m3
+    drag = 1.0 if p.hydro.float_drag else 0.0
+    mu_t, mu_n, lambda1 = float_added_mass(p)
     return dict(
-        c_t=0.5 * rho * f.C_D * f.draft_m * f.width_m,
-        c_n=0.5 * rho * f.C_D * f.draft_m * f.length_m,
+        c_t=drag * 0.5 * rho * f.C_D * f.draft_m * f.width_m,
+        c_n=drag * 0.5 * rho * f.C_D * f.draft_m * f.length_m,
         c_t_lin=0.0,
         c_n_lin=0.0,
-        mu_t=0.0,
-        mu_n=0.0,
-        lambda1=0.0,
+        mu_t=mu_t,
+        mu_n=mu_n,
+        lambda1=lambda1,
         lambda2=0.0,
-        lambda3=rho * f.C_D * f.draft_m * f.length_m**4 / 64,
+        lambda3=drag * rho * f.C_D * f.draft_m * f.length_m**4 / 64,
     )
 
 
@@ -120,8 +161,6 @@ def element_coefficients(p: Params) -> ElementCoefficients:
     ]
     for row, given in zip(rows, (h.central, h.rear, h.front)):
         row.update({k: v for k, v in dataclasses.asdict(given).items() if v is not None})
-    if not h.float_drag:
-        rows[3] = dict.fromkeys(COEFFICIENTS, 0.0)
     for switch, names in _SWITCHES.items():
         if not getattr(h, switch):
             for row in rows:

@@ -236,6 +236,14 @@ class Hydro:
         "strip", ("strip", "kelasidi"), "added moment of inertia: strip theory mu_n L^2/12, or the ref [45] formula"
     )
     float_drag: bool = flag(True, "drag of the float's immersed part (the paper suspects it is unmodelled)")
+    float_added_mass: str = choice(
+        "ellipsoid",
+        ("ellipsoid", "strip", "none"),
+        "added mass of the float's immersed part, half of its double body (mirrored in the free surface, a "
+        "rigid lid at Froude number ~0.02): Lamb's ellipsoid of semi-axes (length/2, width/2, draft), 3-D; or "
+        "strip theory of a plate of depth 2 draft, 2-D sections, an upper estimate (no flow around the ends: "
+        "2.8x the ellipsoid's along, 2.1x across, 19x in yaw for this round float); or none (the paper's model)",
+    )
     viscous_resistance: str = choice(
         "per_link",
         ("per_link", "uniform"),
@@ -277,7 +285,7 @@ class PD:
 
     rate_hz: float = num(200.0, "Hz", "estimate", "PD update rate of the Arduino loop", 1.0, 10000.0)
     kp_v_per_rad: float = num(
-        4.69,
+        4.791,
         "V/rad",
         "derived",
         "proportional gain: `purcell-twin motor` on the prototype (identified K, tau; pole for pd.settling_time_s)",
@@ -285,7 +293,7 @@ class PD:
         1000.0,
     )
     kd_v_s_per_rad: float = num(
-        0.137,
+        0.1451,
         "V*s/rad",
         "derived",
         "derivative gain: tau * Kp, cancelling the motor pole (`purcell-twin motor`)",
