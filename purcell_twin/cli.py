@@ -1,4 +1,5 @@
-"""The ``purcell-twin`` command (params, gait, motor, follow, compare, reproduce, sweep); bad input is one line."""
+"""The ``purcell-twin`` command (params, gait, motor, follow, compare, reproduce, sweep, calibrate); bad input is
+one line."""
 
 # Each command imports what it runs inside its own function (marked "# lazy"): mujoco, rerun, scipy and
 # matplotlib load only for the command that needs them, so --help, --version and bad input answer at once.
@@ -345,9 +346,13 @@ def cmd_reproduce(args) -> int:
     params = _resolve(args)
     if args.workers is not None and args.workers < 1:
         raise ConfigError(f"--workers {args.workers}: expected at least 1 worker process")
+    presets = tuple(name.strip() for name in args.presets.split(",")) if args.presets else ()
+    for name in presets:
+        if name not in config.preset_names():
+            raise ConfigError(f"--presets: {name!r} is not a preset ({', '.join(config.preset_names())})")
     out = outputs.prepare(args.out, args.force)
     outputs.write_text(out / "params.toml", config.dumps(params, "toml"))
-    report = reproduce(params, out, Setting.quick() if args.quick else Setting(), args.workers)
+    report = reproduce(params, out, Setting.quick() if args.quick else Setting(), args.workers, presets)
     print(f"purcell-twin: report written to {report}")
     return 0
 
@@ -366,6 +371,25 @@ def cmd_sweep(args) -> int:
     out = sweep.prepare_out(spec, args.out, args.force)
     summary = sweep.run_sweep(spec, out, args.workers, args.executor, args.scheduler)
     print(sweep.describe(summary))
+    return EXIT_CODES.get(summary["status"], 0)
+
+
+def cmd_calibrate(args) -> int:
+    import os  # lazy
+
+    from purcell_twin import outputs  # lazy
+    from purcell_twin.calibration import calibrate  # lazy: scipy
+    from purcell_twin.calibration_report import describe, write_report  # lazy
+    from purcell_twin.calibration_spec import load_targets  # lazy
+
+    workers = args.workers if args.workers is not None else os.cpu_count() or 1
+    if workers < 1:
+        raise ConfigError(f"--workers {workers}: expected at least 1 worker process")
+    spec = load_targets(args.targets, args.plant)
+    out = outputs.prepare(args.out, args.force)
+    summary = calibrate(spec, workers)
+    report = write_report(spec, summary, out)
+    print(describe(summary, report))
     return EXIT_CODES.get(summary["status"], 0)
 
 
@@ -499,6 +523,11 @@ def build_parser() -> argparse.ArgumentParser:
     r.add_argument("--force", action="store_true", help="replace a previous run's outputs in --out (only those)")
     r.add_argument("--quick", action="store_true", help="a reduced study (few cycles, short paths), for tests")
     r.add_argument("--workers", type=int, metavar="N", help="worker processes, at least 1 (default: one per core)")
+    r.add_argument(
+        "--presets",
+        metavar="A,B,...",
+        help="also a column per preset: the paper's numbers against each, e.g. prototype,paper-sim,prototype-pool",
+    )
     r.set_defaults(func=cmd_reproduce)
 
     w = sub.add_parser("sweep", help="run a command over a grid or samples of parameters into DIR/sweep.parquet")
@@ -509,6 +538,14 @@ def build_parser() -> argparse.ArgumentParser:
     w.add_argument("--executor", choices=("local", "dask"), default="local", help="a local process pool, or dask")
     w.add_argument("--scheduler", metavar="ADDR", help="the dask.distributed scheduler, e.g. tcp://host:8786")
     w.set_defaults(func=cmd_sweep)
+
+    k = sub.add_parser("calibrate", help="fit parameters to measured experiments; DIR/calibration.md, fitted.toml")
+    k.add_argument("targets", metavar="TARGETS.toml", help="the experiments, their measurements, the free parameters")
+    k.add_argument("--plant", choices=("analytic", "twin"), help="plant of every experiment (default: the file's)")
+    k.add_argument("--out", metavar="DIR", required=True, help="folder for the report, fitted.toml and the figure")
+    k.add_argument("--force", action="store_true", help="replace a previous run's outputs in --out (only those)")
+    k.add_argument("--workers", type=int, metavar="N", help="worker processes, at least 1 (default: one per core)")
+    k.set_defaults(func=cmd_calibrate)
 
     f = sub.add_parser("follow", help="follow a path with the event-triggered controller (or open loop)")
     _add_param_args(f)

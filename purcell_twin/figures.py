@@ -229,3 +229,36 @@ def follow_runs(runs: dict[str, dict], path: Path, title: str) -> Path:
         ax.grid(alpha=0.3)
     _legend(axes[0, -1])
     return _save(fig, path)
+
+
+def calibration_residuals(rows: list[dict], path: Path) -> Path:
+    """Every measured metric's residual in units of its uncertainty, before and after a fit; held-out
+    experiments' predictions hatched. Residuals beyond +-10 are drawn at the edge."""
+    labels, before, after, held = [], [], [], []
+    for row in rows:
+        for t in row["targets"]:
+            labels.append(f"{row['name']}: {t['metric']}")
+            before.append(t["residual_before"])
+            after.append(t["residual_after"])
+            held.append(row["held_out"])
+    fig, ax = plt.subplots(figsize=(8, 0.35 * len(labels) + 1.5))
+    y = range(len(labels))
+    clip = 10.0
+
+    def shown(values):
+        return [float("nan") if v is None else max(-clip, min(clip, v)) for v in values]
+
+    ax.barh([k + 0.2 for k in y], shown(before), height=0.4, color="tab:gray", label="start")
+    bars = ax.barh([k - 0.2 for k in y], shown(after), height=0.4, color="tab:blue", label="fitted")
+    for bar, is_held in zip(bars, held):
+        if is_held:
+            bar.set_hatch("//")
+            bar.set_color("tab:orange")
+    ax.axvspan(-1, 1, color="tab:green", alpha=0.15, label="within 1 sigma")
+    ax.set_yticks(list(y), labels, fontsize=7)
+    ax.invert_yaxis()
+    ax.set_xlim(-clip * 1.05, clip * 1.05)
+    ax.set_xlabel("(model - measured) / sigma; orange hatched: held out, predicted")
+    ax.grid(alpha=0.3, axis="x")
+    _legend(ax)
+    return _save(fig, path)

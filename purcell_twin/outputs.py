@@ -30,12 +30,17 @@ RUN_OUTPUTS = (
     "report.md",
     "sweep.toml",
     "sweep.parquet",
+    "calibration.md",
+    "calibration.json",
+    "fitted.toml",
+    "targets.toml",
+    "series/*.csv",
     "table*.csv",
     "figures/*.png",
     "recordings/*.rrd",
     "recordings/*.rrd.partial",
 )
-RUN_SUBFOLDERS = ("figures", "recordings")
+RUN_SUBFOLDERS = ("figures", "recordings", "series")
 RRD_MAGIC = b"RRF2"
 
 

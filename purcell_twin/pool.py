@@ -28,21 +28,33 @@ def _call(item: tuple) -> tuple:
     return key, fn(*args)
 
 
-def run_pool(jobs: dict, workers: int | None, on_stop=None, on_result=None) -> dict:
-    """Run ``{key: (function, *args)}`` on a pool of worker processes; the results by key, each also
-    handed to ``on_result(key, result)`` as it arrives. On Ctrl-C, SIGTERM or a failed job the queued jobs
-    are dropped and the workers ended at once; then ``on_stop()`` (remove what they had half written, or
-    save what is done), and the exception goes on."""
-    n = max(1, min(workers or os.cpu_count() or 1, len(jobs)))
-    pool = multiprocessing.get_context("fork" if sys.platform.startswith("linux") else "spawn").Pool(
-        n, initializer=_worker_init
-    )
-    results = {}
-    try:
-        done = pool.imap_unordered(_call, jobs.items())
+class WorkerPool:
+    """Worker processes kept for many batches of jobs (a fit's rounds of model evaluations); leaving the
+    ``with`` block on an exception (Ctrl-C, SIGTERM, a failed job) ends the workers at once."""
+
+    def __init__(self, workers: int):
+        self.workers = workers
+        context = multiprocessing.get_context("fork" if sys.platform.startswith("linux") else "spawn")
+        self.pool = context.Pool(workers, initializer=_worker_init)
+
+    def __enter__(self) -> WorkerPool:
+        return self
+
+    def __exit__(self, kind, value, traceback) -> None:
+        if kind is None:
+            self.pool.close()
+        else:
+            self.pool.terminate()
+        self.pool.join()
+
+    def run(self, jobs: dict, on_result=None, progress: bool = True) -> dict:
+        """Run ``{key: (function, *args)}``; the results by key, each also handed to ``on_result(key,
+        result)`` as it arrives, with a progress bar (``progress``; off when stderr is not a terminal)."""
+        results: dict = {}
+        done = self.pool.imap_unordered(_call, jobs.items())
         with tqdm(
-            total=len(jobs), desc="runs", unit="run", delay=2.0, leave=False, disable=None
-        ) as bar:  # off when stderr is not a terminal
+            total=len(jobs), desc="runs", unit="run", delay=2.0, leave=False, disable=None if progress else True
+        ) as bar:
             while len(results) < len(jobs):
                 stop.check()
                 try:
@@ -53,12 +65,18 @@ def run_pool(jobs: dict, workers: int | None, on_stop=None, on_result=None) -> d
                 if on_result is not None:
                     on_result(key, result)
                 bar.update()
-        pool.close()
+        return results
+
+
+def run_pool(jobs: dict, workers: int | None, on_stop=None, on_result=None) -> dict:
+    """Run ``{key: (function, *args)}`` on a pool of worker processes; the results by key, each also
+    handed to ``on_result(key, result)`` as it arrives. On Ctrl-C, SIGTERM or a failed job the queued jobs
+    are dropped and the workers ended at once; then ``on_stop()`` (remove what they had half written, or
+    save what is done), and the exception goes on."""
+    try:
+        with WorkerPool(max(1, min(workers or os.cpu_count() or 1, len(jobs)))) as pool:
+            return pool.run(jobs, on_result)
     except BaseException:
-        pool.terminate()
-        pool.join()
         if on_stop is not None:
             on_stop()
         raise
-    pool.join()
-    return results

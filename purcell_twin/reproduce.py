@@ -21,7 +21,7 @@ from purcell_twin.runs import make_plant, simulate_gait
 from purcell_twin.viewer import new_stream
 from twin import config
 from twin.params import Params
-from twin.trajectory import per_cycle
+from twin.trajectory import per_cycle, steady
 
 
 @dataclass(frozen=True)
@@ -48,6 +48,8 @@ PAPER = {
     "exp_y_drift_m": PaperValue((0.205, 0.268), "m", "4.3: Y drift in the pool"),
     "exp_rotation_30_rad": PaperValue((5.0, 6.0), "rad", "4.2.3, Figure 12c,d: 30 rotation primitives"),
     "exp_translation_ratio": PaperValue(2.0, "-", "4.2.3: one sense of translation twice the other"),
+    "exp_straight_rotations_case_1": PaperValue(4.0, "-", "4.2.4: rotation primitives on the straight path, case 1"),
+    "exp_straight_rotations_case_2": PaperValue(3.0, "-", "4.2.4: rotation primitives on the straight path, case 2"),
 }
 SIM_DX, EXP_DX = PAPER["sim_dx_per_gait_m"], PAPER["exp_dx_per_gait_m"]
 SIM_Y_AMPLITUDE, SIM_Y_DRIFT, RATIO = (
@@ -142,8 +144,11 @@ def _follow_params(base: Params, plant: str, path: str, mode: str, setting: Sett
     return config.apply(base, dotted=dotted)
 
 
-def run_study(base: Params, out: Path, setting: Setting, workers: int | None = None) -> dict:
-    """Submit every run to a process pool; collect the results by name."""
+def run_study(
+    base: Params, out: Path, setting: Setting, workers: int | None = None, presets: tuple[str, ...] = ()
+) -> dict:
+    """Submit every run to a process pool; collect the results by name. Each of ``presets`` adds its own
+    gait (analytic), primitives (twin) and straight-path runs (twin) for the side-by-side section."""
     gait = config.apply(
         base, dotted={"gait.kind": "square", "gait.direction": "cw", "gait.cycles": setting.gait_cycles}
     )
@@ -173,6 +178,12 @@ def run_study(base: Params, out: Path, setting: Setting, workers: int | None = N
                     _follow_params(base, plant, path, mode, setting),
                     rrd,
                 )
+    for name in presets:
+        params = config.load(name)
+        jobs[("preset", name, "gait")] = (job_gait, params, "analytic")
+        jobs[("preset", name, "primitives")] = (job_primitives, params, "twin", setting.repetitions)
+        for mode in ("case 1", "case 2"):
+            jobs[("preset", name, mode)] = (job_follow, _follow_params(params, "twin", "straight", mode, setting), None)
     (out / "recordings").mkdir(parents=True, exist_ok=True)
     recordings = out / "recordings"
 
@@ -214,12 +225,11 @@ def verdict(ours: float, paper: PaperValue | float | tuple) -> str:
 
 
 def gait_metrics(result: dict) -> dict:
-    pc = result["per_cycle"]
-    steady = pc[len(pc) // 2 :] or pc
+    later = steady(result["per_cycle"])
     return {
-        "dx_per_gait_m": float(np.mean([c["dx_m"] for c in steady])),
+        "dx_per_gait_m": later["dx_per_cycle_m"],
         "total_dx_m": float(result["pose"][-1, 0] - result["pose"][0, 0]),
-        "y_amplitude_m": float(np.mean([c["y_peak_to_peak_m"] for c in steady])),
+        "y_amplitude_m": later["y_peak_to_peak_m"],
         "final_y_drift_m": float(result["pose"][-1, 1] - result["pose"][0, 1]),
     }
 
@@ -365,12 +375,9 @@ def primitives_section(results: dict, out: Path, fig_dir: Path, setting: Setting
         {("twin", sense): run for sense, run in results[("primitives", "twin")].items()},
         fig_dir / "fig12_primitives.png",
     )
-    tw = {r[1]: r for r in rows if r[0] == "twin"}
-    ratio = abs(tw["translate-"][2]) / max(abs(tw["translate+"][2]), 1e-12)
-    rot = (abs(tw["rotate+"][4]) + abs(tw["rotate-"][4])) / 2 * 30 / setting.repetitions
-    an = {r[1]: r for r in rows if r[0] == "analytic"}
-    rot_ideal = (abs(an["rotate+"][4]) + abs(an["rotate-"][4])) / 2 * 30 / setting.repetitions
-    per_gait = (abs(tw["translate+"][2]) + abs(tw["translate-"][2])) / 2 / setting.repetitions
+    twin = primitive_metrics(results[("primitives", "twin")], setting.repetitions)
+    ratio, rot, per_gait = twin["exp_translation_ratio"], twin["exp_rotation_30_rad"], twin["exp_dx_per_gait_m"]
+    rot_ideal = primitive_metrics(results[("primitives", "analytic")], setting.repetitions)["exp_rotation_30_rad"]
     md += [
         "## Primitives (Table 5, Figure 12)",
         "",
@@ -466,6 +473,56 @@ def follow_section(results: dict, out: Path, fig_dir: Path, setting: Setting, ba
     return md
 
 
+def primitive_metrics(runs: dict, repetitions: int) -> dict:
+    """Distance per translation primitive, negative over positive translation, rotation over 30 rotations."""
+    d = {sense: run["pose"][-1] - run["pose"][0] for sense, run in runs.items()}
+    forward, backward = np.hypot(*d["translate+"][:2]), np.hypot(*d["translate-"][:2])
+    return {
+        "exp_dx_per_gait_m": (forward + backward) / 2 / repetitions,
+        "exp_translation_ratio": backward / max(forward, 1e-12),
+        "exp_rotation_30_rad": (abs(d["rotate+"][2]) + abs(d["rotate-"][2])) / 2 * 30 / repetitions,
+    }
+
+
+def presets_section(results: dict, out: Path, fig_dir: Path, setting: Setting, base: Params) -> list[str]:
+    """The paper's numbers against each preset given with --presets, side by side."""
+    names = list(dict.fromkeys(key[1] for key in results if key[0] == "preset"))
+    if not names:
+        return []
+    values: dict[str, dict] = {}
+    for name in names:
+        g = gait_metrics(results[("preset", name, "gait")])
+        values[name] = {
+            "sim_dx_per_gait_m": abs(g["dx_per_gait_m"]),
+            "sim_y_amplitude_m": g["y_amplitude_m"],
+            "sim_final_y_drift_m": abs(g["final_y_drift_m"]),
+            **primitive_metrics(results[("preset", name, "primitives")], setting.repetitions),
+            "exp_straight_rotations_case_1": results[("preset", name, "case 1")]["summary"]["n_rotation_primitives"],
+            "exp_straight_rotations_case_2": results[("preset", name, "case 2")]["summary"]["n_rotation_primitives"],
+        }
+    rows = [
+        [
+            PAPER[key].where,
+            str(PAPER[key]),
+            *(f"{values[n][key]:.3g} ({verdict(values[n][key], PAPER[key])})" for n in names),
+        ]
+        for key in values[names[0]]
+    ]
+    matches = {n: sum(verdict(values[n][k], PAPER[k]) == "matches" for k in values[n]) for n in names}
+    return [
+        "## The presets side by side",
+        "",
+        "Each preset as it stands: its own gait on the analytic model (the simulated figures), the follower's "
+        f"primitives {setting.repetitions} times from rest on the twin, and the straight path at both cases "
+        "on the twin.",
+        "",
+        write_table(out, "table_presets", ["the paper's", "value", *names], rows),
+        "",
+        *(f"- `{n}` matches {matches[n]} of the {len(rows)} numbers." for n in names),
+        "",
+    ]
+
+
 def report(results: dict, out: Path, setting: Setting, wall_s: float, base: Params) -> Path:
     """report.md (written whole), the CSV tables and the figures, one section function after another."""
     fig_dir = out / "figures"
@@ -480,12 +537,14 @@ def report(results: dict, out: Path, setting: Setting, wall_s: float, base: Para
         "`recordings/` (open with `rerun FILE.rrd`).",
         "",
     ]
-    for section in (gait_section, flow_section, primitives_section, follow_section):
+    for section in (gait_section, flow_section, primitives_section, follow_section, presets_section):
         md += section(results, out, fig_dir, setting, base)
     return outputs.write_text(out / "report.md", "\n".join(md) + "\n")
 
 
-def reproduce(base: Params, out: Path, setting: Setting = Setting(), workers: int | None = None) -> Path:
+def reproduce(
+    base: Params, out: Path, setting: Setting = Setting(), workers: int | None = None, presets: tuple[str, ...] = ()
+) -> Path:
     start = time.perf_counter()
-    results = run_study(base, out, setting, workers)
+    results = run_study(base, out, setting, workers, presets)
     return report(results, out, setting, time.perf_counter() - start, base)

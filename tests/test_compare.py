@@ -9,8 +9,10 @@ import pytest
 
 from purcell_twin import cli
 from purcell_twin.compare import compare
-from purcell_twin.reproduce import verdict
+from purcell_twin.reproduce import PAPER, verdict
+from purcell_twin.runs import run_gait
 from twin import config
+from twin.trajectory import per_cycle, steady
 
 pytestmark = pytest.mark.slow  # every test here runs the twin for seconds
 
@@ -95,6 +97,20 @@ def test_reproduce_writes_every_table_and_figure(tmp_path):
     assert f"{ours:.3f} m (kelasidi" in report
     assert f"in simulation: {verdict(ours, 0.19)} " in report
     assert "calibrated" in report  # the follower's amplitude was chosen to give the rotation: no match claimed
+
+
+def test_reproduce_puts_presets_side_by_side(tmp_path):
+    """--presets: a column per preset, each value its own run's (the preset's gait on the analytic model)."""
+    out = tmp_path / "report"
+    assert cli.main(["reproduce", "--quick", "--presets", "prototype,kelasidi", "--out", str(out)]) == 0
+    with open(out / "table_presets.csv") as fh:
+        rows = list(csv.reader(fh))
+    assert rows[0] == ["the paper's", "value", "prototype", "kelasidi"] and len(rows) == 9
+    report = (out / "report.md").read_text()
+    assert "## The presets side by side" in report and "- `kelasidi` matches " in report
+    _, traj = run_gait(config.load("kelasidi"))
+    first = next(r for r in rows if r[0] == PAPER["sim_dx_per_gait_m"].where)
+    assert first[3].startswith(f"{abs(steady(per_cycle(traj))['dx_per_cycle_m']):.3g} (")
 
 
 @pytest.mark.parametrize(

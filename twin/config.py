@@ -131,7 +131,8 @@ def _merge(obj: Any, table: Mapping, prefix: str) -> Any:
     return dataclasses.replace(obj, **changes)
 
 
-def _nest(dotted: Mapping[str, Any]) -> dict:
+def nest(dotted: Mapping[str, Any]) -> dict:
+    """A nested table (as a TOML file holds it) of dotted-path values."""
     table: dict = {}
     for path, value in dotted.items():
         node = table
@@ -144,12 +145,23 @@ def _nest(dotted: Mapping[str, Any]) -> dict:
     return table
 
 
+def flatten(table: Mapping[str, Any], prefix: str = "") -> dict:
+    """Dotted-path values of a nested table: the inverse of :func:`nest`."""
+    out: dict = {}
+    for key, value in table.items():
+        if isinstance(value, Mapping):
+            out.update(flatten(value, f"{prefix}{key}."))
+        else:
+            out[f"{prefix}{key}"] = value
+    return out
+
+
 def apply(params: Params, table: Mapping | None = None, dotted: Mapping[str, Any] | None = None) -> Params:
     """Apply a nested table and/or dotted-path overrides (``{"hydro.C_D": 1.2}``), validated."""
     if table:
         params = _merge(params, table, "")
     if dotted:
-        params = _merge(params, _nest(dotted), "")
+        params = _merge(params, nest(dotted), "")
     validate(params)
     return params
 

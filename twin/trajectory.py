@@ -62,11 +62,25 @@ def per_cycle(traj: Trajectory) -> list[dict]:
     return rows
 
 
-def gait_summary(traj: Trajectory, swimmer_length_m: float) -> dict:
-    """The common gait JSON of both plants (per_cycle, total, swimmer length, times)."""
-    start, end = traj.pose[0], traj.pose[-1]
+def steady(rows: list[dict]) -> dict:
+    """The means over the second half of the cycles (past the start-up from rest) of the per-cycle rows:
+    displacement (m) and rotation (rad) per cycle in the cycle's start frame, lateral peak-to-peak (m)."""
+    later = rows[len(rows) // 2 :] or rows
     return {
-        "per_cycle": per_cycle(traj),
+        "dx_per_cycle_m": float(np.mean([c["dx_m"] for c in later])),
+        "dy_per_cycle_m": float(np.mean([c["dy_m"] for c in later])),
+        "dtheta_per_cycle_rad": float(np.mean([c["dtheta_rad"] for c in later])),
+        "y_peak_to_peak_m": float(np.mean([c["y_peak_to_peak_m"] for c in later])),
+    }
+
+
+def gait_summary(traj: Trajectory, swimmer_length_m: float) -> dict:
+    """The common gait JSON of both plants (per_cycle, steady, total, swimmer length, times)."""
+    start, end = traj.pose[0], traj.pose[-1]
+    rows = per_cycle(traj)
+    return {
+        "per_cycle": rows,
+        "steady": steady(rows),
         "total": {
             "dx_m": float(end[0] - start[0]),
             "dy_m": float(end[1] - start[1]),

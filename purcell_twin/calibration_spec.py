@@ -1,0 +1,376 @@
+"""A calibration's definition (TARGETS.toml): the experiments (a gait or a follow run, its measured metrics
+with their uncertainties, or a measured pose series), the free parameters by dotted path with bounds and
+a start, the held-out experiments and the fit's settings; validated before anything runs."""
+
+from __future__ import annotations
+
+import csv
+import io
+import json
+import math
+import re
+import tomllib
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from twin import config
+from twin.errors import ConfigError
+from twin.input_files import read_input
+
+COMMANDS = ("gait", "follow")
+PLANTS = ("analytic", "twin")
+LOSSES = ("linear", "soft_l1", "huber", "cauchy", "arctan")  # scipy.optimize.least_squares's
+TOP_LEVEL = {
+    "preset",
+    "plant",
+    "loss",
+    "f_scale",
+    "max_evaluations",
+    "diff_step",
+    "starts",
+    "seed",
+    "base",
+    "free",
+    "experiments",
+}
+EXPERIMENT_KEYS = {"command", "held_out", "set", "metrics", "series"}
+METRIC_KEYS = {"value", "sigma", "abs"}
+SERIES_KEYS = {"file", "sigma_m", "sigma_rad"}
+PLANT_PATHS = {"gait": "gait.plant", "follow": "follow.plant"}
+
+# the numeric metrics each command's JSON summary produces, as dotted names (checked against real runs)
+_PRIMITIVE_METRICS = tuple(
+    f"primitives.{name}.{m}"
+    for name in ("translate", "rotate_left", "rotate_right")
+    for m in ("dx_m", "dy_m", "dtheta_rad")
+)
+METRICS = {
+    "gait": (
+        "steady.dx_per_cycle_m",
+        "steady.dy_per_cycle_m",
+        "steady.dtheta_per_cycle_rad",
+        "steady.y_peak_to_peak_m",
+        "total.dx_m",
+        "total.dy_m",
+        "total.dtheta_rad",
+    ),
+    "follow": (
+        "mse_m2",
+        "mse_cycle_mean_m2",
+        "max_abs_error_m",
+        "max_abs_cycle_mean_error_m",
+        "in_band_fraction",
+        "window_drift_m",
+        "events_by_kind.segment",
+        "events_by_kind.deviation",
+        "events_by_kind.anticipated",
+        "time_to_end_s",
+        "n_translation_primitives",
+        "n_rotation_primitives",
+        "distance_to_end_m",
+        *_PRIMITIVE_METRICS,
+    ),
+}
+
+
+@dataclass(frozen=True)
+class Free:
+    """A fitted parameter: its dotted path, bounds and start (in its unit)."""
+
+    path: str
+    low: float
+    high: float
+    start: float
+    unit: str
+
+
+@dataclass(frozen=True)
+class Target:
+    """One measured metric of an experiment: value and uncertainty (one standard deviation); with ``magnitude``
+    the model's absolute value is compared (a sense the measurement does not give)."""
+
+    metric: str
+    value: float
+    sigma: float
+    magnitude: bool = False
+
+
+@dataclass(frozen=True)
+class Series:
+    """A measured pose series (t s, x m, y m, theta rad), each sample a residual per coordinate. Its first
+    sample is the gait's start; its frame is free (the model is placed by the best-fitting rigid motion)."""
+
+    file: str
+    t: np.ndarray
+    pose: np.ndarray
+    sigma_m: float
+    sigma_rad: float
+
+
+@dataclass(frozen=True)
+class Experiment:
+    name: str
+    command: str
+    held_out: bool
+    dotted: dict  # the experiment's conditions: its overrides of the parameters (dotted paths)
+    targets: tuple[Target, ...]
+    series: Series | None
+
+    def residual_names(self) -> list[str]:
+        names = [f"{self.name}: {t.metric}" for t in self.targets]
+        if self.series is not None:
+            names += [f"{self.name}: series {c} at t = {t:g} s" for t in self.series.t for c in ("x", "y", "theta")]
+        return names
+
+
+@dataclass(frozen=True)
+class TargetsSpec:
+    file: str
+    preset: str
+    plant: str | None
+    loss: str
+    f_scale: float
+    max_evaluations: int
+    diff_step: float
+    starts: int  # fits from the given start and starts - 1 Latin-hypercube points; the best is kept
+    seed: int
+    base: dict  # model overrides common to every experiment; they go into the fitted parameter file
+    free: tuple[Free, ...]
+    experiments: tuple[Experiment, ...]
+    source: str
+
+    @property
+    def fitted_on(self) -> tuple[Experiment, ...]:
+        return tuple(e for e in self.experiments if not e.held_out)
+
+    @property
+    def held_out(self) -> tuple[Experiment, ...]:
+        return tuple(e for e in self.experiments if e.held_out)
+
+    def dotted(self, experiment: Experiment, values) -> dict:
+        """The overrides of one model evaluation: base, the experiment's conditions, the plant, the free values."""
+        dotted = {**self.base, **experiment.dotted}
+        if self.plant is not None:
+            dotted[PLANT_PATHS[experiment.command]] = self.plant
+        dotted.update({f.path: float(v) for f, v in zip(self.free, values)})
+        return dotted
+
+
+def _entry(file: str, entry: str, why: str) -> ConfigError:
+    return ConfigError(f"{file}: {entry}: {why}")
+
+
+def _number(file: str, entry: str, value, positive: bool = False) -> float:
+    if isinstance(value, bool) or not isinstance(value, int | float) or not math.isfinite(value):
+        raise _entry(file, entry, f"{value!r} is not a number")
+    if positive and value <= 0:
+        raise _entry(file, entry, f"{value!r}: must be > 0")
+    return float(value)
+
+
+def _meta(file: str, entry: str, path: str) -> dict:
+    try:
+        return dict(config.field_meta(path))
+    except ConfigError:
+        raise _entry(file, entry, f"unknown parameter {path!r}") from None
+
+
+def _table(file: str, entry: str, value) -> dict:
+    if not isinstance(value, dict):
+        raise _entry(file, entry, "expected a table")
+    return value
+
+
+def _unknown(file: str, entry: str, table: dict, valid: set) -> None:
+    extra = sorted(set(table) - valid)
+    if extra:
+        raise _entry(file, f"{entry}{extra[0]}", f"unknown entry (valid: {', '.join(sorted(valid))})")
+
+
+def _overrides(file: str, entry: str, table: dict) -> dict:
+    for path in table:
+        _meta(file, f"{entry}.{path}", path)
+        if path in PLANT_PATHS.values():
+            raise _entry(file, f"{entry}.{path}", "the plant is the top-level `plant` (or --plant)")
+    return dict(table)
+
+
+def _free(file: str, path: str, table) -> Free:
+    entry = f"free.{path}"
+    meta = _meta(file, entry, path)
+    table = _table(file, entry, table)
+    _unknown(file, f"{entry}.", table, {"low", "high", "start"})
+    if meta["kind"] != "num":
+        raise _entry(file, entry, f"only a real-valued parameter can be fitted, not a {meta['kind']}")
+    missing = sorted({"low", "high", "start"} - set(table))
+    if missing:
+        raise _entry(file, f"{entry}.{missing[0]}", "missing (a free parameter has low, high and start)")
+    low, high, start = (_number(file, f"{entry}.{k}", table[k]) for k in ("low", "high", "start"))
+    lo, hi = meta.get("lo"), meta.get("hi")
+    lo_open = meta.get("lo_open")
+    if lo is not None and (low < lo or (lo_open and low == lo)):
+        raise _entry(file, f"{entry}.low", f"{low:g} is outside the parameter's range [{lo:g}, {hi:g}] {meta['unit']}")
+    if hi is not None and high > hi:
+        raise _entry(
+            file, f"{entry}.high", f"{high:g} is outside the parameter's range [{lo:g}, {hi:g}] {meta['unit']}"
+        )
+    if not low < high:
+        raise _entry(file, entry, f"low {low:g} must be below high {high:g}")
+    if not low <= start <= high:
+        raise _entry(file, f"{entry}.start", f"{start:g} is outside [low, high] = [{low:g}, {high:g}]")
+    return Free(path, low, high, start, meta["unit"])
+
+
+def _target(file: str, entry: str, command: str, metric: str, table) -> Target:
+    if metric not in METRICS[command]:
+        raise _entry(
+            file, entry, f"a {command} run does not produce this metric (it gives: {', '.join(METRICS[command])})"
+        )
+    table = _table(file, entry, table)
+    _unknown(file, f"{entry}.", table, METRIC_KEYS)
+    for key in ("value", "sigma"):
+        if key not in table:
+            raise _entry(file, f"{entry}.{key}", "missing (a measured metric has a value and its uncertainty sigma)")
+    magnitude = table.get("abs", False)
+    if not isinstance(magnitude, bool):
+        raise _entry(file, f"{entry}.abs", f"{magnitude!r}: true or false")
+    return Target(
+        metric,
+        _number(file, f"{entry}.value", table["value"]),
+        _number(file, f"{entry}.sigma", table["sigma"], positive=True),
+        magnitude,
+    )
+
+
+def read_series(file: Path, shown: str) -> tuple[np.ndarray, np.ndarray]:
+    """A motion-capture CSV with the header t, x, y, theta (s, m, m, rad), increasing times; (t, pose)."""
+    text = read_input(file, shown, "a .csv file")
+    rows = list(csv.reader(io.StringIO(text)))
+    header = [c.strip() for c in rows[0]] if rows else []
+    if header[:4] != ["t", "x", "y", "theta"]:
+        raise ConfigError(f"{shown}: the first line must be the header t,x,y,theta (s, m, m, rad), not {header}")
+    data = []
+    for k, row in enumerate(rows[1:], start=2):
+        if not any(c.strip() for c in row):
+            continue
+        try:
+            values = [float(c) for c in row[:4]]
+        except ValueError:
+            raise ConfigError(f"{shown}: line {k}: {row!r} is not four numbers") from None
+        if len(values) < 4 or not all(math.isfinite(v) for v in values):
+            raise ConfigError(f"{shown}: line {k}: {row!r} is not four finite numbers")
+        data.append(values)
+    if len(data) < 2:
+        raise ConfigError(f"{shown}: needs at least two samples")
+    array = np.array(data)
+    if np.any(np.diff(array[:, 0]) <= 0):
+        raise ConfigError(f"{shown}: the times t must increase")
+    return array[:, 0], array[:, 1:]
+
+
+def _series(file: str, folder: Path, entry: str, command: str, table) -> Series:
+    table = _table(file, entry, table)
+    _unknown(file, f"{entry}.", table, SERIES_KEYS)
+    if command != "gait":
+        raise _entry(file, entry, "a measured series applies to a gait experiment (open loop), not to follow")
+    for key in SERIES_KEYS:
+        if key not in table:
+            raise _entry(file, f"{entry}.{key}", "missing (a series has file, sigma_m and sigma_rad)")
+    if not isinstance(table["file"], str):
+        raise _entry(file, f"{entry}.file", "a path to a .csv file (relative to the TARGETS file)")
+    path = folder / table["file"]
+    t, pose = read_series(path, f"{file}: {entry}.file {table['file']}")
+    sigma_m = _number(file, f"{entry}.sigma_m", table["sigma_m"], positive=True)
+    sigma_rad = _number(file, f"{entry}.sigma_rad", table["sigma_rad"], positive=True)
+    return Series(str(path), t, pose, sigma_m, sigma_rad)
+
+
+def _experiment(file: str, folder: Path, name: str, table) -> Experiment:
+    entry = f"experiments.{name}"
+    if not re.fullmatch(r"[A-Za-z0-9_.-]+", name) or name.startswith("."):
+        raise _entry(file, entry, "an experiment's name is letters, digits, '_', '-' and '.' (it names files)")
+    table = _table(file, entry, table)
+    _unknown(file, f"{entry}.", table, EXPERIMENT_KEYS)
+    command = table.get("command")
+    if command not in COMMANDS:
+        raise _entry(file, f"{entry}.command", f"{command!r} is not one of {', '.join(COMMANDS)}")
+    held_out = table.get("held_out", False)
+    if not isinstance(held_out, bool):
+        raise _entry(file, f"{entry}.held_out", f"{held_out!r}: true or false")
+    dotted = _overrides(file, f"{entry}.set", _table(file, f"{entry}.set", table.get("set", {})))
+    metrics = _table(file, f"{entry}.metrics", table.get("metrics", {}))
+    targets = tuple(_target(file, f"{entry}.metrics.{m}", command, m, v) for m, v in metrics.items())
+    series = _series(file, folder, f"{entry}.series", command, table["series"]) if "series" in table else None
+    if not targets and series is None:
+        raise _entry(file, entry, "has no measured metrics and no series")
+    return Experiment(name, command, held_out, dotted, targets, series)
+
+
+def load_targets(file: str | Path, plant: str | None = None) -> TargetsSpec:
+    """Read and check a TARGETS.toml (``plant``: --plant, which overrides the file's); every evaluation's
+    parameters at the start and at both bounds are resolved here, so that a bad value fails before any run."""
+    name = str(file)
+    text = read_input(Path(file), f"TARGETS {name}", "a .toml file")
+    try:
+        table = tomllib.loads(text)
+    except tomllib.TOMLDecodeError as exc:
+        raise ConfigError(f"{name}: not valid TOML ({exc})") from None
+    _unknown(name, "", table, TOP_LEVEL)
+    preset = table.get("preset", config.DEFAULT_PRESET)
+    if preset not in config.preset_names():
+        raise _entry(name, "preset", f"{preset!r} is not one of {', '.join(config.preset_names())}")
+    plant = plant or table.get("plant")
+    if plant is not None and plant not in PLANTS:
+        raise _entry(name, "plant", f"{plant!r} is not one of {', '.join(PLANTS)}")
+    loss = table.get("loss", "linear")
+    if loss not in LOSSES:
+        raise _entry(name, "loss", f"{loss!r} is not one of {', '.join(LOSSES)}")
+    f_scale = _number(name, "f_scale", table.get("f_scale", 1.0), positive=True)
+    max_evaluations = table.get("max_evaluations", 200)
+    if not isinstance(max_evaluations, int) or isinstance(max_evaluations, bool) or not 1 <= max_evaluations <= 100_000:
+        raise _entry(name, "max_evaluations", f"{max_evaluations!r}: a whole number from 1 to 100000")
+    diff_step = _number(name, "diff_step", table.get("diff_step", 1e-3), positive=True)
+    if diff_step > 0.1:
+        raise _entry(
+            name, "diff_step", f"{diff_step:g}: the finite-difference step is a fraction of each range, <= 0.1"
+        )
+    starts, seed = table.get("starts", 1), table.get("seed", 0)
+    if not isinstance(starts, int) or isinstance(starts, bool) or not 1 <= starts <= 1000:
+        raise _entry(name, "starts", f"{starts!r}: a whole number of fits from 1 to 1000")
+    if not isinstance(seed, int) or isinstance(seed, bool) or seed < 0:
+        raise _entry(name, "seed", f"{seed!r}: a whole number >= 0")
+    base = _overrides(name, "base", _table(name, "base", table.get("base", {})))
+    free_table = _table(name, "free", table.get("free", {}))
+    if not free_table:
+        raise _entry(name, "free", 'name at least one free parameter ([free."hydro.C_D"] low, high, start)')
+    free = tuple(_free(name, path, v) for path, v in free_table.items())
+    for f in free:
+        if f.path in base:
+            raise _entry(name, f"free.{f.path}", "is also in base")
+    experiments_table = _table(name, "experiments", table.get("experiments", {}))
+    folder = Path(file).parent
+    experiments = tuple(_experiment(name, folder, n, v) for n, v in experiments_table.items())
+    spec = TargetsSpec(
+        name, preset, plant, loss, f_scale, max_evaluations, diff_step, starts, seed, base, free, experiments, text
+    )
+    if not spec.fitted_on:
+        raise _entry(name, "experiments", "every experiment is held out; at least one must be fitted")
+    for experiment in spec.experiments:
+        for point in ([f.start for f in free], [f.low for f in free], [f.high for f in free]):
+            try:
+                params = config.load(preset, dotted=spec.dotted(experiment, point))
+            except ConfigError as exc:
+                at = json.dumps(dict(zip([f.path for f in free], point)))
+                raise ConfigError(f"{name}: experiments.{experiment.name} at {at}: {exc}") from None
+            series = experiment.series
+            duration = params.gait.cycles * params.gait.period_s
+            if series is not None and series.t[-1] - series.t[0] > duration + 1e-9:
+                raise _entry(
+                    name,
+                    f"experiments.{experiment.name}.series",
+                    f"spans {series.t[-1] - series.t[0]:g} s, but the gait runs {duration:g} s "
+                    "(gait.cycles x gait.period_s); set more cycles",
+                )
+    return spec
