@@ -14,12 +14,16 @@ from scipy.stats import qmc
 from tqdm import tqdm
 
 from purcell_twin.calibration_spec import Experiment, TargetsSpec
+from purcell_twin.compare import ReplayedJoints
 from purcell_twin.follow_run import run_follow
 from purcell_twin.pool import WorkerPool
-from purcell_twin.runs import run_gait
+from purcell_twin.runs import run_gait, swimmer_length
 from purcell_twin.sweep import metrics
 from twin import config, stop
+from twin.analytic import AnalyticModel
 from twin.errors import ConfigError, SimulationDiverged, stop_status
+from twin.sensors import joint_zeros
+from twin.trajectory import Trajectory, gait_summary
 
 PENALTY_SIGMA = 1e3  # the residual (in units of its uncertainty) of every target of a failed evaluation
 # of the column-normalised Jacobian: below it a direction is not identified. Differences of runs integrated to
@@ -29,15 +33,26 @@ WEAK_SINGULAR_VALUE = 1e-2
 WEAK_COMPONENT = 0.3  # a parameter takes part in a weak direction with at least this share of it
 
 
-def evaluate(command: str, preset: str, dotted: dict, want_series: bool) -> dict:
-    """One model evaluation (in a worker): its status, error, scalar metrics and, on request, the pose series.
-    A diverged or failed run is a result with its error, not an exception."""
+def replay_encoders(params, t: np.ndarray, encoders: np.ndarray) -> tuple[dict, Trajectory]:
+    """The analytic model with its joints following the encoders' angles (plus the joints' zero offsets: the
+    encoders read the true angle less its offset) over the whole series, as one 'cycle' of its length."""
+    span = float(t[-1] - t[0])
+    joints = ReplayedJoints(t - t[0], encoders + joint_zeros(params), span)
+    traj = AnalyticModel(params).simulate(joints, 1, keep_partial=True)
+    summary = {"status": traj.extra.get("status", "completed"), **gait_summary(traj, swimmer_length(params))}
+    return summary, traj
+
+
+def evaluate(command: str, preset: str, dotted: dict, want_series: bool, encoders: tuple | None = None) -> dict:
+    """One model evaluation (in a worker): its status, error, scalar metrics and, on request, the pose series;
+    ``encoders`` = (t, angles) drive the joints instead of the gait. A diverged or failed run is a result with
+    its error, not an exception."""
     start = time.perf_counter()
     result: dict = {"status": "completed", "error": None}
     try:
         params = config.load(preset, dotted=dotted)
         if command == "gait":
-            summary, traj = run_gait(params)
+            summary, traj = run_gait(params) if encoders is None else replay_encoders(params, *encoders)
             if want_series:
                 result.update(t=traj.t, pose=traj.pose)
         else:
@@ -136,6 +151,7 @@ class Evaluator:
                 self.spec.preset,
                 self.spec.dotted(e, self.values(u)),
                 e.series is not None,
+                None if e.series is None or e.series.encoders is None else (e.series.t, e.series.encoders),
             )
             for i, u in enumerate(points)
             for e in experiments

@@ -11,7 +11,7 @@ from pathlib import Path
 import tomli_w
 
 from purcell_twin import figures, outputs
-from purcell_twin.calibration_spec import TargetsSpec
+from purcell_twin.calibration_spec import PLANT_PATHS, TargetsSpec
 from twin import config
 
 FITTED, REPORT, SUMMARY, TARGETS = "fitted.toml", "calibration.md", "calibration.json", "targets.toml"
@@ -19,8 +19,10 @@ WITHIN_SIGMA = 2.0  # a prediction "agrees" with its measurement within this man
 
 
 def fitted_table(spec: TargetsSpec, overrides: dict) -> dict:
-    """The fitted parameter set as overrides of the defaults: the preset's, the TARGETS' base and the fit."""
-    return config.nest({**config.flatten(config.preset_table(spec.preset)), **spec.base, **overrides})
+    """The fitted parameter set as overrides of the defaults: the preset's, the TARGETS' base, the plant it was
+    fitted on (for the commands its experiments ran) and the fitted values."""
+    plant = {PLANT_PATHS[e.command]: spec.plant for e in spec.experiments} if spec.plant else {}
+    return config.nest({**config.flatten(config.preset_table(spec.preset)), **spec.base, **plant, **overrides})
 
 
 def fitted_text(spec: TargetsSpec, summary: dict) -> str:
@@ -31,7 +33,8 @@ def fitted_text(spec: TargetsSpec, summary: dict) -> str:
     ]
     for f in summary["free"]:
         sd = "(no uncertainty: the fit was stopped)" if f["sd"] is None else f"+- {_num(f['sd'], 3)}"
-        lines.append(f"# {f['path']} = {f['fitted']:.6g} {f['unit']} {sd}")
+        unit = "" if f["unit"] == "-" else f" {f['unit']}"
+        lines.append(f"# {f['path']} = {f['fitted']:.6g}{unit} {sd}")
     return "\n".join(lines) + "\n" + tomli_w.dumps(fitted_table(spec, summary["fitted_overrides"]))
 
 

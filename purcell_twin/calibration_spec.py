@@ -9,15 +9,16 @@ import io
 import json
 import math
 import re
-import tomllib
 from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
 
+from controllers.follower import EVENT_KINDS
+from purcell_twin.follow_score import SCORE_KEYS
 from twin import config
 from twin.errors import ConfigError
-from twin.input_files import read_input
+from twin.input_files import read_input, read_toml_input
 
 COMMANDS = ("gait", "follow")
 PLANTS = ("analytic", "twin")
@@ -57,16 +58,8 @@ METRICS = {
         "total.dtheta_rad",
     ),
     "follow": (
-        "mse_m2",
-        "mse_cycle_mean_m2",
-        "max_abs_error_m",
-        "max_abs_cycle_mean_error_m",
-        "in_band_fraction",
-        "window_drift_m",
-        "events_by_kind.segment",
-        "events_by_kind.deviation",
-        "events_by_kind.anticipated",
-        "time_to_end_s",
+        *(key for key in SCORE_KEYS if key not in ("events_by_kind", "trigger_audit")),
+        *(f"events_by_kind.{kind}" for kind in EVENT_KINDS),
         "n_translation_primitives",
         "n_rotation_primitives",
         "distance_to_end_m",
@@ -100,13 +93,16 @@ class Target:
 @dataclass(frozen=True)
 class Series:
     """A measured pose series (t s, x m, y m, theta rad), each sample a residual per coordinate. Its first
-    sample is the gait's start; its frame is free (the model is placed by the best-fitting rigid motion)."""
+    sample is the gait's start; its frame is free (the model is placed by the best-fitting rigid motion).
+    With the encoders' joint angles (alpha1 rear, alpha2 front, rad, as the encoders read them) the
+    analytic model's joints follow them over the whole series instead of the gait."""
 
     file: str
     t: np.ndarray
     pose: np.ndarray
     sigma_m: float
     sigma_rad: float
+    encoders: np.ndarray | None = None
 
 
 @dataclass(frozen=True)
@@ -202,7 +198,7 @@ def _free(file: str, path: str, table) -> Free:
     meta = _meta(file, entry, path)
     table = _table(file, entry, table)
     _unknown(file, f"{entry}.", table, {"low", "high", "start"})
-    if meta["kind"] != "num":
+    if meta["kind"] not in ("num", "optnum"):  # optnum: a coefficient derived unless given, e.g. hydro.rear.c_n
         raise _entry(file, entry, f"only a real-valued parameter can be fitted, not a {meta['kind']}")
     missing = sorted({"low", "high", "start"} - set(table))
     if missing:
@@ -210,12 +206,14 @@ def _free(file: str, path: str, table) -> Free:
     low, high, start = (_number(file, f"{entry}.{k}", table[k]) for k in ("low", "high", "start"))
     lo, hi = meta.get("lo"), meta.get("hi")
     lo_open = meta.get("lo_open")
+    valid = (
+        f"the parameter's range {'(' if lo_open or lo is None else '['}{'-inf' if lo is None else f'{lo:g}'}, "
+        f"{'inf)' if hi is None else f'{hi:g}]'} {meta['unit']}"
+    )
     if lo is not None and (low < lo or (lo_open and low == lo)):
-        raise _entry(file, f"{entry}.low", f"{low:g} is outside the parameter's range [{lo:g}, {hi:g}] {meta['unit']}")
+        raise _entry(file, f"{entry}.low", f"{low:g} is outside {valid}")
     if hi is not None and high > hi:
-        raise _entry(
-            file, f"{entry}.high", f"{high:g} is outside the parameter's range [{lo:g}, {hi:g}] {meta['unit']}"
-        )
+        raise _entry(file, f"{entry}.high", f"{high:g} is outside {valid}")
     if not low < high:
         raise _entry(file, entry, f"low {low:g} must be below high {high:g}")
     if not low <= start <= high:
@@ -244,30 +242,35 @@ def _target(file: str, entry: str, command: str, metric: str, table) -> Target:
     )
 
 
-def read_series(file: Path, shown: str) -> tuple[np.ndarray, np.ndarray]:
-    """A motion-capture CSV with the header t, x, y, theta (s, m, m, rad), increasing times; (t, pose)."""
+def read_series(file: Path, shown: str) -> tuple[np.ndarray, np.ndarray, np.ndarray | None]:
+    """A motion-capture CSV with the header t, x, y, theta (s, m, m, rad), optionally alpha1, alpha2 (rad,
+    the encoders), and increasing times; (t, pose, encoder angles or None)."""
     text = read_input(file, shown, "a .csv file")
     rows = list(csv.reader(io.StringIO(text)))
     header = [c.strip() for c in rows[0]] if rows else []
-    if header[:4] != ["t", "x", "y", "theta"]:
-        raise ConfigError(f"{shown}: the first line must be the header t,x,y,theta (s, m, m, rad), not {header}")
+    if header not in (["t", "x", "y", "theta"], ["t", "x", "y", "theta", "alpha1", "alpha2"]):
+        raise ConfigError(
+            f"{shown}: the first line must be the header t,x,y,theta (s, m, m, rad), optionally with "
+            f"alpha1,alpha2 (rad), not {header}"
+        )
+    width = len(header)
     data = []
     for k, row in enumerate(rows[1:], start=2):
         if not any(c.strip() for c in row):
             continue
         try:
-            values = [float(c) for c in row[:4]]
+            values = [float(c) for c in row]
         except ValueError:
-            raise ConfigError(f"{shown}: line {k}: {row!r} is not four numbers") from None
-        if len(values) < 4 or not all(math.isfinite(v) for v in values):
-            raise ConfigError(f"{shown}: line {k}: {row!r} is not four finite numbers")
+            raise ConfigError(f"{shown}: line {k}: {row!r} is not {width} numbers") from None
+        if len(values) != width or not all(math.isfinite(v) for v in values):
+            raise ConfigError(f"{shown}: line {k}: {row!r} is not {width} finite numbers")
         data.append(values)
     if len(data) < 2:
         raise ConfigError(f"{shown}: needs at least two samples")
     array = np.array(data)
     if np.any(np.diff(array[:, 0]) <= 0):
         raise ConfigError(f"{shown}: the times t must increase")
-    return array[:, 0], array[:, 1:]
+    return array[:, 0], array[:, 1:4], (array[:, 4:6] if width == 6 else None)
 
 
 def _series(file: str, folder: Path, entry: str, command: str, table) -> Series:
@@ -281,10 +284,10 @@ def _series(file: str, folder: Path, entry: str, command: str, table) -> Series:
     if not isinstance(table["file"], str):
         raise _entry(file, f"{entry}.file", "a path to a .csv file (relative to the TARGETS file)")
     path = folder / table["file"]
-    t, pose = read_series(path, f"{file}: {entry}.file {table['file']}")
+    t, pose, encoders = read_series(path, f"{file}: {entry}.file {table['file']}")
     sigma_m = _number(file, f"{entry}.sigma_m", table["sigma_m"], positive=True)
     sigma_rad = _number(file, f"{entry}.sigma_rad", table["sigma_rad"], positive=True)
-    return Series(str(path), t, pose, sigma_m, sigma_rad)
+    return Series(str(path), t, pose, sigma_m, sigma_rad, encoders)
 
 
 def _experiment(file: str, folder: Path, name: str, table) -> Experiment:
@@ -312,11 +315,7 @@ def load_targets(file: str | Path, plant: str | None = None) -> TargetsSpec:
     """Read and check a TARGETS.toml (``plant``: --plant, which overrides the file's); every evaluation's
     parameters at the start and at both bounds are resolved here, so that a bad value fails before any run."""
     name = str(file)
-    text = read_input(Path(file), f"TARGETS {name}", "a .toml file")
-    try:
-        table = tomllib.loads(text)
-    except tomllib.TOMLDecodeError as exc:
-        raise ConfigError(f"{name}: not valid TOML ({exc})") from None
+    text, table = read_toml_input(Path(file), "TARGETS")
     _unknown(name, "", table, TOP_LEVEL)
     preset = table.get("preset", config.DEFAULT_PRESET)
     if preset not in config.preset_names():
@@ -366,7 +365,14 @@ def load_targets(file: str | Path, plant: str | None = None) -> TargetsSpec:
                 raise ConfigError(f"{name}: experiments.{experiment.name} at {at}: {exc}") from None
             series = experiment.series
             duration = params.gait.cycles * params.gait.period_s
-            if series is not None and series.t[-1] - series.t[0] > duration + 1e-9:
+            if series is not None and series.encoders is not None and params.gait.plant != "analytic":
+                raise _entry(
+                    name,
+                    f"experiments.{experiment.name}.series",
+                    "encoder angles drive the analytic model's joints; the twin's joints are driven by its "
+                    'motors (plant = "analytic")',
+                )
+            if series is not None and series.encoders is None and series.t[-1] - series.t[0] > duration + 1e-9:
                 raise _entry(
                     name,
                     f"experiments.{experiment.name}.series",

@@ -7,7 +7,6 @@ from __future__ import annotations
 import hashlib
 import json
 import math
-import tomllib
 from dataclasses import dataclass
 from itertools import product
 from pathlib import Path
@@ -17,7 +16,7 @@ from scipy.stats import qmc
 
 from twin import config
 from twin.errors import ConfigError
-from twin.input_files import read_input
+from twin.input_files import read_toml_input
 
 COMMANDS = ("gait", "follow", "compare")
 DESIGNS = ("grid", "random", "lhs")
@@ -85,11 +84,7 @@ def load_sweep(file: str | Path) -> SweepSpec:
     """Read and check a SWEEP.toml; every run's parameters are resolved here, so that a bad value fails
     before any run starts, with the entry named."""
     name = str(file)
-    text = read_input(Path(file), f"SWEEP {name}", "a .toml file")
-    try:
-        table = tomllib.loads(text)
-    except tomllib.TOMLDecodeError as exc:
-        raise ConfigError(f"{name}: not valid TOML ({exc})") from None
+    text, table = read_toml_input(Path(file), "SWEEP")
     unknown = sorted(set(table) - TOP_LEVEL)
     if unknown:
         raise _entry(name, unknown[0], f"unknown entry (valid: {', '.join(sorted(TOP_LEVEL))})")

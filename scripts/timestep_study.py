@@ -17,6 +17,7 @@ from twin import config
 
 STEPS_S = (0.00025, 0.0005, 0.001, 0.0025, 0.005)  # each divides the PD period, 5 ms
 HYDRO = ("native", "native_complete", "morison")
+DEFAULT_HYDRO = config.load().hydro.model
 GAITS = {
     "square, A = pi/4, T = 4 s": {"gait.kind": "square", "gait.amplitude_rad": math.pi / 4, "gait.period_s": 4.0},
     "translation primitive, A = 1.4, T = 2 s": {"gait.kind": "square", "gait.amplitude_rad": 1.4, "gait.period_s": 2.0},
@@ -59,6 +60,7 @@ def main() -> None:
         "|---|---|" + "---|" * len(STEPS_S),
     ]
     within = {step: True for step in STEPS_S}
+    within_default = {step: True for step in STEPS_S}  # the default hydro model alone
     for gait in GAITS:
         unit = "rad" if gait.startswith("bi-square") else "m"
         for hydro in HYDRO:
@@ -68,6 +70,8 @@ def main() -> None:
                 motion, rtf = results[(gait, hydro, step)]
                 error = abs(motion / reference - 1)
                 within[step] &= error <= TOLERANCE
+                if hydro == DEFAULT_HYDRO:
+                    within_default[step] &= error <= TOLERANCE
                 cells.append(
                     f"{motion:.4f} {unit}, {error * 100:.2f} %, {rtf:.0f}x"
                     if step != finest
@@ -75,10 +79,16 @@ def main() -> None:
                 )
             lines.append(f"| {gait} | {hydro} | " + " | ".join(cells) + " |")
     largest = max(step for step, ok in within.items() if ok)
+    largest_default = max(step for step, ok in within_default.items() if ok)
+    every = (
+        f"The largest step within {TOLERANCE * 100:g} % for every gait and hydro mode: {largest * 1e3:g} ms."
+        if largest > finest
+        else f"No step coarser than {finest * 1e3:g} ms keeps every gait and hydro mode within {TOLERANCE * 100:g} %."
+    )
     lines += [
         "",
-        f"Each cell: the last cycle's motion, its error against {finest * 1e3:g} ms, the real-time factor. The "
-        f"largest step within {TOLERANCE * 100:g} % for every gait and hydro mode: {largest * 1e3:g} ms.",
+        f"Each cell: the last cycle's motion, its error against {finest * 1e3:g} ms, the real-time factor. {every} "
+        f"For every gait with the default hydro model ({DEFAULT_HYDRO}): {largest_default * 1e3:g} ms.",
     ]
     coarser = [step for step in STEPS_S if step > largest]
     if coarser:

@@ -13,32 +13,42 @@ import pytest
 
 from purcell_twin import calibration, cli
 from purcell_twin.calibration import evaluate, residuals
+from purcell_twin.calibration_report import markdown
 from purcell_twin.calibration_spec import METRICS, PLANT_PATHS, load_targets
 from purcell_twin.follow_run import run_follow
 from purcell_twin.runs import run_gait
 from purcell_twin.sweep import metrics
 from twin import config
-from twin.errors import SimulationDiverged
+from twin.errors import ConfigError, SimulationDiverged
+from twin.sensors import joint_zeros
 
 ROOT = Path(__file__).parents[1]
 TRUE = {"hydro.C_D": 1.5, "hydro.C_A": 0.8}
 GAIT = {"gait.cycles": 3, "gait.period_s": 2.0, "gait.amplitude_rad": 1.0}
 
 
-def write_series(folder: Path, noise_m: float, seed: int = 1) -> Path:
+def write_series(
+    folder: Path, noise_m: float, seed: int = 1, preset: str = "symmetric", encoders=False, gait: dict = GAIT
+) -> Path:
     """A motion-capture CSV of the analytic model at TRUE, at 10 Hz, in a frame of its own (shifted and
-    turned), with Gaussian noise of noise_m on the positions and 5 noise_m (rad) on the heading."""
-    _, traj = run_gait(config.load("symmetric", dotted={**GAIT, **TRUE}))
-    every = slice(None, None, 10)
+    turned), with Gaussian noise of noise_m on the positions and 5 noise_m (rad) on the heading; with
+    ``encoders`` at 100 Hz, with the joint angles as the encoders read them (true angle less the zero)."""
+    params = config.load(preset, dotted={**gait, **TRUE})
+    _, traj = run_gait(params)
+    every = slice(None, None, 1 if encoders else 10)  # the encoders at 100 Hz: a spline through them keeps the gait
     t, pose = traj.t[every], traj.pose[every].copy()
     turn = 0.3
     c, s = math.cos(turn), math.sin(turn)
     pose[:, :2] = pose[:, :2] @ np.array([[c, s], [-s, c]]) + [1.0, -2.0]
     pose[:, 2] += turn
     pose += np.random.default_rng(seed).normal(size=pose.shape) * [noise_m, noise_m, 5 * noise_m]
-    path = folder / f"mocap_{noise_m:g}.csv"
-    rows = "\n".join(f"{ti + 3.0:.6f},{x:.9f},{y:.9f},{th:.9f}" for ti, (x, y, th) in zip(t, pose))
-    path.write_text("t,x,y,theta\n" + rows + "\n")
+    columns = [t + 3.0, *pose.T]
+    if encoders:
+        columns += list((traj.alpha[every] - joint_zeros(params)).T)
+    path = folder / f"mocap_{noise_m:g}{'_encoders' if encoders else ''}.csv"
+    header = "t,x,y,theta" + (",alpha1,alpha2" if encoders else "")
+    rows = "\n".join(",".join(f"{v:.9f}" for v in row) for row in zip(*columns))
+    path.write_text(header + "\n" + rows + "\n")
     return path
 
 
@@ -91,6 +101,26 @@ def test_known_parameters_are_recovered_within_their_uncertainty(tmp_path):
         assert fine["sd"] / coarse["sd"] == pytest.approx(0.5, abs=0.1)
 
 
+def test_encoder_angles_drive_the_joints(tmp_path):
+    """The prototype (its rear joint 0.035 rad off its encoder zero) recorded with its encoders on one gait,
+    fitted with TARGETS that name another gait (amplitude 0.5 rad instead of 1.0): the joints follow the
+    recorded angles, so the fit still recovers C_D and C_A within 3 sd (measured 0.1 and 1.4 sd; chi-square
+    per dof 1.02). The recorded gait has smooth edges:
+    a spline through the samples of the paper's piecewise-linear gait rounds its corners, which biases
+    C_D by 1.4 % (4.7 sd here)."""
+    csv = write_series(tmp_path, 0.002, preset="prototype", encoders=True, gait={**GAIT, "gait.profile": "smooth"})
+    body = SERIES_FIT.format(file=csv.name, sigma=0.002, sigma_rad=0.01)
+    body = body.replace('preset = "symmetric"', 'preset = "prototype"').replace(
+        'amplitude_rad" = 1.0', 'amplitude_rad" = 0.5'
+    )
+    summary = calibration.calibrate(load_targets(targets(tmp_path, body)), workers=1)
+    for f in summary["free"]:
+        assert abs(f["fitted"] - TRUE[f["path"]]) < 3 * f["sd"], f
+    twin = body.replace('plant = "analytic"', 'plant = "twin"')
+    with pytest.raises(ConfigError, match="encoder angles drive the analytic model's joints"):
+        load_targets(targets(tmp_path, twin, "twin.toml"))
+
+
 def test_uncertainties_do_not_depend_on_an_overstated_sigma(tmp_path):
     """Every sigma stated 10x too large: the same fit, and the same sd, since the covariance is scaled by the
     residual (chi-square per dof 1/100 here); only the cost drops a hundredfold. Measured: values and sd
@@ -140,8 +170,6 @@ def test_a_pair_that_enters_only_as_a_product_is_reported_unidentified(tmp_path)
     assert [w["parameters"] for w in ident["weak_combinations"]] == [["float.C_D", "float.draft_m"]]
     sd = {f["path"]: f["sd"] for f in summary["free"]}
     assert math.isinf(sd["float.C_D"]) and math.isinf(sd["float.draft_m"]) and math.isfinite(sd["hydro.C_A"])
-    from purcell_twin.calibration_report import markdown
-
     text = markdown(load_targets(tmp_path / "targets.toml"), summary)
     assert "`float.C_D`, `float.draft_m` enter the targets only in a combination" in text
 
@@ -207,6 +235,15 @@ def test_a_malformed_series_is_one_line(tmp_path, capsys, csv, message):
     assert cli.main(["calibrate", str(targets(tmp_path, body)), "--out", str(tmp_path / "out")]) == 2
     err = capsys.readouterr().err
     assert err.count("\n") == 1 and message in err, err
+
+
+def test_a_coefficient_derived_unless_given_can_be_fitted(tmp_path):
+    """Per-element coefficients (hydro.rear.c_n, the float's hydro.float.mu_n) are free parameters too; their
+    range is [0, inf)."""
+    spec = load_targets(targets(tmp_path, GOOD.replace("hydro.C_D", "hydro.float.mu_n")))
+    assert spec.free[0].path == "hydro.float.mu_n"
+    with pytest.raises(ConfigError, match=r"free.hydro.rear.c_n.low: -1 is outside the parameter's range \[0, inf\)"):
+        load_targets(targets(tmp_path, GOOD.replace("hydro.C_D", "hydro.rear.c_n").replace("low = 1.0", "low = -1.0")))
 
 
 def test_a_folder_for_targets_and_a_foreign_out_folder_are_refused(tmp_path, capsys):
@@ -281,12 +318,17 @@ def test_ctrl_c_in_a_fit_reports_the_best_point_reached(tmp_path, monkeypatch):
     assert config.load(files=[out / "fitted.toml"]).hydro.C_D == summary["free"][0]["fitted"]
 
 
-@pytest.mark.parametrize("preset, targets_file", [("paper-sim", "paper-sim.toml")])
-def test_a_shipped_preset_reproduces_its_targets(preset, targets_file):
-    """The preset made by calibrate: each fitted experiment's metrics within 2 sigma of the measurements in
-    its TARGETS file (the fit report in examples/calibration/ gives the residuals)."""
-    spec = load_targets(ROOT / "examples" / "calibration" / targets_file)
+@pytest.mark.parametrize("preset", ["paper-sim", "prototype-pool"])
+def test_a_shipped_preset_reproduces_its_fit_report(preset):
+    """The preset made by calibrate gives, run again, the residuals its fit report in examples/calibration/
+    gives (the same runs: to 1e-9), and each fitted target is within 2 sigma or named as missed there."""
+    spec = load_targets(ROOT / "examples" / "calibration" / f"{preset}.toml")
+    folder = ROOT / "examples" / "calibration" / preset
+    reported = {row["name"]: row for row in json.loads((folder / "calibration.json").read_text())["experiments"]}
+    report = (folder / "calibration.md").read_text()
     for experiment in spec.fitted_on:
         dotted = {**experiment.dotted, **({PLANT_PATHS[experiment.command]: spec.plant} if spec.plant else {})}
         result = evaluate(experiment.command, preset, dotted, experiment.series is not None)
-        assert np.all(np.abs(residuals(experiment, result)) < 2.0), experiment.name
+        for target, r in zip(reported[experiment.name]["targets"], residuals(experiment, result)):
+            assert r == pytest.approx(target["residual_after"], rel=1e-9, abs=1e-9), target
+            assert abs(r) <= 2.0 or f"{experiment.name} {target['metric']} ({r:+.1f} sigma)" in report

@@ -140,9 +140,11 @@ def test_float_added_mass_is_half_its_double_body(prototype):
 
 
 def test_per_link_overrides_and_switches_reach_the_coefficients(prototype):
-    given = config.apply(prototype, dotted={"hydro.front.mu_n": 0.05, "hydro.central.c_t": 0.7})
+    given = config.apply(
+        prototype, dotted={"hydro.front.mu_n": 0.05, "hydro.central.c_t": 0.7, "hydro.float.lambda1": 2e-5}
+    )
     co = element_coefficients(given)
-    assert co.mu_n[2] == 0.05 and co.c_t[0] == 0.7
+    assert co.mu_n[2] == 0.05 and co.c_t[0] == 0.7 and co.lambda1[3] == 2e-5
     assert co.mu_n[1] == element_coefficients(prototype).mu_n[1]  # the other links keep theirs
     for switch, names in (
         ("linear_drag", ("c_t_lin", "c_n_lin", "lambda2")),

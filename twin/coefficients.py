@@ -159,7 +159,7 @@ def element_coefficients(p: Params) -> ElementCoefficients:
         link_coefficients(p, g.front_length_m, g.link_height_m, g.link_thickness_m),
         float_coefficients(p),
     ]
-    for row, given in zip(rows, (h.central, h.rear, h.front)):
+    for row, given in zip(rows, (h.central, h.rear, h.front, h.float)):
         row.update({k: v for k, v in dataclasses.asdict(given).items() if v is not None})
     for switch, names in _SWITCHES.items():
         if not getattr(h, switch):

@@ -254,6 +254,7 @@ class Hydro:
     central: LinkCoefficients = section(LinkCoefficients)
     front: LinkCoefficients = section(LinkCoefficients)
     rear: LinkCoefficients = section(LinkCoefficients)
+    float: LinkCoefficients = section(LinkCoefficients)  # the float's immersed part
 
 
 @dataclass(frozen=True)
