@@ -325,6 +325,7 @@ def calibrate(spec: TargetsSpec, workers: int) -> dict:
     span = np.array([f.high for f in spec.free]) - low
     u0 = (np.array([f.start for f in spec.free]) - low) / span
     after, jac_u = None, None
+    workers = min(workers, 2 * len(spec.free) * len(spec.experiments))  # the most runs a round holds
     pool = WorkerPool(workers) if workers > 1 else contextlib.nullcontext()
     with tqdm(desc="calibrate", unit="run", delay=2.0, leave=False, disable=None) as bar, pool:
         evaluator = Evaluator(spec, pool if workers > 1 else None, bar)
