@@ -75,7 +75,7 @@ def test_the_compiled_dcmotors_hold_the_datasheet_arithmetic(prototype):
 def test_pure_axial_motion_gives_a_purely_axial_force(prototype, form):
     """An element moving along itself, not turning, in still water: the load lies along its heading and
     opposes the motion (the element frame: t along the link, n across it)."""
-    co = np.array([getattr(element_coefficients(prototype), c)[1] for c in COEFFICIENTS])  # the rear link
+    co = element_coefficients(prototype).table[:, 1]  # the rear link, a column as planar_terms passes it
     heading = 0.7
     for speed in (0.05, -0.03):
         fx, fy, tau = element_load(

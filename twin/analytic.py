@@ -52,8 +52,11 @@ class AnalyticModel:
         self.loaded = np.array([False] * 3 + [True] * n_el)
         self.current = np.array([p.fluid.current_x_mps, p.fluid.current_y_mps])
         self.form = int(FORMS[p.hydro.added_mass_form])  # a plain int: numba dispatches an enum slowly
-        # low-Reynolds resistance of the three links: (c_t_lin, c_n_lin, lambda2) in place of inertia
+        # low-Reynolds resistance of the three links: (c_t_lin, c_n_lin, lambda2) in place of inertia. Every
+        # array planar_terms gets is C-contiguous, as in dynamics: one compiled version of it, cached once
+        # (numba's cache mixes up two versions that processes compile at the same time: wrong results)
         self.resistance = np.array([self.co.c_t_lin[:3], self.co.c_n_lin[:3], self.co.lambda2[:3]])
+        self.link_table = np.ascontiguousarray(self.table[:, 3:6])
         self.dynamics(np.zeros(5), np.zeros(5))  # compile (start-up, not run time)
 
     # -- the equations -------------------------------------------------------------------------------
@@ -83,7 +86,7 @@ class AnalyticModel:
             self.body[3:6],
             self.offset[3:6],
             self.resistance,
-            self.table[:, 3:6],
+            self.link_table,
             self.loaded[:3] & False,
             self.current,
             0,
