@@ -85,6 +85,7 @@ def fit_series(tmp_path: Path, noise_m: float, stated: float = 1.0) -> dict:
     return calibration.calibrate(load_targets(targets(tmp_path, body, f"t_{noise_m:g}_{stated:g}.toml")), workers=1)
 
 
+@pytest.mark.slow  # a fit of seconds
 def test_known_parameters_are_recovered_within_their_uncertainty(tmp_path):
     """A noisy pose series of the model at known C_D, C_A, in a frame of its own, fitted from elsewhere:
     within 3 sd of the truth (measured 1.1 and 1.5 sd); with half the noise the sd halves (measured 0.51,
@@ -101,6 +102,7 @@ def test_known_parameters_are_recovered_within_their_uncertainty(tmp_path):
         assert fine["sd"] / coarse["sd"] == pytest.approx(0.5, abs=0.1)
 
 
+@pytest.mark.slow  # a fit of seconds
 def test_encoder_angles_drive_the_joints(tmp_path):
     """The prototype (its rear joint 0.035 rad off its encoder zero) recorded with its encoders on one gait,
     fitted with TARGETS that name another gait (amplitude 0.5 rad instead of 1.0): the joints follow the
@@ -121,6 +123,7 @@ def test_encoder_angles_drive_the_joints(tmp_path):
         load_targets(targets(tmp_path, twin, "twin.toml"))
 
 
+@pytest.mark.slow  # a fit of seconds
 def test_uncertainties_do_not_depend_on_an_overstated_sigma(tmp_path):
     """Every sigma stated 10x too large: the same fit, and the same sd, since the covariance is scaled by the
     residual (chi-square per dof 1/100 here); only the cost drops a hundredfold. Measured: values and sd
@@ -160,6 +163,7 @@ metrics."total.dy_m" = { value = 0.01, sigma = 0.002, abs = true }
 """
 
 
+@pytest.mark.slow  # a fit of seconds
 def test_a_pair_that_enters_only_as_a_product_is_reported_unidentified(tmp_path):
     """Without its added mass the float enters the analytic model only through its drag, rho C_D draft x
     its length or width: C_D and draft are one parameter to the targets. The report names both, gives them
