@@ -53,8 +53,8 @@ class AnalyticModel:
         self.current = np.array([p.fluid.current_x_mps, p.fluid.current_y_mps])
         self.form = int(FORMS[p.hydro.added_mass_form])  # a plain int: numba dispatches an enum slowly
         # low-Reynolds resistance of the three links: (c_t_lin, c_n_lin, lambda2) in place of inertia. Every
-        # array planar_terms gets is C-contiguous, as in dynamics: one compiled version of it, cached once
-        # (numba's cache mixes up two versions that processes compile at the same time: wrong results)
+        # array planar_terms gets is C-contiguous, as in dynamics, so that numba compiles and caches one
+        # version of it, not a second for a strided table
         self.resistance = np.array([self.co.c_t_lin[:3], self.co.c_n_lin[:3], self.co.lambda2[:3]])
         self.link_table = np.ascontiguousarray(self.table[:, 3:6])
         self.dynamics(np.zeros(5), np.zeros(5))  # compile (start-up, not run time)
