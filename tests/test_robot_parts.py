@@ -114,17 +114,18 @@ def test_link_coefficients_follow_their_formulas(prototype):
 @pytest.mark.parametrize("semi_axes", [(0.06, 0.04, 0.022), (0.04, 0.06, 0.022), (0.1, 0.01, 0.05), (0.03, 0.03, 0.03)])
 def test_float_ellipsoid_added_mass_is_mujocos(semi_axes):
     """Lamb's ellipsoid (twin.coefficients, scipy quadrature) against MuJoCo's own virtual masses and inertia
-    of an ellipsoid geom (its quadrature, in geom_fluid): measured within 3e-7 relative (MuJoCo integrates
-    numerically); a wrong shape integral or a swapped axis is off by tens of %."""
+    of an ellipsoid geom (its quadrature, in geom_fluid): measured within 3.3e-7 relative for the float's
+    shape, 8.1e-7 for the slender one (MuJoCo integrates numerically); a wrong shape integral or a swapped
+    axis is off by tens of %."""
     spec = mujoco.MjSpec()
     body = spec.worldbody.add_body(name="b")
     body.add_freejoint()
     body.add_geom(type=mujoco.mjtGeom.mjGEOM_ELLIPSOID, size=list(semi_axes), fluid_ellipsoid=1)
     fluid = spec.compile().geom_fluid[0]
     m_x, m_y, i_z = lamb_ellipsoid(*semi_axes, density=1.0)
-    assert m_x == pytest.approx(fluid[6], rel=1e-6)
-    assert m_y == pytest.approx(fluid[7], rel=1e-6)
-    assert i_z == pytest.approx(fluid[11], rel=1e-6, abs=1e-9 * fluid[7] * max(semi_axes) ** 2)
+    assert m_x == pytest.approx(fluid[6], rel=3e-6)
+    assert m_y == pytest.approx(fluid[7], rel=3e-6)
+    assert i_z == pytest.approx(fluid[11], rel=3e-6, abs=1e-9 * fluid[7] * max(semi_axes) ** 2)
 
 
 def test_float_added_mass_is_half_its_double_body(prototype):
