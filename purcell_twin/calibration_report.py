@@ -11,6 +11,7 @@ from pathlib import Path
 import tomli_w
 
 from purcell_twin import figures, outputs
+from purcell_twin.calibration_residuals import PENALTY_SIGMA
 from purcell_twin.calibration_spec import PLANT_PATHS, TargetsSpec
 from twin import config
 
@@ -86,8 +87,8 @@ def _verdicts(summary: dict) -> list[str]:
     if summary["failed_evaluations"]:
         first = summary["failed_evaluations"][0]
         lines.append(
-            f"- {len(summary['failed_evaluations'])} model evaluations failed (counted as {1000:g}-sigma residuals); "
-            f"the first: {first['experiment']} at {first['at']}: {first['error']}."
+            f"- {len(summary['failed_evaluations'])} model evaluations failed (counted as {PENALTY_SIGMA:g}-sigma "
+            f"residuals); the first: {first['experiment']} at {first['at']}: {first['error']}."
         )
     return lines
 

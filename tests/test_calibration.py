@@ -11,9 +11,9 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from purcell_twin import calibration, cli
-from purcell_twin.calibration import evaluate, residuals
+from purcell_twin import calibration, calibration_residuals, cli
 from purcell_twin.calibration_report import markdown
+from purcell_twin.calibration_residuals import evaluate, residuals
 from purcell_twin.calibration_spec import METRICS, PLANT_PATHS, load_targets
 from purcell_twin.follow_run import run_follow
 from purcell_twin.runs import run_gait
@@ -273,14 +273,14 @@ def test_the_metric_names_are_those_the_runs_produce():
 def test_a_diverging_evaluation_is_a_large_residual_and_the_fit_goes_on(tmp_path, monkeypatch):
     """The target wants C_D about 2.4, but evaluations beyond 2.2 'diverge': each is reported and costs
     PENALTY_SIGMA per residual, and the fit ends at a finite point short of them, better than its start."""
-    real = calibration.run_gait
+    real = calibration_residuals.run_gait
 
     def diverging(params):
         if params.hydro.C_D > 2.2:
             raise SimulationDiverged("the model blew up", 1.0)
         return real(params)
 
-    monkeypatch.setattr(calibration, "run_gait", diverging)
+    monkeypatch.setattr(calibration_residuals, "run_gait", diverging)
     summary = calibration.calibrate(load_targets(targets(tmp_path, GOOD)), workers=1)
     failed = summary["failed_evaluations"]
     assert failed and {f["status"] for f in failed} == {"diverged"}
