@@ -99,17 +99,17 @@ def test_npz_round_trip(tmp_path):
 def test_an_interrupted_or_diverged_run_leaves_valid_files(tmp_path, monkeypatch, capsys, failure, code, status):
     """Ctrl-C, or a state that blows up, in the middle of a primitive: the exit code says which, and the
     summary, series and recording hold the run up to then."""
-    original, calls = TwinPlant._control_period, {"n": 0}
+    original, calls = TwinPlant._compiled_periods, {"n": 0}
 
-    def fail_later(self):
-        calls["n"] += 1
-        if calls["n"] == 4000:  # after characterisation (3200 periods), inside the run
+    def fail_later(self, k0, m, every, chunk, row):  # a batch of m control periods of the compiled loop
+        if calls["n"] < 4000 <= calls["n"] + m:  # after characterisation (3200 periods), inside the run
             if failure == "interrupt":
                 raise KeyboardInterrupt
             self.data.qvel[0] = np.nan
-        original(self)
+        calls["n"] += m
+        return original(self, k0, m, every, chunk, row)
 
-    monkeypatch.setattr(TwinPlant, "_control_period", fail_later)
+    monkeypatch.setattr(TwinPlant, "_compiled_periods", fail_later)
     result = cli.main(["follow", *SHORT, "--rrd", str(tmp_path / "run.rrd"), "--out", str(tmp_path / "out")])
     assert result == code
     assert status in capsys.readouterr().err

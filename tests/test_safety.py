@@ -214,19 +214,36 @@ def test_a_counter_current_stalls_the_follower_early(workspace, capsys):
     assert "stalled" in err
 
 
-def test_a_diverged_gait_reports_only_its_whole_cycles(workspace, monkeypatch):
+@pytest.mark.parametrize("loop", ["compiled", "python"])
+def test_a_diverged_gait_reports_only_its_whole_cycles(workspace, monkeypatch, loop):
+    """A state that blows up in the third 4 s cycle (800 control periods each), on either loop: MuJoCo's
+    warning stops the run, and the summary holds the two whole cycles before."""
     from twin.twin_plant import TwinPlant
 
-    original, calls = TwinPlant._control_period, {"n": 0}
+    calls = {"n": 0}
 
-    def blow_up(self):
-        calls["n"] += 1
-        if calls["n"] == 2000:  # in the third 4 s cycle (800 periods each)
-            self.data.qvel[0] = np.nan
-        original(self)
+    def blow_up_at(period: int, periods_now: int, plant) -> None:
+        if calls["n"] < period <= calls["n"] + periods_now:
+            plant.data.qvel[0] = np.nan
+        calls["n"] += periods_now
 
-    monkeypatch.setattr(TwinPlant, "_control_period", blow_up)
-    assert cli.main(["gait", "--plant", "twin", "--cycles", "5", "--out", "run"]) == 3
+    if loop == "python":
+        one_period = TwinPlant._control_period
+
+        def python_period(self):
+            blow_up_at(2000, 1, self)
+            one_period(self)
+
+        monkeypatch.setattr(TwinPlant, "_control_period", python_period)
+    else:
+        batch = TwinPlant._compiled_periods
+
+        def compiled_batch(self, k0, m, every, chunk, row):
+            blow_up_at(2000, m, self)
+            return batch(self, k0, m, every, chunk, row)
+
+        monkeypatch.setattr(TwinPlant, "_compiled_periods", compiled_batch)
+    assert cli.main(["gait", "--plant", "twin", "--cycles", "5", "--set", f"sim.loop={loop}", "--out", "run"]) == 3
     summary = json.loads((workspace / "run" / "summary.json").read_text())
     series = np.load(workspace / "run" / "series.npz")
     assert summary["status"].startswith("diverged") and len(summary["per_cycle"]) == 2

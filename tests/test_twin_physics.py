@@ -232,15 +232,30 @@ def test_building_the_links_in_the_other_order_changes_nothing(prototype, monkey
 
 @pytest.mark.parametrize("hydro", ["native", "native_complete", "morison"])
 def test_the_compiled_loop_gives_the_python_references_trajectory(hydro):
-    """The control period's physics steps compiled into one numba loop calling MuJoCo's C library
-    (sim.loop = compiled, the default) against the Python loop over the bindings: the same calls in the same
-    order, so the same trajectory to the last bit."""
+    """Whole control periods compiled into one numba loop (encoders, PD, physics steps calling MuJoCo's C
+    library, record; sim.loop = compiled, the default) against the Python loop over the bindings: the same
+    operations in the same order, so the same record to the last bit: the PD holding a shape; a gait set
+    away from the shape the swimmer is in (the PD's first error is not zero), advanced in pieces that do not
+    fill the compiled batches; recorded every 3rd period."""
     from controllers.gaits import gait_from_params
-    from twin.twin_plant import TwinPlant
+    from twin.twin_plant import COMPILED_BATCH, TwinPlant
 
     runs = {}
     for loop in ("compiled", "python"):
         params = config.load(dotted={"hydro.model": hydro, "sim.loop": loop, "gait.period_s": 1.0})
-        runs[loop] = TwinPlant(params).run_gait(gait_from_params(params), 1)
-    np.testing.assert_array_equal(runs["compiled"].pose, runs["python"].pose)
-    np.testing.assert_array_equal(runs["compiled"].alpha, runs["python"].alpha)
+        gait = gait_from_params(params)
+        plant = TwinPlant(params)
+        plant.reset(shape=gait.start)
+        plant.advance(0.25, record_every=3)  # the PD holds the start
+        held = plant.trajectory()
+        plant.reset(shape=(0.0, 0.0))
+        plant.set_reference(gait)
+        for duration in (1.0, (COMPILED_BATCH + 7) * plant.control_period_s, 0.05):
+            plant.advance(duration, record_every=3)
+        runs[loop] = (held, plant.trajectory())
+    for a, b in zip(runs["compiled"], runs["python"]):
+        for series in ("t", "pose", "velocity", "alpha", "alpha_ref"):
+            np.testing.assert_array_equal(getattr(a, series), getattr(b, series), err_msg=series)
+        for series in ("voltage", "current"):
+            np.testing.assert_array_equal(a.extra[series], b.extra[series], err_msg=series)
+    assert len(runs["compiled"][1].t) > 100

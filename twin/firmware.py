@@ -21,8 +21,17 @@ class JointPD:
     def reset(self, measured) -> None:
         """Start from rest, holding the measured angles."""
         self.hold = np.array(measured, dtype=float)
-        self._last_error = None
+        self._last_error: np.ndarray | None = None
         self._d = np.zeros(len(self.hold))
+
+    def loop_state(self) -> tuple[bool, np.ndarray, np.ndarray]:
+        """For a compiled loop that runs the update itself (twin.control_loop): whether its next update is
+        the first since the reset (which takes the error as the last one), and the last error and the
+        derivative state, arrays it updates in place."""
+        first = self._last_error is None
+        if self._last_error is None:
+            self._last_error = np.zeros(len(self.hold))
+        return first, self._last_error, self._d
 
     def update(self, reference, measured) -> np.ndarray:
         """Voltages (V) for the next period from the references and the encoder readings (rad)."""

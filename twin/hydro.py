@@ -91,6 +91,11 @@ class AddedMassHook:
         )
         return mass, load - bias
 
+    @property
+    def compiled_arguments(self) -> tuple:
+        """The arguments of :func:`_steps` after the pointers and the step count."""
+        return self._views, self._constants
+
     def steps(self, model: mujoco.MjModel, data: mujoco.MjData, n: int) -> None:
         """``n`` physics steps in one compiled loop (:func:`_steps`); the same trajectory as ``n`` calls of
         :meth:`step`, the reference."""

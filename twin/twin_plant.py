@@ -7,7 +7,7 @@ import time
 import mujoco
 import numpy as np
 
-from twin import config, hydro, mujoco_c, stop
+from twin import config, control_loop, hydro, mujoco_c, stop
 from twin.errors import ConfigError, SimulationDiverged, stop_status
 from twin.firmware import JointPD
 from twin.mjcf import JOINTS, Addresses, compile_model
@@ -22,6 +22,7 @@ INSTABILITY_WARNINGS = (
     mujoco.mjtWarning.mjWARN_BADQACC,
 )
 RECORD_WIDTHS = {"t": 1, "pose": 3, "velocity": 3, "alpha": 2, "alpha_ref": 2, "voltage": 2, "current": 2}
+COMPILED_BATCH = 100  # control periods per compiled call (0.5 s at 200 Hz): a stop is seen within one batch
 
 
 def check_regime(params: Params) -> None:
@@ -58,6 +59,7 @@ class TwinPlant:
         self.encoder = Encoder(params)
         self.zero = joint_zeros(params)
         self.pd = JointPD(params.pd, params.motor.voltage_v, self.control_period_s)
+        self._bind_compiled_loop()
         self.reference: JointReference | None = None
         self.voltage_override: np.ndarray | None = None
         self.reset()
@@ -94,17 +96,24 @@ class TwinPlant:
 
     def advance(self, duration_s: float, record_every: int | None = None) -> None:
         """Advance by a whole number of control periods; records a sample every ``record_every`` periods
-        into a preallocated chunk (kept, up to the last sample, if the run diverges or is interrupted)."""
+        into a preallocated chunk (kept, up to the last sample, if the run diverges or is interrupted).
+        With ``sim.loop = compiled`` the periods run in compiled batches (twin.control_loop), checking for
+        a stop between batches; with a voltage override, or ``python``, one period at a time."""
         n = whole_periods(duration_s, self.control_period_s)
         every = record_every or max(1, round(self.params.pd.rate_hz / self.params.sim.sample_rate_hz))
         chunk, filled = self._empty_chunk(n // every), 0
         try:
-            for k in range(n):
-                stop.check()
-                self._control_period()
-                if (k + 1) % every == 0:
-                    self._record_into(chunk, filled)
-                    filled += 1
+            if self.params.sim.loop == "compiled" and self.voltage_override is None:
+                for k0 in range(0, n, COMPILED_BATCH):
+                    stop.check()
+                    filled = self._compiled_periods(k0, min(COMPILED_BATCH, n - k0), every, chunk, filled)
+            else:
+                for k in range(n):
+                    stop.check()
+                    self._control_period()
+                    if (k + 1) % every == 0:
+                        self._record_into(chunk, filled)
+                        filled += 1
         finally:
             self._chunks.append({key: values[:filled] for key, values in chunk.items()})
 
@@ -162,6 +171,62 @@ class TwinPlant:
         return traj
 
     # -- internals ----------------------------------------------------------------------------------
+    def _bind_compiled_loop(self) -> None:
+        """The arguments of twin.control_loop.periods that stay for the plant's life (views into data)."""
+        m, d, spc = self.model, self.data, self.steps_per_control
+        self._physics = (
+            (mujoco_c.steps, (m._address, d._address, spc))
+            if self.hook is None
+            else (hydro._steps, (m._address, d._address, spc, *self.hook.compiled_arguments))
+        )
+        self._loop_views = (d.qpos, d.qvel, d.ctrl, d.actuator_force)
+        self._watched = np.array([int(w) for w in INSTABILITY_WARNINGS])
+        pd = self.pd
+        self._command_constants = (
+            self.qpos_adr,
+            self.act,
+            self.encoder.zero_rad,
+            self.encoder.resolution_rad,
+            pd.kp,
+            pd.kd,
+            pd.tf,
+            pd.h,
+            pd.v_max,
+        )
+        self._record_constants = (self.pose_qpos, self.pose_dof, self.qpos_adr, self.act, self.zero, self.motorconst)
+
+    def _compiled_periods(self, k0: int, m: int, every: int, chunk: dict, row: int) -> int:
+        """Periods k0 .. k0 + m - 1 of an advance in one compiled call; the record rows filled after them.
+        The references of all m periods are evaluated at once, at the times MuJoCo will reach (its time
+        adds the timestep at every step: the same sums here)."""
+        d, pd = self.data, self.pd
+        n_steps = m * self.steps_per_control
+        times = np.add.accumulate(np.concatenate([[d.time], np.full(n_steps, self.model.opt.timestep)]))
+        times = times[self.steps_per_control :: self.steps_per_control]
+        refs = np.empty((m + 1, 2))
+        refs[0] = self._ref
+        refs[1:] = self._ref if self.reference is None else self.reference(times - self.time_offset)[0]
+        first, last_error, d_state = pd.loop_state()
+        t_start = d.time
+        done, row = control_loop.periods(  # type: ignore[call-arg]  # numba's stubs see a Dispatcher
+            *self._physics,
+            refs,
+            times,
+            first,
+            self.reference is not None,
+            k0,
+            every,
+            row,
+            (self._loop_views, (last_error, d_state), d.warning.number, self._watched),
+            self._command_constants,
+            tuple(chunk[key] for key in RECORD_WIDTHS),
+            self._record_constants,
+        )
+        self._ref = refs[done]
+        if done < m:
+            raise self._divergence(t_start + (done + 1) * self.control_period_s)
+        return row
+
     def _control_period(self) -> None:
         d = self.data
         if self.voltage_override is not None:
@@ -180,14 +245,17 @@ class TwinPlant:
             for _ in range(self.steps_per_control):
                 step(self.model, d)
         if self._instability_warnings():  # zero since reset(); MuJoCo has also reset the state
-            state = {"qpos": d.qpos.copy(), "qvel": d.qvel.copy()}
-            raise SimulationDiverged(
-                "twin diverged (MuJoCo's warning of a non-finite or huge position, velocity or acceleration)",
-                t_start + self.control_period_s,
-                state,
-            )
+            raise self._divergence(t_start + self.control_period_s)
         if self.reference is not None:  # for the next period, and for a sample taken now
             self._ref = self.reference(np.array(d.time - self.time_offset))[0]
+
+    def _divergence(self, time_s: float) -> SimulationDiverged:
+        """The error of a run MuJoCo warned about (it has reset the state, which is kept for the report)."""
+        return SimulationDiverged(
+            "twin diverged (MuJoCo's warning of a non-finite or huge position, velocity or acceleration)",
+            time_s,
+            {"qpos": self.data.qpos.copy(), "qvel": self.data.qvel.copy()},
+        )
 
     def _instability_warnings(self) -> int:
         """MuJoCo's count of bad positions, velocities and accelerations in this data (its own signal)."""
