@@ -9,6 +9,8 @@ import numpy as np
 from numba import njit
 
 from twin.firmware import _pd_law
+from twin.hydro import _steps as added_mass_steps
+from twin.mujoco_c import steps as mujoco_steps
 
 
 @njit(nogil=True, cache=True)
@@ -52,20 +54,65 @@ def _diverged(warnings, watched) -> bool:
     return total > 0
 
 
-@njit(nogil=True)
-def periods(physics, physics_args, refs, times, first, following, k0, every, row0, state, command, record, recorded):
-    """``len(times)`` control periods; the periods done (fewer if MuJoCo warned of a divergence) and the
-    record rows filled. ``physics(*physics_args)`` runs a period's physics steps (with the added mass, or
-    MuJoCo's alone). ``refs[k]`` is period k's reference and ``refs[k + 1]`` the next; ``times[k]`` is the
-    time after period k; ``state`` holds data's views, the PD's state and MuJoCo's warning counters."""
-    views, pd_state, warnings, watched = state
-    row = row0
+@njit(nogil=True, cache=True)
+def _after_physics(k, k0, every, row, refs, times, following, state, record, recorded):
+    """After period k's physics steps: -1 if MuJoCo warned of a divergence, else the record rows filled."""
+    views, _, warnings, watched = state
+    if _diverged(warnings, watched):
+        return -1
+    if (k0 + k + 1) % every == 0:
+        _record(row, times[k], refs[k + 1], following, views, record, recorded)
+        return row + 1
+    return row
+
+
+# Two loops that differ in their physics call only: numba caches a function by its argument types, and a
+# compiled function passed as an argument is a type of its own in every process (it would compile anew).
+@njit(nogil=True, cache=True)
+def periods_native(
+    model_ptr, data_ptr, n_steps, refs, times, first, following, k0, every, row, state, command, record, recorded
+):
+    """``len(times)`` control periods on MuJoCo's own fluid; the periods done (fewer if MuJoCo warned of
+    a divergence) and the record rows filled. ``refs[k]`` is period k's reference and ``refs[k + 1]`` the
+    next; ``times[k]`` is the time after period k; ``state`` holds data's views, the PD's state and
+    MuJoCo's warning counters."""
+    views, pd_state, _, _ = state
     for k in range(times.shape[0]):
         _command(views[0], views[2], refs[k], first and k == 0, pd_state, command)
-        physics(*physics_args)
-        if _diverged(warnings, watched):
+        mujoco_steps(model_ptr, data_ptr, n_steps)
+        filled = _after_physics(k, k0, every, row, refs, times, following, state, record, recorded)
+        if filled < 0:
             return k, row
-        if (k0 + k + 1) % every == 0:
-            _record(row, times[k], refs[k + 1], following, views, record, recorded)
-            row += 1
+        row = filled
+    return times.shape[0], row
+
+
+@njit(nogil=True, cache=True)
+def periods_hooked(
+    model_ptr,
+    data_ptr,
+    n_steps,
+    hook_views,
+    hook_constants,
+    refs,
+    times,
+    first,
+    following,
+    k0,
+    every,
+    row,
+    state,
+    command,
+    record,
+    recorded,
+):
+    """As :func:`periods_native`, with the added mass inside the mass matrix at every physics step."""
+    views, pd_state, _, _ = state
+    for k in range(times.shape[0]):
+        _command(views[0], views[2], refs[k], first and k == 0, pd_state, command)
+        added_mass_steps(model_ptr, data_ptr, n_steps, hook_views, hook_constants)
+        filled = _after_physics(k, k0, every, row, refs, times, following, state, record, recorded)
+        if filled < 0:
+            return k, row
+        row = filled
     return times.shape[0], row

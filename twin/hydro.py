@@ -124,7 +124,7 @@ def _augment(
         qfrc[q_dof[i]] = load[i] - bias[i]
 
 
-@njit(nogil=True)
+@njit(nogil=True, cache=True)
 def _steps(model_ptr, data_ptr, n, views, constants):
     """``n`` physics steps with the added mass inside the mass matrix, compiled whole: the same calls as
     :meth:`AddedMassHook.step`, without returning to Python between steps (and without the GIL).

@@ -4,38 +4,33 @@ call, without a return to Python between steps."""
 
 from __future__ import annotations
 
-import ctypes
 from pathlib import Path
 
+import llvmlite.binding as llvm
 import mujoco
-from numba import njit
+from numba import njit, types
 
 
-def _library() -> ctypes.CDLL:
+def _library_path() -> str:
     found = sorted(Path(mujoco.__file__).parent.glob("libmujoco.so*")) + sorted(
         Path(mujoco.__file__).parent.glob("libmujoco*.dylib")
     )
     if not found:
         raise ImportError(f"no MuJoCo shared library beside {mujoco.__file__}")
-    return ctypes.CDLL(str(found[0]))
+    return str(found[0])
 
 
-_LIB = _library()
+# The functions are declared by name and linked when a compiled function is loaded, so that numba can
+# cache what calls them (a ctypes function would bake this process's addresses into the compiled code).
+llvm.load_library_permanently(_library_path())
+_MODEL_DATA = types.void(types.intp, types.intp)  # (const mjModel*, mjData*)
+mj_step = types.ExternalFunction("mj_step", _MODEL_DATA)
+mj_step1 = types.ExternalFunction("mj_step1", _MODEL_DATA)
+mj_step2 = types.ExternalFunction("mj_step2", _MODEL_DATA)
+mj_factorM = types.ExternalFunction("mj_factorM", _MODEL_DATA)
 
 
-def _declare(name: str):
-    function = getattr(_LIB, name)
-    function.argtypes, function.restype = (ctypes.c_void_p, ctypes.c_void_p), None
-    return function
-
-
-mj_step = _declare("mj_step")
-mj_step1 = _declare("mj_step1")
-mj_step2 = _declare("mj_step2")
-mj_factorM = _declare("mj_factorM")
-
-
-@njit(nogil=True)
+@njit(nogil=True, cache=True)
 def steps(model_ptr, data_ptr, n):
     """``n`` calls of ``mj_step`` in one compiled loop."""
     for _ in range(n):

@@ -174,10 +174,10 @@ class TwinPlant:
     def _bind_compiled_loop(self) -> None:
         """The arguments of twin.control_loop.periods that stay for the plant's life (views into data)."""
         m, d, spc = self.model, self.data, self.steps_per_control
-        self._physics = (
-            (mujoco_c.steps, (m._address, d._address, spc))
+        self._periods = (
+            (control_loop.periods_native, (m._address, d._address, spc))
             if self.hook is None
-            else (hydro._steps, (m._address, d._address, spc, *self.hook.compiled_arguments))
+            else (control_loop.periods_hooked, (m._address, d._address, spc, *self.hook.compiled_arguments))
         )
         self._loop_views = (d.qpos, d.qvel, d.ctrl, d.actuator_force)
         self._watched = np.array([int(w) for w in INSTABILITY_WARNINGS])
@@ -208,8 +208,9 @@ class TwinPlant:
         refs[1:] = self._ref if self.reference is None else self.reference(times - self.time_offset)[0]
         first, last_error, d_state = pd.loop_state()
         t_start = d.time
-        done, row = control_loop.periods(  # type: ignore[call-arg]  # numba's stubs see a Dispatcher
-            *self._physics,
+        periods, pointers = self._periods
+        done, row = periods(  # type: ignore[call-arg]  # numba's stubs see a Dispatcher
+            *pointers,
             refs,
             times,
             first,
