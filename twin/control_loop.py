@@ -11,18 +11,20 @@ from numba import njit
 from twin.firmware import _pd_law
 from twin.hydro import _steps as added_mass_steps
 from twin.mujoco_c import steps as mujoco_steps
+from twin.sensors import _quantise
 
 
 @njit(nogil=True, cache=True)
 def _command(qpos, ctrl, ref, first, pd_state, constants):
-    """Encoders (quantised angles less the zeros), the PD's voltages into data.ctrl."""
+    """The encoders' readings (twin.sensors), the PD's voltages into data.ctrl."""
     qpos_adr, act, zero, resolution, kp, kd, tf, h, v_max = constants
     last_error, d_state = pd_state
-    error = np.empty(2)
+    angles = np.empty(2)
     for j in range(2):
-        error[j] = ref[j] - np.rint((qpos[qpos_adr[j]] - zero[j]) / resolution) * resolution
-        if first:
-            last_error[j] = error[j]
+        angles[j] = qpos[qpos_adr[j]]
+    error = ref - _quantise(angles, zero, resolution)
+    if first:
+        last_error[:] = error
     voltage = _pd_law(error, last_error, d_state, kp, kd, tf, h, v_max)
     for j in range(2):
         ctrl[act[j]] = voltage[j]

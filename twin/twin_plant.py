@@ -42,7 +42,7 @@ class TwinPlant:
         self.params = params
         self.model = compile_model(params)
         self.data = mujoco.MjData(self.model)
-        self._warnings = [self.data.warning[w] for w in INSTABILITY_WARNINGS]  # views into data, looked up once
+        self._watched = np.array([int(w) for w in INSTABILITY_WARNINGS])  # indices into data.warning.number
         self.hook = hydro.configure(self.model, params)
         if self.hook is not None:
             self.hook.bind(self.data)
@@ -172,7 +172,8 @@ class TwinPlant:
 
     # -- internals ----------------------------------------------------------------------------------
     def _bind_compiled_loop(self) -> None:
-        """The arguments of twin.control_loop.periods that stay for the plant's life (views into data)."""
+        """The arguments of twin.control_loop's periods_native or periods_hooked that stay for the plant's
+        life (views into data)."""
         m, d, spc = self.model, self.data, self.steps_per_control
         self._periods = (
             (control_loop.periods_native, (m._address, d._address, spc))
@@ -180,7 +181,6 @@ class TwinPlant:
             else (control_loop.periods_hooked, (m._address, d._address, spc, *self.hook.compiled_arguments))
         )
         self._loop_views = (d.qpos, d.qvel, d.ctrl, d.actuator_force)
-        self._watched = np.array([int(w) for w in INSTABILITY_WARNINGS])
         pd = self.pd
         self._command_constants = (
             self.qpos_adr,
@@ -260,8 +260,7 @@ class TwinPlant:
 
     def _instability_warnings(self) -> int:
         """MuJoCo's count of bad positions, velocities and accelerations in this data (its own signal)."""
-        bad_qpos, bad_qvel, bad_qacc = self._warnings
-        return bad_qpos.number + bad_qvel.number + bad_qacc.number
+        return int(self.data.warning.number[self._watched].sum())
 
     @staticmethod
     def _empty_chunk(n: int) -> dict[str, np.ndarray]:
