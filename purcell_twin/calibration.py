@@ -39,8 +39,7 @@ class Evaluator:
 
     def values(self, u: np.ndarray) -> np.ndarray:
         """The free parameters' values (their units) at u."""
-        low = np.array([f.low for f in self.spec.free])
-        high = np.array([f.high for f in self.spec.free])
+        low, high = self.spec.bounds
         return low + np.clip(u, 0.0, 1.0) * (high - low)
 
     def run(self, points: list[np.ndarray], experiments: tuple[Experiment, ...]) -> list[dict]:
@@ -84,12 +83,14 @@ class Problem:
     last: tuple = ((), {}, np.zeros(0))  # key, results by experiment, residuals
     best: tuple = (np.inf, None)
 
+    def remember(self, u: np.ndarray, results: dict) -> None:
+        """Results at u evaluated elsewhere (the start, with every experiment), for the optimiser's first call."""
+        self.last = (tuple(np.round(u, 15)), results, stacked(self.fitted_on, results))
+
     def results(self, u: np.ndarray) -> tuple[dict, np.ndarray]:
         """The fitted-on experiments' results at u and their stacked residuals."""
-        key = tuple(np.round(u, 15))
-        if key != self.last[0]:
-            results = self.evaluator.run([u], self.evaluator.spec.fitted_on)[0]
-            self.last = (key, results, stacked(self.evaluator.spec.fitted_on, results))
+        if tuple(np.round(u, 15)) != self.last[0]:
+            self.remember(u, self.evaluator.run([u], self.fitted_on)[0])
         r = self.last[2]
         cost = 0.5 * float(r @ r)
         if cost < self.best[0]:
@@ -184,8 +185,8 @@ def experiment_rows(spec: TargetsSpec, before: dict, after: dict) -> list[dict]:
                     "magnitude": t.magnitude,
                     "before": vb,
                     "after": va,
-                    "residual_before": None if vb is None else (vb - t.value) / t.sigma,
-                    "residual_after": None if va is None else (va - t.value) / t.sigma,
+                    "residual_before": None if vb is None else t.residual(vb),
+                    "residual_after": None if va is None else t.residual(va),
                 }
             )
         row = {
@@ -218,8 +219,8 @@ def calibrate(spec: TargetsSpec, workers: int) -> dict:
     optimiser's limit), or ``interrupted`` / ``terminated`` (Ctrl-C, SIGTERM: the best point reached is
     reported, without uncertainties)."""
     started = time.perf_counter()
-    low = np.array([f.low for f in spec.free])
-    span = np.array([f.high for f in spec.free]) - low
+    low, high = spec.bounds
+    span = high - low
     u0 = (np.array([f.start for f in spec.free]) - low) / span
     after, jac_u = None, None
     workers = min(workers, 2 * len(spec.free) * len(spec.experiments))  # the most runs a round holds
@@ -228,6 +229,7 @@ def calibrate(spec: TargetsSpec, workers: int) -> dict:
         evaluator = Evaluator(spec, pool if workers > 1 else None, bar)
         problem = Problem(evaluator)
         before = evaluator.run([u0], spec.experiments)[0]
+        problem.remember(u0, before)  # the first fit starts here: not run again
         starts = [u0, *qmc.LatinHypercube(d=len(u0), seed=spec.seed).random(spec.starts - 1)]
         fits: list[dict] = []
         try:
@@ -259,6 +261,7 @@ def calibrate(spec: TargetsSpec, workers: int) -> dict:
         except KeyboardInterrupt as exc:
             status, message = stop_status(exc), "stopped before the fit converged; the best point reached"
             solution = problem.best[1] if problem.best[1] is not None else u0
+    r_fit = None if after is None else problem.fun(solution)  # remembered: no run
     summary = {
         "status": status,
         "message": message,
@@ -269,14 +272,12 @@ def calibrate(spec: TargetsSpec, workers: int) -> dict:
         "workers": workers,
         "evaluations": evaluator.evaluations,
         "wall_time_s": time.perf_counter() - started,
-        "residuals_fitted_on": int(sum(len(e.residual_names()) for e in spec.fitted_on)),
+        "residuals_fitted_on": sum(e.residual_count for e in spec.fitted_on),
         "cost_start": _cost(stacked(spec.fitted_on, before)),
-        "cost_fitted": problem.best[0] if after is None else _cost(problem.fun(solution)),
+        "cost_fitted": problem.best[0] if r_fit is None else _cost(r_fit),
         "starts": fits,
     }
-    summary.update(
-        describe_fit(spec, evaluator.values(solution), jac_u, problem.fun(solution) if after else None, span)
-    )
+    summary.update(describe_fit(spec, evaluator.values(solution), jac_u, r_fit, span))
     summary["experiments"] = experiment_rows(spec, before, after)
     summary["failed_evaluations"] = evaluator.failures
     return summary

@@ -104,11 +104,9 @@ def series_residuals(experiment: Experiment, result: dict) -> np.ndarray:
 
 def residuals(experiment: Experiment, result: dict) -> np.ndarray:
     """The experiment's residuals in units of their uncertainties; PENALTY_SIGMA each if the run failed."""
-    n = len(experiment.residual_names())
     if result["status"] != "completed":
-        return np.full(n, PENALTY_SIGMA)
-    values = model_values(experiment, result)
-    r = [(v - t.value) / t.sigma for v, t in zip(values, experiment.targets)]
+        return np.full(experiment.residual_count, PENALTY_SIGMA)
+    r = [t.residual(v) for v, t in zip(model_values(experiment, result), experiment.targets)]
     if experiment.series is not None:
         r += series_residuals(experiment, result).tolist()
     return np.array(r, dtype=float)

@@ -16,6 +16,7 @@ import numpy as np
 
 from controllers.follower import EVENT_KINDS
 from purcell_twin.follow_score import SCORE_KEYS
+from purcell_twin.spec_entries import entry_error, one_of, parameter_meta, refuse_unknown, whole_number
 from twin import config
 from twin.errors import ConfigError
 from twin.input_files import read_input, read_toml_input
@@ -89,6 +90,10 @@ class Target:
     sigma: float
     magnitude: bool = False
 
+    def residual(self, model_value: float) -> float:
+        """(model - measured) / sigma."""
+        return (model_value - self.value) / self.sigma
+
 
 @dataclass(frozen=True)
 class Series:
@@ -114,11 +119,10 @@ class Experiment:
     targets: tuple[Target, ...]
     series: Series | None
 
-    def residual_names(self) -> list[str]:
-        names = [f"{self.name}: {t.metric}" for t in self.targets]
-        if self.series is not None:
-            names += [f"{self.name}: series {c} at t = {t:g} s" for t in self.series.t for c in ("x", "y", "theta")]
-        return names
+    @property
+    def residual_count(self) -> int:
+        """One residual per measured metric, and three (x, y, theta) per sample of the series."""
+        return len(self.targets) + (0 if self.series is None else 3 * len(self.series.t))
 
 
 @dataclass(frozen=True)
@@ -145,6 +149,11 @@ class TargetsSpec:
     def held_out(self) -> tuple[Experiment, ...]:
         return tuple(e for e in self.experiments if e.held_out)
 
+    @property
+    def bounds(self) -> tuple[np.ndarray, np.ndarray]:
+        """The free parameters' lower and upper bounds (their units)."""
+        return np.array([f.low for f in self.free]), np.array([f.high for f in self.free])
+
     def dotted(self, experiment: Experiment, values) -> dict:
         """The overrides of one model evaluation: base, the experiment's conditions, the plant, the free values."""
         dotted = {**self.base, **experiment.dotted}
@@ -154,55 +163,38 @@ class TargetsSpec:
         return dotted
 
 
-def _entry(file: str, entry: str, why: str) -> ConfigError:
-    return ConfigError(f"{file}: {entry}: {why}")
-
-
 def _number(file: str, entry: str, value, positive: bool = False) -> float:
     if isinstance(value, bool) or not isinstance(value, int | float) or not math.isfinite(value):
-        raise _entry(file, entry, f"{value!r} is not a number")
+        raise entry_error(file, entry, f"{value!r} is not a number")
     if positive and value <= 0:
-        raise _entry(file, entry, f"{value!r}: must be > 0")
+        raise entry_error(file, entry, f"{value!r}: must be > 0")
     return float(value)
-
-
-def _meta(file: str, entry: str, path: str) -> dict:
-    try:
-        return dict(config.field_meta(path))
-    except ConfigError:
-        raise _entry(file, entry, f"unknown parameter {path!r}") from None
 
 
 def _table(file: str, entry: str, value) -> dict:
     if not isinstance(value, dict):
-        raise _entry(file, entry, "expected a table")
+        raise entry_error(file, entry, "expected a table")
     return value
-
-
-def _unknown(file: str, entry: str, table: dict, valid: set) -> None:
-    extra = sorted(set(table) - valid)
-    if extra:
-        raise _entry(file, f"{entry}{extra[0]}", f"unknown entry (valid: {', '.join(sorted(valid))})")
 
 
 def _overrides(file: str, entry: str, table: dict) -> dict:
     for path in table:
-        _meta(file, f"{entry}.{path}", path)
+        parameter_meta(file, f"{entry}.{path}", path)
         if path in PLANT_PATHS.values():
-            raise _entry(file, f"{entry}.{path}", "the plant is the top-level `plant` (or --plant)")
+            raise entry_error(file, f"{entry}.{path}", "the plant is the top-level `plant` (or --plant)")
     return dict(table)
 
 
 def _free(file: str, path: str, table) -> Free:
     entry = f"free.{path}"
-    meta = _meta(file, entry, path)
+    meta = parameter_meta(file, entry, path)
     table = _table(file, entry, table)
-    _unknown(file, f"{entry}.", table, {"low", "high", "start"})
+    refuse_unknown(file, f"{entry}.", table, {"low", "high", "start"})
     if meta["kind"] not in ("num", "optnum"):  # optnum: a coefficient derived unless given, e.g. hydro.rear.c_n
-        raise _entry(file, entry, f"only a real-valued parameter can be fitted, not a {meta['kind']}")
+        raise entry_error(file, entry, f"only a real-valued parameter can be fitted, not a {meta['kind']}")
     missing = sorted({"low", "high", "start"} - set(table))
     if missing:
-        raise _entry(file, f"{entry}.{missing[0]}", "missing (a free parameter has low, high and start)")
+        raise entry_error(file, f"{entry}.{missing[0]}", "missing (a free parameter has low, high and start)")
     low, high, start = (_number(file, f"{entry}.{k}", table[k]) for k in ("low", "high", "start"))
     lo, hi = meta.get("lo"), meta.get("hi")
     lo_open = meta.get("lo_open")
@@ -211,29 +203,31 @@ def _free(file: str, path: str, table) -> Free:
         f"{'inf)' if hi is None else f'{hi:g}]'} {meta['unit']}"
     )
     if lo is not None and (low < lo or (lo_open and low == lo)):
-        raise _entry(file, f"{entry}.low", f"{low:g} is outside {valid}")
+        raise entry_error(file, f"{entry}.low", f"{low:g} is outside {valid}")
     if hi is not None and high > hi:
-        raise _entry(file, f"{entry}.high", f"{high:g} is outside {valid}")
+        raise entry_error(file, f"{entry}.high", f"{high:g} is outside {valid}")
     if not low < high:
-        raise _entry(file, entry, f"low {low:g} must be below high {high:g}")
+        raise entry_error(file, entry, f"low {low:g} must be below high {high:g}")
     if not low <= start <= high:
-        raise _entry(file, f"{entry}.start", f"{start:g} is outside [low, high] = [{low:g}, {high:g}]")
+        raise entry_error(file, f"{entry}.start", f"{start:g} is outside [low, high] = [{low:g}, {high:g}]")
     return Free(path, low, high, start, meta["unit"])
 
 
 def _target(file: str, entry: str, command: str, metric: str, table) -> Target:
     if metric not in METRICS[command]:
-        raise _entry(
+        raise entry_error(
             file, entry, f"a {command} run does not produce this metric (it gives: {', '.join(METRICS[command])})"
         )
     table = _table(file, entry, table)
-    _unknown(file, f"{entry}.", table, METRIC_KEYS)
+    refuse_unknown(file, f"{entry}.", table, METRIC_KEYS)
     for key in ("value", "sigma"):
         if key not in table:
-            raise _entry(file, f"{entry}.{key}", "missing (a measured metric has a value and its uncertainty sigma)")
+            raise entry_error(
+                file, f"{entry}.{key}", "missing (a measured metric has a value and its uncertainty sigma)"
+            )
     magnitude = table.get("abs", False)
     if not isinstance(magnitude, bool):
-        raise _entry(file, f"{entry}.abs", f"{magnitude!r}: true or false")
+        raise entry_error(file, f"{entry}.abs", f"{magnitude!r}: true or false")
     return Target(
         metric,
         _number(file, f"{entry}.value", table["value"]),
@@ -275,14 +269,14 @@ def read_series(file: Path, shown: str) -> tuple[np.ndarray, np.ndarray, np.ndar
 
 def _series(file: str, folder: Path, entry: str, command: str, table) -> Series:
     table = _table(file, entry, table)
-    _unknown(file, f"{entry}.", table, SERIES_KEYS)
+    refuse_unknown(file, f"{entry}.", table, SERIES_KEYS)
     if command != "gait":
-        raise _entry(file, entry, "a measured series applies to a gait experiment (open loop), not to follow")
+        raise entry_error(file, entry, "a measured series applies to a gait experiment (open loop), not to follow")
     for key in SERIES_KEYS:
         if key not in table:
-            raise _entry(file, f"{entry}.{key}", "missing (a series has file, sigma_m and sigma_rad)")
+            raise entry_error(file, f"{entry}.{key}", "missing (a series has file, sigma_m and sigma_rad)")
     if not isinstance(table["file"], str):
-        raise _entry(file, f"{entry}.file", "a path to a .csv file (relative to the TARGETS file)")
+        raise entry_error(file, f"{entry}.file", "a path to a .csv file (relative to the TARGETS file)")
     path = folder / table["file"]
     t, pose, encoders = read_series(path, f"{file}: {entry}.file {table['file']}")
     sigma_m = _number(file, f"{entry}.sigma_m", table["sigma_m"], positive=True)
@@ -293,21 +287,19 @@ def _series(file: str, folder: Path, entry: str, command: str, table) -> Series:
 def _experiment(file: str, folder: Path, name: str, table) -> Experiment:
     entry = f"experiments.{name}"
     if not re.fullmatch(r"[A-Za-z0-9_.-]+", name) or name.startswith("."):
-        raise _entry(file, entry, "an experiment's name is letters, digits, '_', '-' and '.' (it names files)")
+        raise entry_error(file, entry, "an experiment's name is letters, digits, '_', '-' and '.' (it names files)")
     table = _table(file, entry, table)
-    _unknown(file, f"{entry}.", table, EXPERIMENT_KEYS)
-    command = table.get("command")
-    if command not in COMMANDS:
-        raise _entry(file, f"{entry}.command", f"{command!r} is not one of {', '.join(COMMANDS)}")
+    refuse_unknown(file, f"{entry}.", table, EXPERIMENT_KEYS)
+    command = one_of(file, f"{entry}.command", table.get("command"), COMMANDS)
     held_out = table.get("held_out", False)
     if not isinstance(held_out, bool):
-        raise _entry(file, f"{entry}.held_out", f"{held_out!r}: true or false")
+        raise entry_error(file, f"{entry}.held_out", f"{held_out!r}: true or false")
     dotted = _overrides(file, f"{entry}.set", _table(file, f"{entry}.set", table.get("set", {})))
     metrics = _table(file, f"{entry}.metrics", table.get("metrics", {}))
     targets = tuple(_target(file, f"{entry}.metrics.{m}", command, m, v) for m, v in metrics.items())
     series = _series(file, folder, f"{entry}.series", command, table["series"]) if "series" in table else None
     if not targets and series is None:
-        raise _entry(file, entry, "has no measured metrics and no series")
+        raise entry_error(file, entry, "has no measured metrics and no series")
     return Experiment(name, command, held_out, dotted, targets, series)
 
 
@@ -316,38 +308,29 @@ def load_targets(file: str | Path, plant: str | None = None) -> TargetsSpec:
     parameters at the start and at both bounds are resolved here, so that a bad value fails before any run."""
     name = str(file)
     text, table = read_toml_input(Path(file), "TARGETS")
-    _unknown(name, "", table, TOP_LEVEL)
-    preset = table.get("preset", config.DEFAULT_PRESET)
-    if preset not in config.preset_names():
-        raise _entry(name, "preset", f"{preset!r} is not one of {', '.join(config.preset_names())}")
+    refuse_unknown(name, "", table, TOP_LEVEL)
+    preset = one_of(name, "preset", table.get("preset", config.DEFAULT_PRESET), config.preset_names())
     plant = plant or table.get("plant")
-    if plant is not None and plant not in PLANTS:
-        raise _entry(name, "plant", f"{plant!r} is not one of {', '.join(PLANTS)}")
-    loss = table.get("loss", "linear")
-    if loss not in LOSSES:
-        raise _entry(name, "loss", f"{loss!r} is not one of {', '.join(LOSSES)}")
+    if plant is not None:
+        one_of(name, "plant", plant, PLANTS)
+    loss = one_of(name, "loss", table.get("loss", "linear"), LOSSES)
     f_scale = _number(name, "f_scale", table.get("f_scale", 1.0), positive=True)
-    max_evaluations = table.get("max_evaluations", 200)
-    if not isinstance(max_evaluations, int) or isinstance(max_evaluations, bool) or not 1 <= max_evaluations <= 100_000:
-        raise _entry(name, "max_evaluations", f"{max_evaluations!r}: a whole number from 1 to 100000")
+    max_evaluations = whole_number(name, "max_evaluations", table.get("max_evaluations", 200), 1, 100_000)
     diff_step = _number(name, "diff_step", table.get("diff_step", 1e-3), positive=True)
     if diff_step > 0.1:
-        raise _entry(
+        raise entry_error(
             name, "diff_step", f"{diff_step:g}: the finite-difference step is a fraction of each range, <= 0.1"
         )
-    starts, seed = table.get("starts", 1), table.get("seed", 0)
-    if not isinstance(starts, int) or isinstance(starts, bool) or not 1 <= starts <= 1000:
-        raise _entry(name, "starts", f"{starts!r}: a whole number of fits from 1 to 1000")
-    if not isinstance(seed, int) or isinstance(seed, bool) or seed < 0:
-        raise _entry(name, "seed", f"{seed!r}: a whole number >= 0")
+    starts = whole_number(name, "starts", table.get("starts", 1), 1, 1000)
+    seed = whole_number(name, "seed", table.get("seed", 0), 0)
     base = _overrides(name, "base", _table(name, "base", table.get("base", {})))
     free_table = _table(name, "free", table.get("free", {}))
     if not free_table:
-        raise _entry(name, "free", 'name at least one free parameter ([free."hydro.C_D"] low, high, start)')
+        raise entry_error(name, "free", 'name at least one free parameter ([free."hydro.C_D"] low, high, start)')
     free = tuple(_free(name, path, v) for path, v in free_table.items())
     for f in free:
         if f.path in base:
-            raise _entry(name, f"free.{f.path}", "is also in base")
+            raise entry_error(name, f"free.{f.path}", "is also in base")
     experiments_table = _table(name, "experiments", table.get("experiments", {}))
     folder = Path(file).parent
     experiments = tuple(_experiment(name, folder, n, v) for n, v in experiments_table.items())
@@ -355,7 +338,7 @@ def load_targets(file: str | Path, plant: str | None = None) -> TargetsSpec:
         name, preset, plant, loss, f_scale, max_evaluations, diff_step, starts, seed, base, free, experiments, text
     )
     if not spec.fitted_on:
-        raise _entry(name, "experiments", "every experiment is held out; at least one must be fitted")
+        raise entry_error(name, "experiments", "every experiment is held out; at least one must be fitted")
     for experiment in spec.experiments:
         for point in ([f.start for f in free], [f.low for f in free], [f.high for f in free]):
             try:
@@ -366,14 +349,14 @@ def load_targets(file: str | Path, plant: str | None = None) -> TargetsSpec:
             series = experiment.series
             duration = params.gait.cycles * params.gait.period_s
             if series is not None and series.encoders is not None and params.gait.plant != "analytic":
-                raise _entry(
+                raise entry_error(
                     name,
                     f"experiments.{experiment.name}.series",
                     "encoder angles drive the analytic model's joints; the twin's joints are driven by its "
                     'motors (plant = "analytic")',
                 )
             if series is not None and series.encoders is None and series.t[-1] - series.t[0] > duration + 1e-9:
-                raise _entry(
+                raise entry_error(
                     name,
                     f"experiments.{experiment.name}.series",
                     f"spans {series.t[-1] - series.t[0]:g} s, but the gait runs {duration:g} s "

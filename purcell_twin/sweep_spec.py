@@ -14,6 +14,7 @@ from pathlib import Path
 import numpy as np
 from scipy.stats import qmc
 
+from purcell_twin.spec_entries import entry_error, one_of, parameter_meta, refuse_unknown, whole_number
 from twin import config
 from twin.errors import ConfigError
 from twin.input_files import read_toml_input
@@ -69,80 +70,56 @@ class SweepSpec:
         return [Run({**self.base, **point, **seed}) for point in points for seed in seeds]
 
 
-def _entry(file: str, entry: str, why: str) -> ConfigError:
-    return ConfigError(f"{file}: {entry}: {why}")
-
-
-def _check_path(file: str, entry: str, path: str) -> dict:
-    try:
-        return dict(config.field_meta(path))
-    except ConfigError:
-        raise _entry(file, entry, f"unknown parameter {path!r}") from None
-
-
 def load_sweep(file: str | Path) -> SweepSpec:
     """Read and check a SWEEP.toml; every run's parameters are resolved here, so that a bad value fails
     before any run starts, with the entry named."""
     name = str(file)
     text, table = read_toml_input(Path(file), "SWEEP")
-    unknown = sorted(set(table) - TOP_LEVEL)
-    if unknown:
-        raise _entry(name, unknown[0], f"unknown entry (valid: {', '.join(sorted(TOP_LEVEL))})")
-    command = table.get("command")
-    if command not in COMMANDS:
-        raise _entry(name, "command", f"{command!r} is not one of {', '.join(COMMANDS)}")
-    preset = table.get("preset", config.DEFAULT_PRESET)
-    if preset not in config.preset_names():
-        raise _entry(name, "preset", f"{preset!r} is not one of {', '.join(config.preset_names())}")
-    repetitions = table.get("repetitions", 1)
-    if not isinstance(repetitions, int) or isinstance(repetitions, bool) or not 1 <= repetitions <= 10_000:
-        raise _entry(name, "repetitions", f"{repetitions!r}: a whole number from 1 to 10000")
+    refuse_unknown(name, "", table, TOP_LEVEL)
+    command = one_of(name, "command", table.get("command"), COMMANDS)
+    preset = one_of(name, "preset", table.get("preset", config.DEFAULT_PRESET), config.preset_names())
+    repetitions = whole_number(name, "repetitions", table.get("repetitions", 1), 1, 10_000)
     if repetitions > 1 and command != "follow":
-        raise _entry(name, "repetitions", f"repeats over mocap seeds, which only follow uses, not {command}")
+        raise entry_error(name, "repetitions", f"repeats over mocap seeds, which only follow uses, not {command}")
     base = table.get("base", {})
     if not isinstance(base, dict):
-        raise _entry(name, "base", "a table of dotted parameter paths")
+        raise entry_error(name, "base", "a table of dotted parameter paths")
     for path in base:
-        _check_path(name, f"base.{path}", path)
+        parameter_meta(name, f"base.{path}", path)
     design_table = table.get("design", {})
     if not isinstance(design_table, dict):
-        raise _entry(name, "design", "a table (kind, samples, seed)")
-    design = design_table.get("kind", "grid")
-    if design not in DESIGNS:
-        raise _entry(name, "design.kind", f"{design!r} is not one of {', '.join(DESIGNS)}")
+        raise entry_error(name, "design", "a table (kind, samples, seed)")
+    design = one_of(name, "design.kind", design_table.get("kind", "grid"), DESIGNS)
     extra = sorted(set(design_table) - ({"kind"} if design == "grid" else {"kind", "samples", "seed"}))
     if extra:
-        raise _entry(name, f"design.{extra[0]}", f"does not apply to a {design} design")
-    samples, seed = design_table.get("samples", 0), design_table.get("seed", 0)
-    if design != "grid" and (not isinstance(samples, int) or not 1 <= samples <= 100_000):
-        raise _entry(name, "design.samples", f"{samples!r}: a whole number from 1 to 100000")
-    if not isinstance(seed, int) or seed < 0:
-        raise _entry(name, "design.seed", f"{seed!r}: a whole number >= 0")
+        raise entry_error(name, f"design.{extra[0]}", f"does not apply to a {design} design")
+    samples = whole_number(name, "design.samples", design_table.get("samples"), 1, 100_000) if design != "grid" else 0
+    seed = whole_number(name, "design.seed", design_table.get("seed", 0), 0)
     axes_table = table.get("axes", {})
     if not isinstance(axes_table, dict) or not axes_table:
-        raise _entry(name, "axes", "a table of at least one dotted parameter path")
+        raise entry_error(name, "axes", "a table of at least one dotted parameter path")
     axes = {}
     for path, values in axes_table.items():
-        meta = _check_path(name, f"axes.{path}", path)
+        meta = parameter_meta(name, f"axes.{path}", path)
         if path in base:
-            raise _entry(name, f"axes.{path}", "is also in base")
+            raise entry_error(name, f"axes.{path}", "is also in base")
         if design == "grid":
             if not isinstance(values, list) or not values:
-                raise _entry(name, f"axes.{path}", "a grid axis is a non-empty list of values")
+                raise entry_error(name, f"axes.{path}", "a grid axis is a non-empty list of values")
             axes[path] = values
         else:
             if not isinstance(values, dict) or set(values) != {"low", "high"}:
-                raise _entry(name, f"axes.{path}", f"a {design} axis is {{low = ..., high = ...}}")
+                raise entry_error(name, f"axes.{path}", f"a {design} axis is {{low = ..., high = ...}}")
             if meta.get("kind") not in ("num", "int"):
-                raise _entry(name, f"axes.{path}", f"a {design} axis needs a number, not a {meta.get('kind')}")
+                raise entry_error(name, f"axes.{path}", f"a {design} axis needs a number, not a {meta.get('kind')}")
             low, high = values["low"], values["high"]
             lo, hi = meta.get("lo"), meta.get("hi")
             if not low < high or (lo is not None and low < lo) or (hi is not None and high > hi):
-                raise _entry(name, f"axes.{path}", f"[{low}, {high}] must be a range within [{lo}, {hi}]")
+                raise entry_error(name, f"axes.{path}", f"[{low}, {high}] must be a range within [{lo}, {hi}]")
             axes[path] = (low, high, meta.get("kind") == "int")
     points = math.prod(len(v) for v in axes.values()) if design == "grid" else samples
     if points * repetitions > MAX_RUNS:
-        raise _entry(name, "axes", f"{points * repetitions} runs; a sweep holds at most {MAX_RUNS}")
+        raise entry_error(name, "axes", f"{points * repetitions} runs; a sweep holds at most {MAX_RUNS}")
     spec = SweepSpec(command, preset, repetitions, base, design, samples, seed, axes, text)
     for run in spec.runs():
         try:
