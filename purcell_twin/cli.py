@@ -339,13 +339,18 @@ def cmd_compare(args) -> int:
         return _serve_until_interrupted(server)
 
 
+def _check_workers(workers: int | None) -> None:
+    """Refuse ``--workers`` below one (None: the command's default)."""
+    if workers is not None and workers < 1:
+        raise ConfigError(f"--workers {workers}: expected at least 1 worker process")
+
+
 def cmd_reproduce(args) -> int:
     from purcell_twin import outputs  # lazy
     from purcell_twin.reproduce import Setting, reproduce  # lazy
 
     params = _resolve(args)
-    if args.workers is not None and args.workers < 1:
-        raise ConfigError(f"--workers {args.workers}: expected at least 1 worker process")
+    _check_workers(args.workers)
     presets = tuple(name.strip() for name in args.presets.split(",")) if args.presets else ()
     for name in presets:
         if name not in config.preset_names():
@@ -361,8 +366,7 @@ def cmd_sweep(args) -> int:
     from purcell_twin import sweep  # lazy: pyarrow, and dask for --executor dask
     from purcell_twin.sweep_spec import load_sweep
 
-    if args.workers < 1:
-        raise ConfigError(f"--workers {args.workers}: expected at least 1 worker process")
+    _check_workers(args.workers)
     _refuse_unless(args.executor == "dask" or args.scheduler is None, "--scheduler", "it is the dask scheduler")
     if args.executor == "dask" and args.scheduler is None:
         raise ConfigError("--executor dask: give --scheduler ADDR, the address of the dask.distributed scheduler")
@@ -382,9 +386,8 @@ def cmd_calibrate(args) -> int:
     from purcell_twin.calibration_report import describe, write_report  # lazy
     from purcell_twin.calibration_spec import load_targets  # lazy
 
+    _check_workers(args.workers)
     workers = args.workers if args.workers is not None else os.cpu_count() or 1
-    if workers < 1:
-        raise ConfigError(f"--workers {workers}: expected at least 1 worker process")
     spec = load_targets(args.targets, args.plant)
     out = outputs.prepare(args.out, args.force)
     summary = calibrate(spec, workers)
