@@ -6,55 +6,34 @@ import math
 from dataclasses import dataclass, field
 
 import numpy as np
-from numba import njit
 
 from twin.errors import ConfigError
+from twin.joint_motion import JointMotion
 from twin.shape_space import check_gait_shape, commandable_limit
-
-
-@njit(cache=True)
-def _polygon(t, t_edge, corners, edges, smooth):
-    """Joint angle, velocity and acceleration on a closed polygon, (n,2) each; edge profile linear, or
-    smooth s(u) = (1 - cos pi u)/2 with finite acceleration."""
-    n = t.shape[0]
-    period = t_edge[-1]
-    alpha, alpha_dot, alpha_ddot = np.empty((n, 2)), np.empty((n, 2)), np.empty((n, 2))
-    for i in range(n):
-        phase = t[i] % period
-        k = min(max(np.searchsorted(t_edge, phase, side="right") - 1, 0), corners.shape[0] - 1)
-        dt = t_edge[k + 1] - t_edge[k]
-        u = (phase - t_edge[k]) / dt
-        if smooth:
-            s, ds, dds = (
-                (1 - math.cos(math.pi * u)) / 2,
-                math.pi / 2 * math.sin(math.pi * u),
-                math.pi**2 / 2 * math.cos(math.pi * u),
-            )
-        else:
-            s, ds, dds = u, 1.0, 0.0
-        for j in range(2):
-            alpha[i, j] = corners[k, j] + edges[k, j] * s
-            alpha_dot[i, j] = edges[k, j] * ds / dt
-            alpha_ddot[i, j] = edges[k, j] * dds / dt**2
-    return alpha, alpha_dot, alpha_ddot
 
 
 @dataclass(frozen=True)
 class PolygonGait:
-    """A closed polygon in shape space traversed once per period at constant speed along the perimeter."""
+    """A closed polygon in shape space traversed once per period at constant speed along the perimeter; each
+    edge's profile linear, or smooth s(u) = (1 - cos pi u)/2 with finite acceleration."""
 
     corners: np.ndarray  # (n, 2) rad, traversal order, closing back to corners[0]
     period_s: float
     profile: str = "linear"
-    _edges: np.ndarray = field(init=False, repr=False, compare=False)  # (n, 2) rad, corner to next corner
-    _t_edge: np.ndarray = field(init=False, repr=False, compare=False)  # (n + 1,) s, when each edge starts
+    motion: JointMotion = field(init=False, repr=False, compare=False)
 
     def __post_init__(self):
         object.__setattr__(self, "corners", np.ascontiguousarray(self.corners, dtype=float))
         edges = np.roll(self.corners, -1, axis=0) - self.corners
         lengths = np.linalg.norm(edges, axis=1)
-        object.__setattr__(self, "_edges", edges)
-        object.__setattr__(self, "_t_edge", np.concatenate([[0.0], np.cumsum(lengths)]) / lengths.sum() * self.period_s)
+        starts = np.concatenate([[0.0], np.cumsum(lengths)]) / lengths.sum() * self.period_s
+        n, duration = len(edges), np.diff(starts)
+        poly, harmonic, omega = np.zeros((n, 4, 2)), np.zeros((n, 2, 2)), np.zeros(n)
+        if self.profile == "smooth":
+            poly[:, 0], harmonic[:, 0], omega[:] = self.corners + edges / 2, -edges / 2, math.pi / duration
+        else:
+            poly[:, 0], poly[:, 1] = self.corners, edges / duration[:, None]
+        object.__setattr__(self, "motion", JointMotion(starts, poly, harmonic, omega))
 
     @property
     def start(self) -> np.ndarray:
@@ -63,16 +42,11 @@ class PolygonGait:
     @property
     def breakpoints(self) -> np.ndarray:
         """Times in [0, T) where the joint velocity or acceleration jumps (the corners)."""
-        return self._t_edge[:-1].copy()
+        return self.motion.starts[:-1].copy()
 
     def __call__(self, t):
         """alpha, alpha_dot, alpha_ddot, each of shape t.shape + (2,), in rad, rad/s, rad/s^2."""
-        t = np.asarray(t, dtype=float)
-        alpha, alpha_dot, alpha_ddot = _polygon(
-            t.reshape(-1), self._t_edge, self.corners, self._edges, self.profile == "smooth"
-        )
-        shape = t.shape + (2,)
-        return alpha.reshape(shape), alpha_dot.reshape(shape), alpha_ddot.reshape(shape)
+        return self.motion(t)
 
 
 @dataclass(frozen=True)
@@ -83,6 +57,12 @@ class EllipseGait:
     ratio: float
     period_s: float
     sense: float = 1.0  # +1 counter-clockwise, -1 clockwise
+    motion: JointMotion = field(init=False, repr=False, compare=False)
+
+    def __post_init__(self):
+        harmonic = np.array([[[self.amplitude_rad, 0.0], [0.0, self.ratio * self.amplitude_rad]]])
+        omega = self.sense * 2 * math.pi / self.period_s
+        object.__setattr__(self, "motion", JointMotion([0.0, self.period_s], np.zeros((1, 4, 2)), harmonic, [omega]))
 
     @property
     def start(self) -> np.ndarray:
@@ -93,13 +73,7 @@ class EllipseGait:
         return np.array([0.0])
 
     def __call__(self, t):
-        t = np.asarray(t, dtype=float)
-        w = self.sense * 2 * math.pi / self.period_s
-        amp = np.array([self.amplitude_rad, self.ratio * self.amplitude_rad])
-        c, s = np.cos(w * t)[..., None], np.sin(w * t)[..., None]
-        phase_pos = np.concatenate([c, s], axis=-1)
-        phase_vel = np.concatenate([-s, c], axis=-1)
-        return amp * phase_pos, amp * w * phase_vel, -amp * w**2 * phase_pos
+        return self.motion(t)
 
 
 def square_corners(a: float) -> np.ndarray:

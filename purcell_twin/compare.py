@@ -4,7 +4,7 @@ motors and the PD change). Metrics per cycle and overall."""
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 from scipy.interpolate import CubicSpline
@@ -12,6 +12,7 @@ from scipy.interpolate import CubicSpline
 from controllers.gaits import gait_from_params
 from purcell_twin.runs import swimmer_length
 from twin.analytic import AnalyticModel
+from twin.joint_motion import JointMotion
 from twin.params import Params
 from twin.plant import Shifted
 from twin.sensors import joint_zeros
@@ -29,9 +30,11 @@ class ReplayedJoints:
     t: np.ndarray
     alpha: np.ndarray
     period_s: float
+    motion: JointMotion = field(init=False, repr=False, compare=False)
 
     def __post_init__(self):
-        object.__setattr__(self, "_spline", CubicSpline(self.t, self.alpha, axis=0))
+        spline = CubicSpline(self.t, self.alpha, axis=0)  # beyond the samples, its end cubics extend
+        object.__setattr__(self, "motion", JointMotion.polynomial(spline.x, spline.c[::-1].swapaxes(0, 1), False))
 
     @property
     def start(self) -> np.ndarray:
@@ -42,8 +45,7 @@ class ReplayedJoints:
         return np.array([0.0])  # smooth: no velocity jumps anywhere
 
     def __call__(self, t):
-        t = np.asarray(t, dtype=float)
-        return self._spline(t), self._spline(t, 1), self._spline(t, 2)
+        return self.motion(t)
 
 
 def distances(a: Trajectory, b: Trajectory) -> np.ndarray:

@@ -11,6 +11,7 @@ import numpy as np
 from controllers.motor_id import identify
 from controllers.pd_design import Design, design, step_metrics
 from twin import config
+from twin.joint_motion import JointMotion
 from twin.mjcf import JOINTS
 from twin.params import Params
 from twin.shape_space import commandable_limit
@@ -28,11 +29,16 @@ class JointProfile:
     times: np.ndarray
     angles: np.ndarray
 
+    @property
+    def motion(self) -> JointMotion:
+        """Linear between the knots, held before the first and after the last (their segments are flat)."""
+        poly = np.zeros((len(self.times) - 1, 4, 2))
+        poly[:, 0, self.joint] = self.angles[:-1]
+        poly[:, 1, self.joint] = np.diff(self.angles) / np.diff(self.times)
+        return JointMotion.polynomial(self.times, poly, periodic=False)
+
     def __call__(self, t):
-        t = np.asarray(t, dtype=float)
-        alpha = np.zeros(t.shape + (2,))
-        alpha[..., self.joint] = np.interp(t, self.times, self.angles)
-        return alpha, np.zeros_like(alpha), np.zeros_like(alpha)
+        return self.motion(t)
 
 
 def bench_signals(params: Params) -> dict[str, tuple[np.ndarray, np.ndarray, float]]:

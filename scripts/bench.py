@@ -20,6 +20,10 @@ from purcell_twin.pool import run_pool
 from twin import config
 from twin.analytic import AnalyticModel
 
+# the largest step the timestep study (scripts/timestep_study.py, in the README) finds within 0.5 % for every
+# gait with morison, timed beside the default step
+COARSE_MORISON_STEP_S = 0.0025
+
 
 def best_of(fn, repeats: int) -> float:
     """Smallest wall time of ``repeats`` calls, s (the least disturbed by the shared machine)."""
@@ -74,12 +78,16 @@ def twin_rows(repeats: int) -> list[tuple]:
             mujoco.mj_step(bare.model, bare.data)
 
     rows = [("bare_mj_step_rtf", "bare mj_step loop (native model)", duration, best_of(bare_loop, repeats), step)]
-    cases = [(model, "compiled", f"twin_{model}_rtf") for model in ("native", "native_complete", "morison")]
-    for model, loop, key in [*cases, ("morison", "python", "twin_morison_python_rtf")]:
-        plant = TwinPlant(config.apply(params, dotted={"hydro.model": model, "sim.loop": loop}))
+    cases = [(model, "compiled", step, f"twin_{model}_rtf") for model in ("native", "native_complete", "morison")]
+    cases += [
+        ("morison", "compiled", COARSE_MORISON_STEP_S, "twin_morison_coarse_rtf"),
+        ("morison", "python", step, "twin_morison_python_rtf"),
+    ]
+    for model, loop, dt, key in cases:
+        plant = TwinPlant(config.apply(params, dotted={"hydro.model": model, "sim.loop": loop, "sim.timestep_s": dt}))
         plant.run_gait(gait, 1)  # compile and warm up
         wall = best_of(lambda plant=plant: plant.run_gait(gait, 2), repeats)
-        rows.append((key, f"twin {model}, {loop} steps, PD and encoders", duration, wall, step))
+        rows.append((key, f"twin {model}, {loop} steps, PD and encoders", duration, wall, dt))
     return rows
 
 
@@ -195,6 +203,37 @@ def startup_s(repeats: int) -> tuple[float, float]:
     return cold, warm
 
 
+# the speed targets of the speed-and-scale issue: (figure, bound, what it is)
+TARGETS = (
+    ("twin_morison_rtf", 600.0, "the full twin (morison, PD, encoders) at the default step, x real time"),
+    ("twin_morison_vs_gym", 0.8, "the same against Gymnasium's Swimmer-v5"),
+    ("twin_native_vs_bare", 0.8, "`native` against a bare mj_step loop on its model and step"),
+    ("follow_rtf", 300.0, "the main job, characterisation included, x real time"),
+    ("analytic_rtf", 500.0, "the analytic model, x real time"),
+    ("parallel_speedup_2_workers", 1.8, "2 worker processes against one"),
+)
+
+
+def target_lines(figures: dict) -> list[str]:
+    """The targets as a table, each verdict computed from this run's figures, and what bounds the first."""
+    figures["twin_morison_vs_gym"] = figures["twin_morison_rtf"] / figures.get("gym_swimmer_rtf", float("nan"))
+    figures["twin_native_vs_bare"] = figures["twin_native_rtf"] / figures["bare_mj_step_rtf"]
+    lines = ["| target | bound | measured | met |", "|---|---|---|---|"]
+    for key, bound, what in TARGETS:
+        value = figures[key]
+        lines.append(f"| {what} | {bound:g} | {value:.2f} | {'yes' if value >= bound else 'no'} |")
+    bare, coarse = figures["bare_mj_step_rtf"], figures["twin_morison_coarse_rtf"]
+    step = figures["timestep_s"]["twin_morison_coarse_rtf"] * 1e3
+    if bare < TARGETS[0][1]:
+        lines.append(
+            f"\nAt the default step a bare `mj_step` loop on the twin's model runs at {bare:.0f}x, below the first "
+            f"target before any of the twin's own work. At {step:g} ms, the largest step the timestep study "
+            f"admits for `morison`, the twin runs at {coarse:.0f}x real time, "
+            f"{coarse / figures.get('gym_swimmer_rtf', float('nan')):.2f}x Swimmer-v5."
+        )
+    return lines
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__)
     parser.add_argument("--repeats", type=int, default=3)
@@ -230,6 +269,7 @@ def main() -> None:
         f"{figures['startup_cold_s']:.1f} s with an empty numba cache (as after an install) and "
         f"{figures['startup_warm_s']:.1f} s after.",
     ]
+    lines += ["", *target_lines(figures)]
     block = "\n".join(lines)
     print(block)
     if args.write:

@@ -13,6 +13,7 @@ from hypothesis import settings
 from hypothesis.configuration import set_hypothesis_home_dir
 
 from twin import config
+from twin.joint_motion import JointMotion
 
 # the tests write nothing into the working tree: no example database, Hypothesis' caches in a temporary folder
 settings.register_profile("no-database", database=None)
@@ -47,6 +48,12 @@ class HoldShape:
     period_s: float = 1.0
 
     @property
+    def motion(self) -> JointMotion:
+        poly = np.zeros((1, 4, 2))
+        poly[0, 0] = self.shape
+        return JointMotion.polynomial([0.0, self.period_s], poly)
+
+    @property
     def start(self):
         return np.array(self.shape, dtype=float)
 
@@ -55,6 +62,4 @@ class HoldShape:
         return np.array([0.0])
 
     def __call__(self, t):
-        t = np.asarray(t, dtype=float)
-        a = np.broadcast_to(np.array(self.shape, dtype=float), t.shape + (2,)).copy()
-        return a, np.zeros_like(a), np.zeros_like(a)
+        return self.motion(t)

@@ -108,12 +108,13 @@ def test_inertial_form_does_not_conserve_energy():
 
 
 def test_solver_tolerance_converged(prototype):
-    """The default tolerances (rtol 1e-6) agree with rtol 1e-10 to 1e-4 of the per-cycle displacement."""
+    """The default tolerances (rtol 1e-8) agree with rtol 1e-10. Measured: 6.1e-8 of the per-cycle
+    displacement, 9.4e-9 rad of its turn; the bounds allow three times that."""
     coarse = per_cycle(AnalyticModel(prototype).simulate(square(), 3))
     fine = per_cycle(AnalyticModel(config.apply(prototype, dotted=TIGHT)).simulate(square(), 3))
     for c, f in zip(coarse, fine):
-        assert c["dx_m"] == pytest.approx(f["dx_m"], rel=1e-4)
-        assert c["dtheta_rad"] == pytest.approx(f["dtheta_rad"], abs=1e-5)
+        assert c["dx_m"] == pytest.approx(f["dx_m"], rel=2e-7)
+        assert c["dtheta_rad"] == pytest.approx(f["dtheta_rad"], abs=3e-8)
 
 
 @pytest.mark.parametrize("profile", ["linear", "smooth"])

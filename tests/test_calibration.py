@@ -126,13 +126,13 @@ def test_encoder_angles_drive_the_joints(tmp_path):
 @pytest.mark.slow  # a fit of seconds
 def test_uncertainties_do_not_depend_on_an_overstated_sigma(tmp_path):
     """Every sigma stated 10x too large: the same fit, and the same sd, since the covariance is scaled by the
-    residual (chi-square per dof 1/100 here); only the cost drops a hundredfold. Measured: values and sd
-    within 4e-8 (the optimiser's path differs)."""
+    residual (chi-square per dof 1/100 here); only the cost drops a hundredfold. The optimiser's path differs,
+    so it stops elsewhere within its tolerance. Measured: values within 1.5e-4 sd, sd within 7e-6."""
     right, overstated = fit_series(tmp_path, 0.002), fit_series(tmp_path, 0.002, stated=10.0)
     assert overstated["chi2_per_dof"] == pytest.approx(right["chi2_per_dof"] / 100, rel=0.01)
     for a, b in zip(right["free"], overstated["free"]):
-        assert b["fitted"] == pytest.approx(a["fitted"], rel=1e-6)
-        assert b["sd"] == pytest.approx(a["sd"], rel=1e-6)
+        assert abs(b["fitted"] - a["fitted"]) < 5e-4 * a["sd"]
+        assert b["sd"] == pytest.approx(a["sd"], rel=3e-5)
 
 
 PRODUCT_PAIR = """preset = "prototype"

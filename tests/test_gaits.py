@@ -70,3 +70,54 @@ def test_corner_parsing():
     assert parse_corners("0.1,0.2; -0.3,0.4;0,0") == ((0.1, 0.2), (-0.3, 0.4), (0.0, 0.0))
     with pytest.raises(ConfigError, match="expected 'a1,a2"):
         parse_corners("a,b")
+
+
+def test_the_ellipse_is_its_closed_form():
+    """Counter-clockwise and clockwise: (A cos phi, r A sin phi) with phi = +-2 pi t / T, and its derivatives."""
+    t = np.linspace(-3.0, 9.0, 97)
+    for direction, sense in (("ccw", 1.0), ("cw", -1.0)):
+        a, ad, add = make_gait("circle", A, 4.0, direction, ellipse_ratio=0.5)(t)
+        w = sense * 2 * math.pi / 4.0
+        c, s = np.cos(w * t), np.sin(w * t)
+        np.testing.assert_allclose(a, np.c_[A * c, 0.5 * A * s], atol=1e-14)
+        np.testing.assert_allclose(ad, np.c_[-A * w * s, 0.5 * A * w * c], atol=1e-14)
+        np.testing.assert_allclose(add, -(w**2) * a, atol=1e-14)
+
+
+def test_replayed_joints_are_scipys_cubic_spline_beyond_the_samples_too():
+    """The recorded joints' piecewise form (twin.joint_motion) equals scipy's CubicSpline and its first two
+    derivatives, inside the samples and where its end cubics extend them."""
+    from scipy.interpolate import CubicSpline
+
+    from purcell_twin.compare import ReplayedJoints
+
+    rng = np.random.default_rng(3)
+    t = np.sort(rng.uniform(0.2, 3.0, 25))
+    alpha = rng.normal(0, 0.5, (25, 2))
+    spline, replayed = CubicSpline(t, alpha, axis=0), ReplayedJoints(t, alpha, 4.0)
+    probe = np.linspace(-0.5, 3.7, 301)
+    for order, values in enumerate(replayed(probe)):
+        np.testing.assert_allclose(values, spline(probe, order), rtol=1e-12, atol=1e-10)
+
+
+def test_a_reference_started_later_is_shifted_in_time_and_angle():
+    from twin.plant import Shifted
+
+    gait, zero = make_gait("square", A, 4.0, profile="smooth"), np.array([0.03, -0.02])
+    later = Shifted(gait, 1.3, zero)
+    t = np.linspace(-2.0, 11.0, 131)
+    (a, ad, add), (b, bd, bdd) = later(t), gait(t - 1.3)
+    np.testing.assert_allclose(a, b + zero, atol=1e-14)
+    np.testing.assert_allclose(np.c_[ad, add], np.c_[bd, bdd], atol=1e-12)
+    np.testing.assert_allclose(later.breakpoints, np.sort((gait.breakpoints + 1.3) % 4.0))
+
+
+def test_the_motor_bench_profile_is_linear_between_its_knots_and_held_outside():
+    from purcell_twin.motor_tuning import JointProfile
+
+    knots, angles = np.array([0.0, 0.2, 0.2 + 1e-9, 10.0]), np.array([-1.0, -1.0, 1.0, 1.0])
+    profile = JointProfile(1, knots, angles)
+    t = np.concatenate([[-1.0, 0.2 + 5e-10], np.linspace(0, 12, 121)])
+    alpha = profile(t)[0]
+    np.testing.assert_allclose(alpha[:, 1], np.interp(t, knots, angles), atol=1e-12)
+    assert np.all(alpha[:, 0] == 0.0)

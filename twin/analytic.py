@@ -1,28 +1,34 @@
 """The analytic swimmer model of DESIGN section 2: prescribed joint angles, central-link pose integrated.
 
 Regime ``inertial``: rigid bodies plus per-element added mass (in the mass matrix), linear and quadratic
-drag and a uniform current; M_gg(q) g_ddot = Q_g - h_g - M_galpha alpha_ddot, integrated with scipy's
-``solve_ivp`` (RK45, Dormand-Prince) edge by edge. A piecewise-linear gait has joint-velocity jumps at its corners;
-there the body velocity jumps by the impulse balance M_gg dg_dot = -M_galpha d(alpha_dot) (drag is finite,
-so it does no work over the instant). Regime ``stokes``: the classic low-Reynolds kinematic model
-g_dot = -A(alpha) alpha_dot with resistive-force drag only (xi_perp = 2 xi_par).
+drag and a uniform current; M_gg(q) g_ddot = Q_g - h_g - M_galpha alpha_ddot. Regime ``stokes``: the
+classic low-Reynolds kinematic model g_dot = -A(alpha) alpha_dot with resistive-force drag only
+(xi_perp = 2 xi_par). Both are integrated with scipy's ``odeint`` (LSODA, from ODEPACK) edge by edge, the
+right-hand side compiled whole, the joints' motion included. A piecewise-linear gait has joint-velocity
+jumps at its corners; there the body velocity jumps by the impulse balance M_gg dg_dot = -M_galpha
+d(alpha_dot) (drag is finite, so it does no work over the instant).
 """
 
 from __future__ import annotations
 
 import time
+import warnings
 from dataclasses import dataclass
 
 import numpy as np
-from scipy.integrate import solve_ivp
+from numba import njit
+from scipy.integrate import ODEintWarning, odeint
 
 from twin import stop
 from twin.coefficients import ELEMENT_BODY, element_coefficients
 from twin.errors import SimulationDiverged, stop_status
+from twin.joint_motion import motion_at
 from twin.mass_properties import planar_bodies
 from twin.params import Params
 from twin.planar import FORMS, planar_terms
 from twin.trajectory import Trajectory
+
+START_TOLERANCE = 1e-9  # a sample this close to an edge's start (a fraction of the edge) is taken at the start
 
 
 @dataclass
@@ -52,24 +58,37 @@ class AnalyticModel:
         self.loaded = np.array([False] * 3 + [True] * n_el)
         self.current = np.array([p.fluid.current_x_mps, p.fluid.current_y_mps])
         self.form = int(FORMS[p.hydro.added_mass_form])  # a plain int: numba dispatches an enum slowly
-        # low-Reynolds resistance of the three links: (c_t_lin, c_n_lin, lambda2) in place of inertia. Every
-        # array planar_terms gets is C-contiguous, as in dynamics, so that numba compiles and caches one
-        # version of it, not a second for a strided table
+        # low-Reynolds resistance of the three links: (c_t_lin, c_n_lin, lambda2)
         self.resistance = np.array([self.co.c_t_lin[:3], self.co.c_n_lin[:3], self.co.lambda2[:3]])
-        self.link_table = np.ascontiguousarray(self.table[:, 3:6])
         self.dynamics(np.zeros(5), np.zeros(5))  # compile (start-up, not run time)
+
+    @property
+    def _arguments(self) -> tuple:
+        """The model's arguments of planar_terms and the compiled right-hand side (after q, qd)."""
+        return self.half, self.body, self.offset, self.inertia, self.table, self.loaded, self.current, self.form
+
+    @property
+    def _stokes_arguments(self) -> tuple:
+        """The same for the low-Reynolds model: the three links' resistance in place of inertia; every array
+        C-contiguous, so that numba compiles and caches one version of planar_terms."""
+        return (
+            self.half,
+            np.ascontiguousarray(self.body[3:6]),
+            np.ascontiguousarray(self.offset[3:6]),
+            self.resistance,
+            np.ascontiguousarray(self.table[:, 3:6]),
+            np.zeros(3, dtype=bool),
+            self.current,
+        )
 
     # -- the equations -------------------------------------------------------------------------------
     def dynamics(self, q: np.ndarray, qd: np.ndarray):
         """Mass matrix M (5x5, bodies plus added mass), velocity-product term h and fluid load Q (5,)."""
-        return planar_terms(
-            q, qd, self.half, self.body, self.offset, self.inertia, self.table, self.loaded, self.current, self.form
-        )
+        return planar_terms(q, qd, *self._arguments)
 
     def body_acceleration(self, q, qd, alpha_ddot):
         """g_ddot of the central link with the joints prescribed."""
-        mass, bias, load = self.dynamics(q, qd)
-        return np.linalg.solve(mass[:3, :3], load[:3] - bias[:3] - mass[:3, 3:] @ alpha_ddot)
+        return _body_acceleration(q, qd, alpha_ddot, *self._arguments)
 
     def kinetic_energy(self, q, qd) -> float:
         """Kinetic energy of the bodies plus the fluid's added mass, J."""
@@ -77,22 +96,8 @@ class AnalyticModel:
         return 0.5 * qd @ mass @ qd
 
     def stokes_velocity(self, q, alpha_dot):
-        """g_dot of the low-Reynolds kinematic model (net fluid force and torque zero, RFT drag only):
-        the resistance matrix K = sum J^T R J gives K_gg g_dot = -K_galpha alpha_dot + K_gg (V, 0)."""
-        k, _, _ = planar_terms(
-            q,
-            np.zeros(5),
-            self.half,
-            self.body[3:6],
-            self.offset[3:6],
-            self.resistance,
-            self.link_table,
-            self.loaded[:3] & False,
-            self.current,
-            0,
-        )
-        drift = np.append(self.current, 0.0)
-        return drift + np.linalg.solve(k[:3, :3], -k[:3, 3:] @ alpha_dot)
+        """g_dot of the low-Reynolds kinematic model (net fluid force and torque zero, RFT drag only)."""
+        return _stokes_velocity(q, alpha_dot, *self._stokes_arguments)
 
     # -- integration ---------------------------------------------------------------------------------
     def simulate(
@@ -170,26 +175,25 @@ class AnalyticModel:
         """Integrate between successive ``edges`` (where the joint motion may jump), sampling at ``t_grid``;
         ``alpha_dot_before`` is the joint velocity just before edges[0]. Returns samples and the end state."""
         p = self.params
+        rhs, model = (_stokes_rhs, self._stokes_arguments) if regime == "stokes" else (_inertial_rhs, self._arguments)
+        arguments = (*gait.motion.arguments, *model)
         out = np.empty((len(t_grid), len(state)))
         for i, (a, b) in enumerate(zip(edges[:-1], edges[1:])):
             if regime == "inertial":
                 state = self._corner_impulse(gait, a, state, alpha_dot_before if i == 0 else None)
             last = i == len(edges) - 2
             mask = (t_grid >= a) & ((t_grid <= b) if last else (t_grid < b))
-            sol = solve_ivp(
-                self._rhs_stokes if regime == "stokes" else self._rhs_inertial,
-                (a, b),
-                state,
-                method="RK45",
-                dense_output=True,
-                rtol=p.sim.rtol,
-                atol=p.sim.atol,
-                args=(gait,),
-            )
-            if sol.status != 0 or not np.all(np.isfinite(sol.y)):
-                raise SimulationDiverged(f"analytic model failed: {sol.message}", float(a), state)
-            out[mask] = sol.sol(t_grid[mask]).T
-            state = sol.y[:, -1]
+            times = np.concatenate([[a], t_grid[mask], [b]])
+            times[times - a < START_TOLERANCE * (b - a)] = a  # LSODA cannot start toward a time a rounding away
+            with warnings.catch_warnings():  # a failure is raised below, with odeint's message
+                warnings.simplefilter("ignore", ODEintWarning)
+                samples, info = odeint(
+                    rhs, state, times, args=arguments, tfirst=True, rtol=p.sim.rtol, atol=p.sim.atol, full_output=True
+                )
+            if info["message"] != "Integration successful." or not np.all(np.isfinite(samples)):
+                raise SimulationDiverged(f"analytic model failed: {info['message']}", float(a), state)
+            out[mask] = samples[1:-1]
+            state = samples[-1]
         return out, state
 
     def _corner_impulse(self, gait, t, state, before=None):
@@ -205,12 +209,47 @@ class AnalyticModel:
         new[3:] += np.linalg.solve(mass[:3, :3], -mass[:3, 3:] @ jump)
         return new
 
-    def _rhs_inertial(self, t, state, gait):
-        alpha, alpha_dot, alpha_ddot = gait(t)
-        q = np.concatenate((state[:3], alpha))
-        qd = np.concatenate((state[3:], alpha_dot))
-        return np.concatenate((state[3:], self.body_acceleration(q, qd, alpha_ddot)))
 
-    def _rhs_stokes(self, t, state, gait):
-        alpha, alpha_dot, _ = gait(t)
-        return self.stokes_velocity(np.concatenate([state, alpha]), alpha_dot)
+@njit(cache=True)
+def _body_acceleration(q, qd, alpha_ddot, half, body, offset, inertia, table, loaded, current, form):
+    """g_ddot (3,) of the central link with the joints prescribed: M_gg g_ddot = Q_g - h_g - M_galpha alpha_ddot."""
+    mass, bias, load = planar_terms(q, qd, half, body, offset, inertia, table, loaded, current, form)
+    rhs = np.empty(3)
+    for i in range(3):
+        rhs[i] = load[i] - bias[i] - mass[i, 3] * alpha_ddot[0] - mass[i, 4] * alpha_ddot[1]
+    return np.linalg.solve(np.ascontiguousarray(mass[:3, :3]), rhs)
+
+
+@njit(cache=True)
+def _stokes_velocity(q, alpha_dot, half, body, offset, resistance, table, loaded, current):
+    """g_dot (3,) of the low-Reynolds kinematic model: K_gg (g_dot - (V, 0)) = -K_galpha alpha_dot, with the
+    resistance matrix K = sum J^T R J of the links."""
+    k, _, _ = planar_terms(q, np.zeros(5), half, body, offset, resistance, table, loaded, current, 0)
+    rhs = np.empty(3)
+    for i in range(3):
+        rhs[i] = -k[i, 3] * alpha_dot[0] - k[i, 4] * alpha_dot[1]
+    rate = np.linalg.solve(np.ascontiguousarray(k[:3, :3]), rhs)
+    rate[0] += current[0]
+    rate[1] += current[1]
+    return rate
+
+
+@njit(cache=True)
+def _inertial_rhs(t, state, starts, poly, harmonic, omega, periodic, shift, *model):
+    """d(g, g_dot)/dt of the inertial regime, the joints on their motion (twin.joint_motion)."""
+    q, qd, alpha_ddot = np.empty(5), np.empty(5), np.empty(2)
+    motion_at(t, starts, poly, harmonic, omega, periodic, shift, q[3:], qd[3:], alpha_ddot)
+    q[:3], qd[:3] = state[:3], state[3:]
+    rate = np.empty(6)
+    rate[:3] = state[3:]
+    rate[3:] = _body_acceleration(q, qd, alpha_ddot, *model)
+    return rate
+
+
+@njit(cache=True)
+def _stokes_rhs(t, pose, starts, poly, harmonic, omega, periodic, shift, *model):
+    """d(g)/dt of the low-Reynolds regime, the joints on their motion."""
+    q, alpha_dot, alpha_ddot = np.empty(5), np.empty(2), np.empty(2)
+    motion_at(t, starts, poly, harmonic, omega, periodic, shift, q[3:], alpha_dot, alpha_ddot)
+    q[:3] = pose
+    return _stokes_velocity(q, alpha_dot, *model)

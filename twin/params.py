@@ -318,8 +318,10 @@ class Sim:
         ("inertial", "stokes"),
         "analytic model: full inertial model, or the classic low-Reynolds kinematic limit",
     )
-    rtol: float = num(1e-6, "-", "option", "solve_ivp relative tolerance of the analytic model", 1e-13, 1e-2)
-    atol: float = num(1e-9, "-", "option", "solve_ivp absolute tolerance (m, rad, m/s, rad/s)", 1e-15, 1e-2)
+    # 1e-8 rather than 1e-6: LSODA's result then varies smoothly with the parameters (to 3e-9 of the
+    # displacement per cycle, against 2e-7 at 1e-6), which the calibration's finite differences need
+    rtol: float = num(1e-8, "-", "option", "odeint (LSODA) relative tolerance of the analytic model", 1e-13, 1e-2)
+    atol: float = num(1e-11, "-", "option", "odeint (LSODA) absolute tolerance (m, rad, m/s, rad/s)", 1e-15, 1e-2)
     sample_rate_hz: float = num(100.0, "Hz", "option", "rate of recorded samples", 1.0, 10000.0)
     loop: str = choice(
         "compiled",

@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from typing import Protocol, runtime_checkable
 
 import numpy as np
@@ -10,6 +10,7 @@ import numpy as np
 from twin import stop
 from twin.analytic import AnalyticModel
 from twin.errors import ConfigError
+from twin.joint_motion import JointMotion
 from twin.params import Params
 from twin.sensors import joint_zeros
 from twin.trajectory import Trajectory
@@ -30,6 +31,7 @@ class JointReference(Protocol):
     joints, references started later (``Shifted``) and the tests' held shapes implement it."""
 
     period_s: float  # s, the period of one cycle
+    motion: JointMotion  # the same angles as a piecewise function, for compiled code
 
     @property
     def start(self) -> np.ndarray:
@@ -77,6 +79,10 @@ class Shifted:
     reference: JointReference
     t0: float
     zero: np.ndarray
+    motion: JointMotion = field(init=False, repr=False, compare=False)
+
+    def __post_init__(self):
+        object.__setattr__(self, "motion", self.reference.motion.shifted(self.t0, self.zero))
 
     @property
     def period_s(self) -> float:
@@ -91,8 +97,7 @@ class Shifted:
         return np.sort((self.reference.breakpoints + self.t0) % self.reference.period_s)
 
     def __call__(self, t):
-        alpha, alpha_dot, alpha_ddot = self.reference(np.asarray(t) - self.t0)
-        return alpha + self.zero, alpha_dot, alpha_ddot
+        return self.motion(t)
 
     def corners_between(self, a: float, b: float) -> np.ndarray:
         period = self.reference.period_s

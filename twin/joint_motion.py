@@ -1,0 +1,80 @@
+"""Prescribed joint motions as piecewise functions of time (a cubic plus one harmonic per segment, rad),
+evaluated in compiled code: by every joint reference, and inside the analytic model's right-hand side."""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+from numba import njit
+
+
+@njit(cache=True, nogil=True)
+def motion_at(t, starts, poly, harmonic, omega, periodic, shift, alpha, alpha_dot, alpha_ddot):
+    """Into the (2,) arrays: alpha (rad), alpha_dot (rad/s), alpha_ddot (rad/s^2) at time t (s). Segment k
+    spans [starts[k], starts[k + 1]) of the phase t - shift (taken modulo starts[-1] when ``periodic``); a
+    phase outside [starts[0], starts[-1]] extends the first or last segment."""
+    phase = t - shift
+    if periodic:
+        phase = phase % starts[-1]
+    k = min(max(np.searchsorted(starts, phase, side="right") - 1, 0), poly.shape[0] - 1)
+    tau = phase - starts[k]
+    w = omega[k]
+    c, s = math.cos(w * tau), math.sin(w * tau)
+    for j in range(2):
+        p0, p1, p2, p3 = poly[k, 0, j], poly[k, 1, j], poly[k, 2, j], poly[k, 3, j]
+        hc, hs = harmonic[k, 0, j], harmonic[k, 1, j]
+        alpha[j] = p0 + tau * (p1 + tau * (p2 + tau * p3)) + hc * c + hs * s
+        alpha_dot[j] = p1 + tau * (2 * p2 + 3 * tau * p3) + w * (hs * c - hc * s)
+        alpha_ddot[j] = 2 * p2 + 6 * tau * p3 - w * w * (hc * c + hs * s)
+
+
+@njit(cache=True)
+def _motion_many(t, starts, poly, harmonic, omega, periodic, shift):
+    n = t.shape[0]
+    alpha, alpha_dot, alpha_ddot = np.empty((n, 2)), np.empty((n, 2)), np.empty((n, 2))
+    for i in range(n):
+        motion_at(t[i], starts, poly, harmonic, omega, periodic, shift, alpha[i], alpha_dot[i], alpha_ddot[i])
+    return alpha, alpha_dot, alpha_ddot
+
+
+@dataclass(frozen=True)
+class JointMotion:
+    """alpha(t) = sum_i poly[k, i] tau^i + harmonic[k, 0] cos(omega[k] tau) + harmonic[k, 1] sin(omega[k] tau)
+    on segment k, tau the time since the segment's start; periodic with period ``starts[-1]``, or not."""
+
+    starts: np.ndarray  # (n + 1,) s, the segments' boundaries in phase
+    poly: np.ndarray  # (n, 4, 2) rad/s^i, the coefficients of tau^i
+    harmonic: np.ndarray  # (n, 2, 2) rad, the coefficients of cos(omega tau) and sin(omega tau)
+    omega: np.ndarray  # (n,) rad/s
+    periodic: bool = True
+    shift_s: float = 0.0  # s, the time at which the phase is zero
+
+    def __post_init__(self):
+        for name in ("starts", "poly", "harmonic", "omega"):
+            object.__setattr__(self, name, np.ascontiguousarray(getattr(self, name), dtype=float))
+
+    @classmethod
+    def polynomial(cls, starts, poly, periodic: bool = True) -> JointMotion:
+        """Piecewise cubic (or lower) segments, no harmonic."""
+        n = len(starts) - 1
+        return cls(starts, poly, np.zeros((n, 2, 2)), np.zeros(n), periodic)
+
+    def shifted(self, t0: float, offset) -> JointMotion:
+        """The same motion started at t0 (s) and offset by ``offset`` (2,) rad."""
+        poly = self.poly.copy()
+        poly[:, 0] += np.asarray(offset, dtype=float)
+        return JointMotion(self.starts, poly, self.harmonic, self.omega, self.periodic, self.shift_s + t0)
+
+    @property
+    def arguments(self) -> tuple:
+        """The arguments of :func:`motion_at` after t, in order."""
+        return self.starts, self.poly, self.harmonic, self.omega, self.periodic, self.shift_s
+
+    def __call__(self, t):
+        """alpha, alpha_dot, alpha_ddot, each of shape t.shape + (2,), in rad, rad/s, rad/s^2."""
+        t = np.asarray(t, dtype=float)
+        alpha, alpha_dot, alpha_ddot = _motion_many(np.ascontiguousarray(t.reshape(-1)), *self.arguments)
+        shape = t.shape + (2,)
+        return alpha.reshape(shape), alpha_dot.reshape(shape), alpha_ddot.reshape(shape)
