@@ -20,10 +20,6 @@ from purcell_twin.pool import run_pool
 from twin import config
 from twin.analytic import AnalyticModel
 
-# the largest step the timestep study (scripts/timestep_study.py, in the README) finds within 0.5 % for every
-# gait with morison, timed beside the default step
-COARSE_MORISON_STEP_S = 0.0025
-
 
 def best_of(fn, repeats: int) -> float:
     """Smallest wall time of ``repeats`` calls, s (the least disturbed by the shared machine)."""
@@ -60,7 +56,7 @@ def twin_gait(hydro: str, cycles: int) -> float:
 
 
 def twin_rows(repeats: int) -> list[tuple]:
-    """The twin (1 ms step, PD at 200 Hz) in every hydro mode with its compiled physics steps, the Python
+    """The twin (default step, PD at 200 Hz) in every hydro mode with its compiled physics steps, the Python
     reference loop, and a bare mj_step loop on its model."""
     import mujoco
 
@@ -68,26 +64,29 @@ def twin_rows(repeats: int) -> list[tuple]:
 
     params = config.load()
     gait = gait_from_params(params)
-    duration = 2 * gait.period_s
+    cycles = 10  # 40 s simulated, about a tenth of a second of wall time: long enough to time steadily
+    duration = cycles * gait.period_s
     step = params.sim.timestep_s
     bare = TwinPlant(config.apply(params, dotted={"hydro.model": "native"}))
-    n_steps = round(duration / bare.model.opt.timestep)
+    voltages = bare.run_gait(gait, cycles, record_every=1).extra["voltage"]  # the PD's, every control period
+    start = (bare.data.qpos.copy(), bare.data.qvel.copy())
+    per_period = bare.steps_per_control
 
     def bare_loop():
-        for _ in range(n_steps):
-            mujoco.mj_step(bare.model, bare.data)
+        """MuJoCo's own loop (``nstep``) over each control period, the motors on the twin's recorded voltages:
+        the same model, step and motion as the twin's rows, without its PD, encoders and record."""
+        bare.data.qpos[:], bare.data.qvel[:] = start
+        for voltage in voltages:
+            bare.data.ctrl[bare.act] = voltage
+            mujoco.mj_step(bare.model, bare.data, nstep=per_period)
 
     rows = [("bare_mj_step_rtf", "bare mj_step loop (native model)", duration, best_of(bare_loop, repeats), step)]
-    cases = [(model, "compiled", step, f"twin_{model}_rtf") for model in ("native", "native_complete", "morison")]
-    cases += [
-        ("morison", "compiled", COARSE_MORISON_STEP_S, "twin_morison_coarse_rtf"),
-        ("morison", "python", step, "twin_morison_python_rtf"),
-    ]
-    for model, loop, dt, key in cases:
-        plant = TwinPlant(config.apply(params, dotted={"hydro.model": model, "sim.loop": loop, "sim.timestep_s": dt}))
+    cases = [(model, "compiled", f"twin_{model}_rtf") for model in ("native", "native_complete", "morison")]
+    for model, loop, key in [*cases, ("morison", "python", "twin_morison_python_rtf")]:
+        plant = TwinPlant(config.apply(params, dotted={"hydro.model": model, "sim.loop": loop}))
         plant.run_gait(gait, 1)  # compile and warm up
-        wall = best_of(lambda plant=plant: plant.run_gait(gait, 2), repeats)
-        rows.append((key, f"twin {model}, {loop} steps, PD and encoders", duration, wall, dt))
+        wall = best_of(lambda plant=plant: plant.run_gait(gait, cycles), repeats)
+        rows.append((key, f"twin {model}, {loop} steps, PD and encoders", duration, wall, step))
     return rows
 
 
@@ -151,27 +150,30 @@ def follow_rows(repeats: int) -> list[tuple]:
     ]
 
 
-def parallel_speedup(jobs: int = 8) -> float:
-    """Throughput of two worker processes over one, on ``jobs`` independent twins (morison, 4 cycles)."""
-    work = {k: (twin_gait, "morison", 4) for k in range(jobs)}
-    run_pool(dict(list(work.items())[:1]), 1)  # compile into the cache before timing
-    one = best_of(lambda: run_pool(work, 1), 1)
-    two = best_of(lambda: run_pool(work, 2), 1)
+PARALLEL_JOBS, PARALLEL_CYCLES = 8, 40  # eight twins of 160 s simulated each, about 0.3 s of wall time apiece
+
+
+def parallel_speedup(repeats: int) -> float:
+    """Throughput of two worker processes over one, on independent twins (morison)."""
+    work = {k: (twin_gait, "morison", PARALLEL_CYCLES) for k in range(PARALLEL_JOBS)}
+    run_pool({0: (twin_gait, "morison", 1)}, 1)  # compile into the cache before timing
+    one = best_of(lambda: run_pool(work, 1), repeats)
+    two = best_of(lambda: run_pool(work, 2), repeats)
     return one / two
 
 
-def thread_speedup(jobs: int = 8) -> float:
-    """Throughput of two threads over one, on ``jobs`` independent twins (morison, 4 cycles) in one process:
-    the compiled physics steps release the GIL, the PD and the recording between them hold it."""
+def thread_speedup(repeats: int) -> float:
+    """Throughput of two threads over one, on independent twins (morison) in one process: the compiled
+    control loop releases the GIL, the Python between its batches holds it."""
     from concurrent.futures import ThreadPoolExecutor
 
     twin_gait("morison", 1)  # compile before timing
 
     def run(threads: int) -> None:
         with ThreadPoolExecutor(threads) as pool:
-            list(pool.map(lambda _: twin_gait("morison", 4), range(jobs)))
+            list(pool.map(lambda _: twin_gait("morison", PARALLEL_CYCLES), range(PARALLEL_JOBS)))
 
-    return best_of(lambda: run(1), 1) / best_of(lambda: run(2), 1)
+    return best_of(lambda: run(1), repeats) / best_of(lambda: run(2), repeats)
 
 
 def sweep_speedup() -> float:
@@ -222,15 +224,12 @@ def target_lines(figures: dict) -> list[str]:
     for key, bound, what in TARGETS:
         value = figures[key]
         lines.append(f"| {what} | {bound:g} | {value:.2f} | {'yes' if value >= bound else 'no'} |")
-    bare, coarse = figures["bare_mj_step_rtf"], figures["twin_morison_coarse_rtf"]
-    step = figures["timestep_s"]["twin_morison_coarse_rtf"] * 1e3
-    if bare < TARGETS[0][1]:
-        lines.append(
-            f"\nAt the default step a bare `mj_step` loop on the twin's model runs at {bare:.0f}x, below the first "
-            f"target before any of the twin's own work. At {step:g} ms, the largest step the timestep study "
-            f"admits for `morison`, the twin runs at {coarse:.0f}x real time, "
-            f"{coarse / figures.get('gym_swimmer_rtf', float('nan')):.2f}x Swimmer-v5."
-        )
+    bare, twin = figures["bare_mj_step_rtf"], figures["twin_morison_rtf"]
+    lines.append(
+        f"\nAt the default step a bare `mj_step` loop on the twin's model (MuJoCo's fluid on) runs at {bare:.0f}x "
+        f"real time; the full `morison` twin, MuJoCo's fluid off and its own hydrodynamics, added mass, PD, "
+        f"encoders and record on, runs at {twin / bare:.2f} of that."
+    )
     return lines
 
 
@@ -254,8 +253,8 @@ def main() -> None:
     figures = {
         **rtf,
         "timestep_s": {key: step for key, *_, step in rows},
-        "parallel_speedup_2_workers": parallel_speedup(),
-        "thread_speedup_2_threads": thread_speedup(),
+        "parallel_speedup_2_workers": parallel_speedup(args.repeats),
+        "thread_speedup_2_threads": thread_speedup(args.repeats),
         "sweep_speedup_2_workers": sweep_speedup(),
         "rrd_overhead": rtf["follow_rtf"] / rtf["follow_rrd_rtf"] - 1,
     }

@@ -59,8 +59,7 @@ def main() -> None:
         "| gait | hydro | " + " | ".join(f"{s * 1e3:g} ms" for s in STEPS_S) + " |",
         "|---|---|" + "---|" * len(STEPS_S),
     ]
-    within = {step: True for step in STEPS_S}
-    within_default = {step: True for step in STEPS_S}  # the default hydro model alone
+    within = {hydro: {step: True for step in STEPS_S} for hydro in HYDRO}  # every gait within the tolerance
     for gait in GAITS:
         unit = "rad" if gait.startswith("bi-square") else "m"
         for hydro in HYDRO:
@@ -69,34 +68,33 @@ def main() -> None:
             for step in STEPS_S:
                 motion, rtf = results[(gait, hydro, step)]
                 error = abs(motion / reference - 1)
-                within[step] &= error <= TOLERANCE
-                if hydro == DEFAULT_HYDRO:
-                    within_default[step] &= error <= TOLERANCE
+                within[hydro][step] &= error <= TOLERANCE
                 cells.append(
                     f"{motion:.4f} {unit}, {error * 100:.2f} %, {rtf:.0f}x"
                     if step != finest
                     else f"{motion:.4f} {unit}, {rtf:.0f}x"
                 )
             lines.append(f"| {gait} | {hydro} | " + " | ".join(cells) + " |")
-    largest = max(step for step, ok in within.items() if ok)
-    largest_default = max(step for step, ok in within_default.items() if ok)
-    every = (
-        f"The largest step within {TOLERANCE * 100:g} % for every gait and hydro mode: {largest * 1e3:g} ms."
-        if largest > finest
-        else f"No step coarser than {finest * 1e3:g} ms keeps every gait and hydro mode within {TOLERANCE * 100:g} %."
+    largest = {hydro: max(step for step, ok in steps.items() if ok) for hydro, steps in within.items()}
+    per_model = ", ".join(f"{hydro} {step * 1e3:g} ms" for hydro, step in largest.items())
+    default_step = config.load().sim.timestep_s
+    verdict = (
+        "the largest for the default hydro model"
+        if default_step == largest[DEFAULT_HYDRO]
+        else f"not the default hydro model's largest, {largest[DEFAULT_HYDRO] * 1e3:g} ms"
     )
+    finer_needed = [hydro for hydro, step in largest.items() if step < default_step]
     lines += [
         "",
-        f"Each cell: the last cycle's motion, its error against {finest * 1e3:g} ms, the real-time factor. {every} "
-        f"For every gait with the default hydro model ({DEFAULT_HYDRO}): {largest_default * 1e3:g} ms.",
+        f"Each cell: the last cycle's motion, its error against {finest * 1e3:g} ms, the real-time factor. The largest "
+        f"step that keeps every gait within {TOLERANCE * 100:g} %: {per_model}. `sim.timestep_s` is "
+        f"{default_step * 1e3:g} ms, {verdict} ({DEFAULT_HYDRO})"
+        + (
+            "; " + ", ".join(f"{hydro} needs {largest[hydro] * 1e3:g} ms" for hydro in finer_needed) + "."
+            if finer_needed
+            else "."
+        ),
     ]
-    coarser = [step for step in STEPS_S if step > largest]
-    if coarser:
-        step = min(coarser)
-        worst = max(
-            (abs(results[(g, h, step)][0] / results[(g, h, finest)][0] - 1), g, h) for g in GAITS for h in HYDRO
-        )
-        lines[-1] += f" At {step * 1e3:g} ms the worst error is {worst[0] * 100:.2f} % ({worst[1]}, {worst[2]})."
     block = "\n".join(lines)
     publish(block, args.write, "timestep-study")
 

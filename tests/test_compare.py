@@ -21,13 +21,13 @@ pytestmark = pytest.mark.slow  # every test here runs the twin for seconds
 def test_replay_matches_the_analytic_model(form):
     """Twin `morison` and the analytic model share the fluid code and coefficients; fed the twin's true
     joint angles (replay), the analytic model must swim the same: what remains is MuJoCo's implicitfast
-    1 ms step against LSODA and the spline through the 200 Hz joint samples. Measured: 0.03-0.075 % of
-    the displacement per cycle and 0.15-0.17 mm RMS apart over 5 cycles; the bounds are about twice that
-    (a change of step, integrator or spline moves them past it)."""
+    2.5 ms step against LSODA and the spline through the 200 Hz joint samples. Measured: 0.027 % (inertial,
+    kelasidi) and 0.17 % (kirchhoff) of the displacement per cycle, 0.05 and 0.22 mm RMS apart over 5
+    cycles; the bounds are about twice the larger (a change of step, integrator or spline moves them past it)."""
     params = config.load(dotted={"gait.cycles": 5, "hydro.added_mass_form": form})
     summary, twin, analytic = compare(params, "replay")
-    assert summary["rel_diff_displacement"] <= 0.0015
-    assert summary["rms_distance_m"] <= 0.0004
+    assert summary["rel_diff_displacement"] <= 0.0035
+    assert summary["rms_distance_m"] <= 0.0005
     assert len(summary["twin"]["per_cycle"]) == len(summary["analytic"]["per_cycle"]) == 5
 
 

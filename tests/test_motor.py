@@ -106,8 +106,9 @@ def test_an_unreachable_settling_time_is_a_one_line_error(prototype):
 def test_the_recorded_motor_current_is_the_dc_motor_current(prototype):
     """i = (V - K G alpha_dot) / R. From rest, in a single physics step, that is V / R exactly (round-off);
     over a gait the recorded current matches it with alpha_dot from central differences of the 5 ms
-    samples, within 10 % of its peak (the differences' O(h^2) error and MuJoCo evaluating the force at
-    the start of the last 1 ms step; a current off by the gear ratio would be 100 times off)."""
+    samples, within 20 % of its peak (measured 11.5 %, and 5.1 % at a 1 ms step: MuJoCo evaluates the force
+    at the start of the last physics step, 2.5 ms, and the differences have an O(h^2) error; a current off
+    by the gear ratio would be 100 times off)."""
     from controllers.gaits import gait_from_params
     from twin.motor import motor_constants
     from twin.twin_plant import TwinPlant
@@ -124,4 +125,4 @@ def test_the_recorded_motor_current_is_the_dc_motor_current(prototype):
     current, voltage = traj.extra["current"], traj.extra["voltage"]
     alpha_dot = np.gradient(traj.alpha, traj.t, axis=0)
     predicted = (voltage - plant.motorconst * prototype.motor.gear_ratio * alpha_dot) / resistance
-    assert np.max(np.abs(current - predicted)) < 0.1 * np.max(np.abs(current))
+    assert np.max(np.abs(current - predicted)) < 0.2 * np.max(np.abs(current))

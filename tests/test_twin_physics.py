@@ -137,12 +137,14 @@ def _com_drift(params):
 
 def test_no_fluid_no_drift(symmetric):
     """Fluid off, motors running a gait: internal forces only, so the centre of mass stays put. The
-    semi-implicit integrator conserves momentum only to O(dt): the drift must shrink with the step."""
+    semi-implicit integrator conserves momentum only to O(dt): the drift shrinks with the step, in
+    proportion. Measured: 58 um at the default 2.5 ms, 23 um at 1 ms, 5.8 um at 0.25 ms (ratio 0.100)."""
     dry = {"fluid.density_kg_m3": 0.0, "fluid.viscosity_pa_s": 0.0}
-    drift, motion = _com_drift(config.apply(symmetric, dotted=dry))
+    drift, motion = _com_drift(config.apply(symmetric, dotted={**dry, "sim.timestep_s": 0.0025}))
     finer, _ = _com_drift(config.apply(symmetric, dotted={**dry, "sim.timestep_s": 0.00025}))
     assert motion > 1e-4  # the central link does move (by ~1 mm)
-    assert drift < 5e-5 and finer < drift / 2
+    assert drift < 1e-4
+    assert finer / drift == pytest.approx(0.1, abs=0.02)  # first order: a tenth of the step, a tenth of the drift
 
 
 @pytest.mark.parametrize("model", ["morison", "native_complete", "native"])
@@ -160,14 +162,15 @@ def test_passive_swimmer_drifts_with_the_current(symmetric, model):
 
 
 def test_results_converge_as_the_timestep_shrinks(prototype):
-    """1 ms against 0.25 ms: per-cycle displacement within 1 % (cycles 2-3, after the start transient)."""
+    """The default step against 0.25 ms: per-cycle displacement within the timestep study's 0.5 % (cycles 2-3,
+    after the start transient). Measured: 0.17 %."""
     gait = make_gait("square", np.pi / 4, 4.0)
     runs = [
         per_cycle(TwinPlant(config.apply(prototype, dotted={"sim.timestep_s": dt})).run_gait(gait, 3))
-        for dt in (0.001, 0.00025)
+        for dt in (prototype.sim.timestep_s, 0.00025)
     ]
     for coarse, fine in zip(runs[0][1:], runs[1][1:]):
-        assert coarse["dx_m"] == pytest.approx(fine["dx_m"], rel=0.01)
+        assert coarse["dx_m"] == pytest.approx(fine["dx_m"], rel=0.005)
 
 
 def test_divergence_raises_and_keeps_the_record(prototype):

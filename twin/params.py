@@ -286,7 +286,7 @@ class PD:
 
     rate_hz: float = num(200.0, "Hz", "estimate", "PD update rate of the Arduino loop", 1.0, 10000.0)
     kp_v_per_rad: float = num(
-        4.791,
+        4.785,
         "V/rad",
         "derived",
         "proportional gain: `purcell-twin motor` on the prototype (identified K, tau; pole for pd.settling_time_s)",
@@ -294,7 +294,7 @@ class PD:
         1000.0,
     )
     kd_v_s_per_rad: float = num(
-        0.1451,
+        0.1441,
         "V*s/rad",
         "derived",
         "derivative gain: tau * Kp, cancelling the motor pole (`purcell-twin motor`)",
@@ -311,7 +311,9 @@ class PD:
 class Sim:
     """Integration settings of the twin and the analytic model."""
 
-    timestep_s: float = num(0.001, "s", "option", "MuJoCo physics step; must divide the PD period", 1e-5, 0.05)
+    # the largest step that divides the PD period and keeps every gait and primitive within 0.5 % of the
+    # 0.25 ms result with the default hydro model (scripts/timestep_study.py; the README's table)
+    timestep_s: float = num(0.0025, "s", "option", "MuJoCo physics step; must divide the PD period", 1e-5, 0.05)
     integrator: str = choice("implicitfast", ("implicitfast", "implicit", "euler"), "MuJoCo integrator")
     regime: str = choice(
         "inertial",
