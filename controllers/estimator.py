@@ -7,7 +7,6 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
-from scipy.stats import circmean
 
 from controllers.primitives import Primitive
 from twin.mocap import MotionCapture
@@ -23,7 +22,7 @@ def cycle_mean_from_samples(
     is the cycle-mean pose composed with the primitive's wobble at its phase; yaw by circular mean (kept
     within half a turn of ``yaw_guess``), then position by mean."""
     wobble = primitive.wobble(t_capture - t_start)
-    yaw = float(circmean(poses[:, 2] - wobble[:, 2], high=np.pi, low=-np.pi))
+    yaw = float(np.angle(np.mean(np.exp(1j * (poses[:, 2] - wobble[:, 2])))))  # the circular mean
     yaw += 2 * np.pi * np.round((yaw_guess - yaw) / (2 * np.pi))
     c, s = np.cos(yaw), np.sin(yaw)
     offset = np.c_[c * wobble[:, 0] - s * wobble[:, 1], s * wobble[:, 0] + c * wobble[:, 1]]

@@ -80,7 +80,6 @@ def _refuse_unless(applies: bool, option: str, why: str) -> None:
 def _prepare_outputs(args) -> Path | None:
     """Check every output path of a run (and the viewer's address) before it starts; the --out folder."""
     from purcell_twin import outputs  # lazy
-    from purcell_twin.viewer import check_bind  # lazy
 
     out = outputs.prepare(args.out, args.force) if args.out is not None else None
     if args.json not in (None, "-"):
@@ -89,6 +88,8 @@ def _prepare_outputs(args) -> Path | None:
         outputs.prepare_file(args.rrd, "--rrd")
     _refuse_unless(args.serve or args.bind == DEFAULT_BIND, "--bind", "it is the address of --serve's web viewer")
     if args.serve:
+        from purcell_twin.viewer import check_bind  # lazy: rerun
+
         check_bind(args.bind)
     if args.force and args.out is None:
         raise ConfigError("--force does not apply here: it replaces a previous run's outputs in --out DIR")
@@ -120,7 +121,7 @@ def _say(args, line: str) -> None:
 
 def cmd_gait(args) -> int:
     from controllers.gaits import gait_from_params  # lazy
-    from purcell_twin import figures, outputs  # lazy
+    from purcell_twin import outputs  # lazy
     from purcell_twin.runs import check_record_fits, run_gait  # lazy
     from twin.twin_plant import check_regime  # lazy: mujoco
 
@@ -157,6 +158,8 @@ def cmd_gait(args) -> int:
         }
         _emit(summary, args.json)
         if out:
+            from purcell_twin import figures  # lazy: matplotlib, for --out only
+
             outputs.write_run(out, params, summary, series)
             figures.trajectory(series, out / "trajectory.png", f"{params.gait.kind} gait on the {plant} plant")
             figures.joints(series, out / "joints.png", params.gait.period_s)
@@ -179,7 +182,7 @@ def cmd_gait(args) -> int:
 
 
 def cmd_motor(args) -> int:
-    from purcell_twin import figures, outputs  # lazy
+    from purcell_twin import outputs  # lazy
     from purcell_twin.motor_tuning import run_motor  # lazy
 
     params = _resolve(args)
@@ -188,6 +191,8 @@ def cmd_motor(args) -> int:
         summary, series, tuned = run_motor(params)
         _emit(summary, args.json)
         if out:
+            from purcell_twin import figures  # lazy: matplotlib, for --out only
+
             flat = {f"{name}_{key}": values for name, s in series.items() for key, values in s.items()}
             outputs.write_run(out, tuned, summary, flat)
             for kind in ("step", "ramp"):
@@ -214,7 +219,7 @@ def cmd_motor(args) -> int:
 
 def cmd_follow(args) -> int:
     from controllers.primitives import characterisation_time_s  # lazy
-    from purcell_twin import figures, outputs  # lazy
+    from purcell_twin import outputs  # lazy
     from purcell_twin.follow_run import run_follow  # lazy
     from purcell_twin.runs import check_record_fits  # lazy
     from twin.twin_plant import check_regime  # lazy: mujoco
@@ -238,6 +243,8 @@ def cmd_follow(args) -> int:
         summary, series = run_follow(params, stream=stream, progress=True)
         _emit(summary, args.json)
         if out:
+            from purcell_twin import figures  # lazy: matplotlib, for --out only
+
             outputs.write_run(out, params, summary, series)
             label = f"{f.path} on the {f.plant} plant"
             figures.trajectory(series, out / "trajectory.png", label)
@@ -287,7 +294,7 @@ def _finish(status: str, server) -> int:
 
 
 def cmd_compare(args) -> int:
-    from purcell_twin import figures, outputs  # lazy
+    from purcell_twin import outputs  # lazy
     from purcell_twin.compare import compare  # lazy
     from purcell_twin.runs import check_record_fits  # lazy
     from twin.trajectory import per_cycle  # lazy
@@ -301,6 +308,8 @@ def cmd_compare(args) -> int:
         summary, twin, analytic = compare(params, args.mode)
         _emit(summary, args.json)
         if out:
+            from purcell_twin import figures  # lazy: matplotlib, for --out only
+
             n = min(len(twin.t), len(analytic.t))
             series = {
                 "t": twin.t[:n],

@@ -13,11 +13,13 @@ import time
 import uuid
 from dataclasses import dataclass
 from pathlib import Path
+from typing import TYPE_CHECKING
 from urllib.parse import quote
 
-import rerun as rr
-
 from twin.errors import ConfigError
+
+if TYPE_CHECKING:
+    import rerun as rr
 
 APPLICATION_ID = "purcell-twin"
 
@@ -133,6 +135,8 @@ def check_bind(address: str) -> None:
 def new_stream(name: str) -> rr.RecordingStream:
     """A recording stream of its own: ``name`` and a fresh UUID as its recording id, so that recordings
     opened together never merge."""
+    import rerun as rr  # lazy: a headless run never loads rerun
+
     return rr.RecordingStream(APPLICATION_ID, recording_id=f"{name}-{uuid.uuid4()}")
 
 
@@ -141,6 +145,8 @@ def open_stream(options: ViewerOptions, name: str) -> tuple[rr.RecordingStream |
     The caller has checked ``options.rrd`` and ``options.bind``."""
     if options.headless:
         return None, None
+    import rerun as rr  # lazy: a headless run never loads rerun
+
     rec = new_stream(name)
     sinks, server = [], None
     if options.rrd:

@@ -60,3 +60,18 @@ def test_motor_writes_its_summary_and_figures(tmp_path):
     assert {"identification", "design", "twin"} <= set(summary)
     for name in ("motor_step.png", "motor_ramp.png"):
         assert (out / name).stat().st_size > 10_000
+
+
+def test_a_headless_run_loads_neither_the_viewer_nor_the_plotting_library(tmp_path):
+    """rerun and matplotlib take about a second to import between them: a run without --rrd, --spawn,
+    --serve or --out does not pay for them (in a new process, where nothing else has loaded them)."""
+    import subprocess
+    import sys
+
+    script = (
+        "import sys; from purcell_twin import cli; "
+        "code = cli.main(['follow', '--path', 'straight', '--set', 'follow.path_length_m=0.3', '--json', 'f.json']); "
+        "print(code, sorted(m for m in ('rerun', 'matplotlib', 'scipy.stats') if m in sys.modules))"
+    )
+    done = subprocess.run([sys.executable, "-c", script], cwd=tmp_path, capture_output=True, text=True, check=True)
+    assert done.stdout.split("\n")[-2] == "0 []", done.stdout
