@@ -4,7 +4,7 @@ step and ramp responses on the twin (the paper's Figure 7)."""
 from __future__ import annotations
 
 import time
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 
@@ -28,14 +28,14 @@ class JointProfile:
     joint: int
     times: np.ndarray
     angles: np.ndarray
+    motion: JointMotion = field(init=False, repr=False, compare=False)
 
-    @property
-    def motion(self) -> JointMotion:
+    def __post_init__(self):
         """Linear between the knots, held before the first and after the last (their segments are flat)."""
         poly = np.zeros((len(self.times) - 1, 4, 2))
         poly[:, 0, self.joint] = self.angles[:-1]
         poly[:, 1, self.joint] = np.diff(self.angles) / np.diff(self.times)
-        return JointMotion.polynomial(self.times, poly, periodic=False)
+        object.__setattr__(self, "motion", JointMotion.polynomial(self.times, poly, periodic=False))
 
     def __call__(self, t):
         return self.motion(t)
