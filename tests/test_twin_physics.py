@@ -161,16 +161,20 @@ def test_passive_swimmer_drifts_with_the_current(symmetric, model):
     assert np.max(np.abs(plant.trajectory().velocity[:, 1])) < 1e-3
 
 
-def test_results_converge_as_the_timestep_shrinks(prototype):
-    """The default step against 0.25 ms: per-cycle displacement within the timestep study's 0.5 % (cycles 2-3,
-    after the start transient). Measured: 0.17 %."""
-    gait = make_gait("square", np.pi / 4, 4.0)
+@pytest.mark.parametrize("amplitude, period", [(np.pi / 4, 4.0), (1.4, 2.0)])
+def test_results_converge_as_the_timestep_shrinks(prototype, amplitude, period):
+    """The default step against 0.25 ms, on the default square gait and on the follower's translation
+    primitive: the per-cycle distance within the timestep study's 0.5 % (cycles 2-3, after the start
+    transient). Measured: at most 0.18 % and 0.46 %; at 5 ms the primitive is 1.0 % off."""
+    gait = make_gait("square", amplitude, period)
     runs = [
         per_cycle(TwinPlant(config.apply(prototype, dotted={"sim.timestep_s": dt})).run_gait(gait, 3))
         for dt in (prototype.sim.timestep_s, 0.00025)
     ]
     for coarse, fine in zip(runs[0][1:], runs[1][1:]):
-        assert coarse["dx_m"] == pytest.approx(fine["dx_m"], rel=0.005)
+        assert np.hypot(coarse["dx_m"], coarse["dy_m"]) == pytest.approx(
+            np.hypot(fine["dx_m"], fine["dy_m"]), rel=0.005
+        )
 
 
 def test_divergence_raises_and_keeps_the_record(prototype):
