@@ -60,18 +60,9 @@ class AnalyticModel:
         self.form = int(FORMS[p.hydro.added_mass_form])  # a plain int: numba dispatches an enum slowly
         # low-Reynolds resistance of the three links: (c_t_lin, c_n_lin, lambda2)
         self.resistance = np.array([self.co.c_t_lin[:3], self.co.c_n_lin[:3], self.co.lambda2[:3]])
-        self.dynamics(np.zeros(5), np.zeros(5))  # compile (start-up, not run time)
-
-    @property
-    def _arguments(self) -> tuple:
-        """The model's arguments of planar_terms and the compiled right-hand side (after q, qd)."""
-        return self.half, self.body, self.offset, self.inertia, self.table, self.loaded, self.current, self.form
-
-    @property
-    def _stokes_arguments(self) -> tuple:
-        """The same for the low-Reynolds model: the three links' resistance in place of inertia; every array
-        C-contiguous, so that numba compiles and caches one version of planar_terms."""
-        return (
+        # the low-Reynolds model's arguments of planar_terms: the three links' resistance in place of inertia;
+        # every array C-contiguous, so that numba compiles and caches one version of planar_terms
+        self._stokes_arguments = (
             self.half,
             np.ascontiguousarray(self.body[3:6]),
             np.ascontiguousarray(self.offset[3:6]),
@@ -80,6 +71,12 @@ class AnalyticModel:
             np.zeros(3, dtype=bool),
             self.current,
         )
+        self.dynamics(np.zeros(5), np.zeros(5))  # compile (start-up, not run time)
+
+    @property
+    def _arguments(self) -> tuple:
+        """The model's arguments of planar_terms and the compiled right-hand side (after q, qd)."""
+        return self.half, self.body, self.offset, self.inertia, self.table, self.loaded, self.current, self.form
 
     # -- the equations -------------------------------------------------------------------------------
     def dynamics(self, q: np.ndarray, qd: np.ndarray):
