@@ -218,8 +218,6 @@ TARGETS = (
 
 def target_lines(figures: dict) -> list[str]:
     """The targets as a table, each verdict computed from this run's figures, and what bounds the first."""
-    figures["twin_morison_vs_gym"] = figures["twin_morison_rtf"] / figures.get("gym_swimmer_rtf", float("nan"))
-    figures["twin_native_vs_bare"] = figures["twin_native_rtf"] / figures["bare_mj_step_rtf"]
     lines = ["| target | bound | measured | met |", "|---|---|---|---|"]
     for key, bound, what in TARGETS:
         value = figures[key]
@@ -257,6 +255,8 @@ def main() -> None:
         "thread_speedup_2_threads": thread_speedup(args.repeats),
         "sweep_speedup_2_workers": sweep_speedup(),
         "rrd_overhead": rtf["follow_rtf"] / rtf["follow_rrd_rtf"] - 1,
+        "twin_morison_vs_gym": rtf["twin_morison_rtf"] / rtf.get("gym_swimmer_rtf", float("nan")),
+        "twin_native_vs_bare": rtf["twin_native_rtf"] / rtf["bare_mj_step_rtf"],
     }
     figures["startup_cold_s"], figures["startup_warm_s"] = startup_s(args.repeats)
     lines += [

@@ -17,7 +17,8 @@ from twin import config
 
 STEPS_S = (0.00025, 0.0005, 0.001, 0.0025, 0.005)  # each divides the PD period, 5 ms
 HYDRO = ("native", "native_complete", "morison")
-DEFAULT_HYDRO = config.load().hydro.model
+DEFAULTS = config.load()
+DEFAULT_HYDRO, DEFAULT_STEP_S = DEFAULTS.hydro.model, DEFAULTS.sim.timestep_s
 GAITS = {
     "square, A = pi/4, T = 4 s": {"gait.kind": "square", "gait.amplitude_rad": math.pi / 4, "gait.period_s": 4.0},
     "translation primitive, A = 1.4, T = 2 s": {"gait.kind": "square", "gait.amplitude_rad": 1.4, "gait.period_s": 2.0},
@@ -77,18 +78,17 @@ def main() -> None:
             lines.append(f"| {gait} | {hydro} | " + " | ".join(cells) + " |")
     largest = {hydro: max(step for step, ok in steps.items() if ok) for hydro, steps in within.items()}
     per_model = ", ".join(f"{hydro} {step * 1e3:g} ms" for hydro, step in largest.items())
-    default_step = config.load().sim.timestep_s
     verdict = (
         "the largest for the default hydro model"
-        if default_step == largest[DEFAULT_HYDRO]
+        if DEFAULT_STEP_S == largest[DEFAULT_HYDRO]
         else f"not the default hydro model's largest, {largest[DEFAULT_HYDRO] * 1e3:g} ms"
     )
-    finer_needed = [hydro for hydro, step in largest.items() if step < default_step]
+    finer_needed = [hydro for hydro, step in largest.items() if step < DEFAULT_STEP_S]
     lines += [
         "",
         f"Each cell: the last cycle's motion, its error against {finest * 1e3:g} ms, the real-time factor. The largest "
         f"step that keeps every gait within {TOLERANCE * 100:g} %: {per_model}. `sim.timestep_s` is "
-        f"{default_step * 1e3:g} ms, {verdict} ({DEFAULT_HYDRO})"
+        f"{DEFAULT_STEP_S * 1e3:g} ms, {verdict} ({DEFAULT_HYDRO})"
         + (
             "; " + ", ".join(f"{hydro} needs {largest[hydro] * 1e3:g} ms" for hydro in finer_needed) + "."
             if finer_needed
