@@ -325,7 +325,12 @@ def test_ctrl_c_in_a_fit_reports_the_best_point_reached(tmp_path, monkeypatch):
 @pytest.mark.parametrize("preset", ["paper-sim", "prototype-pool"])
 def test_a_shipped_preset_reproduces_its_fit_report(preset):
     """The preset made by calibrate gives, run again, the residuals its fit report in examples/calibration/
-    gives (the same runs: to 1e-9), and each fitted target is within 2 sigma or named as missed there."""
+    gives, and each fitted target is within 2 sigma or named as missed there. The runs are the same but for
+    the machine: numba compiles the analytic kernels for the host's processor (fused multiply-adds or not),
+    so LSODA (rtol 1e-8) takes other steps and the runs differ by its global error. Measured on an AMD EPYC
+    against the machine that wrote the report: up to 8.4e-6 sigma (8.4e-8 m, paper-sim's total.dy_m after
+    ten cycles of a transient); the bound, 1e-4 sigma, is twelve times that and far below what any change of
+    a fitted value would move."""
     spec = load_targets(ROOT / "examples" / "calibration" / f"{preset}.toml")
     folder = ROOT / "examples" / "calibration" / preset
     reported = {row["name"]: row for row in json.loads((folder / "calibration.json").read_text())["experiments"]}
@@ -334,5 +339,5 @@ def test_a_shipped_preset_reproduces_its_fit_report(preset):
         dotted = {**experiment.dotted, **({PLANT_PATHS[experiment.command]: spec.plant} if spec.plant else {})}
         result = evaluate(experiment.command, preset, dotted, experiment.series is not None)
         for target, r in zip(reported[experiment.name]["targets"], residuals(experiment, result)):
-            assert r == pytest.approx(target["residual_after"], rel=1e-9, abs=1e-9), target
+            assert r == pytest.approx(target["residual_after"], rel=0, abs=1e-4), target
             assert abs(r) <= 2.0 or f"{experiment.name} {target['metric']} ({r:+.1f} sigma)" in report
