@@ -31,6 +31,7 @@ class FollowLog:
     events: list[dict] = field(default_factory=list)  # {t_s, kind, error_m, segment}
     evaluations: list[dict] = field(default_factory=list)  # {t_s, error_m, error_rate_m_s, segment}
     estimates: list[dict] = field(default_factory=list)  # belief at each primitive end {t_s, pose, error_m, segment}
+    running: dict | None = None  # the primitive under way, not yet ended {name, t_start_s, segment}
     reached_end: bool = False
     stalled: bool = False  # no progress along the path over follow.stall_primitives primitives
 
@@ -204,8 +205,10 @@ class EventTriggeredFollower:
         """One primitive, whole; then the mocap samples it produced, the new belief, segment bookkeeping."""
         prim = self.primitives[name]
         t_start = plant.time_s()
+        log.running = {"name": name, "t_start_s": t_start, "segment": self.segment}
         plant.set_reference(prim.gait)
         plant.advance(prim.period_s)
+        log.running = None
         t_end = plant.time_s()
         traj = plant.trajectory()
         self.mocap.observe(traj.t, traj.pose)

@@ -30,10 +30,13 @@ SCORE_KEYS = (
 
 
 def active_segments(log: FollowLog, t: np.ndarray) -> np.ndarray:
-    """The segment active at each time: that of the primitive running then (the first before any)."""
+    """The segment active at each time: that of the primitive running then (the first before any), the
+    unfinished one of a stopped run included."""
     segment = np.zeros(len(t), dtype=int)
     for prim in log.primitives:
         segment[(t > prim["t_start_s"] + 1e-9) & (t <= prim["t_end_s"] + 1e-9)] = prim["segment"]
+    if log.running is not None:
+        segment[t > log.running["t_start_s"] + 1e-9] = log.running["segment"]
     return segment
 
 
