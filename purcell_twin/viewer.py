@@ -3,6 +3,9 @@ machine only (127.0.0.1 unless the user binds another address); or nowhere (head
 
 from __future__ import annotations
 
+import ctypes
+import functools
+import importlib.util
 import os
 import shutil
 import signal
@@ -22,6 +25,7 @@ if TYPE_CHECKING:
     import rerun as rr
 
 APPLICATION_ID = "purcell-twin"
+PR_SET_PDEATHSIG = 1  # prctl(2) option, <linux/prctl.h>
 
 
 @dataclass(frozen=True)
@@ -44,26 +48,44 @@ def _free_port(host: str) -> int:
         return s.getsockname()[1]
 
 
-def _rerun_executable() -> str:
-    """The ``rerun`` command bundled with rerun-sdk (next to this interpreter), else the one on PATH."""
-    local = Path(sys.executable).with_name("rerun")
-    found = str(local) if local.exists() else shutil.which("rerun")
+def _rerun_executable(option: str) -> str:
+    """The rerun viewer binary itself, for ``option``: the one rerun-sdk bundles in its ``rerun_cli`` package,
+    else a ``rerun`` next to this interpreter, else the one on PATH. (The ``rerun`` command rerun-sdk installs
+    is a Python launcher that runs the binary as a child of its own, out of reach of a signal to the launcher.)"""
+    spec = importlib.util.find_spec("rerun_cli")
+    bundled = [Path(spec.origin).with_name("rerun")] if spec is not None and spec.origin else []
+    for candidate in [*bundled, Path(sys.executable).with_name("rerun")]:
+        if candidate.is_file() and os.access(candidate, os.X_OK):
+            return str(candidate)
+    found = shutil.which("rerun")
     if not found:
-        raise ConfigError("--serve: the bundled 'rerun' command was not found (is rerun-sdk installed?)")
+        raise ConfigError(f"{option}: the rerun viewer binary was not found (is rerun-sdk installed?)")
     return found
+
+
+def _die_with(parent_pid: int, prctl) -> None:
+    """In the viewer's child process before it runs: be sent SIGTERM when the parent dies, even by SIGKILL
+    (Linux's PR_SET_PDEATHSIG, through ``prctl``, looked up before the fork), and end now if it already has."""
+    prctl(PR_SET_PDEATHSIG, signal.SIGTERM)
+    if os.getppid() != parent_pid:
+        os.kill(os.getpid(), signal.SIGTERM)
 
 
 class WebViewerServer:
     """The bundled ``rerun --serve-web`` in a child process, bound to one address: a gRPC proxy the run
-    streams to and the web viewer that shows it. Stop it with :meth:`stop` (or leave the ``with``)."""
+    streams to and the web viewer that shows it. Stop it with :meth:`stop` (or leave the ``with``); on Linux
+    it also ends when this process dies, however it dies."""
 
     def __init__(self, bind: str = "127.0.0.1", timeout_s: float = 20.0):
         self.bind = bind
         self.host = "127.0.0.1" if bind in ("0.0.0.0", "::") else bind
         self.grpc_port, self.web_port = _free_port(bind), _free_port(bind)
+        die_with_us = None
+        if sys.platform.startswith("linux"):
+            die_with_us = functools.partial(_die_with, os.getpid(), ctypes.CDLL(None, use_errno=True).prctl)
         self.process = subprocess.Popen(
             [
-                _rerun_executable(),
+                _rerun_executable("--serve"),
                 "--serve-web",
                 "--bind",
                 bind,
@@ -74,8 +96,9 @@ class WebViewerServer:
             ],
             stdout=subprocess.DEVNULL,
             stderr=subprocess.DEVNULL,
-            start_new_session=True,
-        )  # own group: see stop
+            start_new_session=True,  # a group of its own: see stop
+            preexec_fn=die_with_us,
+        )
         deadline = time.monotonic() + timeout_s
         while not all(self._accepts(p) for p in (self.grpc_port, self.web_port)):
             if self.process.poll() is not None or time.monotonic() > deadline:
@@ -98,7 +121,7 @@ class WebViewerServer:
         return f"http://{self.host}:{self.web_port}/?url={quote(self.grpc_url, safe='')}"
 
     def stop(self) -> None:
-        """Stop the server: the ``rerun`` launcher and the viewer binary it starts (one process group)."""
+        """Stop the server and whatever it started (its process group); again, or once it is gone, nothing."""
         if self.process.poll() is None:
             self._signal(signal.SIGTERM)
             try:
@@ -108,10 +131,13 @@ class WebViewerServer:
                 self.process.wait()
 
     def _signal(self, sig) -> None:
-        if hasattr(os, "killpg"):
-            os.killpg(self.process.pid, sig)
-        else:
-            self.process.send_signal(sig)
+        try:
+            if hasattr(os, "killpg"):
+                os.killpg(self.process.pid, sig)
+            else:
+                self.process.send_signal(sig)
+        except ProcessLookupError:
+            pass  # it ended since it was polled
 
     def __enter__(self):
         return self
@@ -130,6 +156,16 @@ def check_bind(address: str) -> None:
             f"--bind {address}: this machine cannot listen on that address "
             f"({getattr(exc, 'strerror', None) or exc}); e.g. 127.0.0.1 (this machine only) or 0.0.0.0"
         ) from None
+
+
+def check_spawn() -> None:
+    """Refuse --spawn, before the run, where the native viewer has no display to open on (Linux without X11
+    or Wayland: a server, a container, an ssh session)."""
+    if sys.platform.startswith("linux") and not (os.environ.get("DISPLAY") or os.environ.get("WAYLAND_DISPLAY")):
+        raise ConfigError(
+            "--spawn: no display to open the native rerun viewer on (DISPLAY and WAYLAND_DISPLAY are unset); "
+            "save the recording with --rrd FILE or serve it to a browser with --serve"
+        )
 
 
 def new_stream(name: str) -> rr.RecordingStream:
@@ -153,7 +189,7 @@ def open_stream(options: ViewerOptions, name: str) -> tuple[rr.RecordingStream |
         sinks.append(rr.FileSink(str(options.rrd)))
     if options.spawn:
         port = _free_port("127.0.0.1")
-        rec.spawn(port=port, connect=False)  # the stream's own: the global rr.spawn needs a global recording
+        rr.spawn(port=port, connect=False, executable_path=_rerun_executable("--spawn"), recording=rec)
         sinks.append(rr.GrpcSink(f"rerun+http://127.0.0.1:{port}/proxy"))
     if options.serve:
         server = WebViewerServer(options.bind)
