@@ -5,6 +5,7 @@ then uncertainties, correlations and identifiability from the Jacobian at the fi
 from __future__ import annotations
 
 import contextlib
+import math
 import time
 from dataclasses import dataclass, field
 
@@ -84,19 +85,20 @@ class Problem:
     best: tuple = (np.inf, None)
 
     def remember(self, u: np.ndarray, results: dict) -> None:
-        """Results at u evaluated elsewhere (the start, with every experiment), for the optimiser's first call."""
-        self.last = (tuple(np.round(u, 15)), results, stacked(self.fitted_on, results))
+        """Results at u, evaluated here or elsewhere (the start, with every experiment, for the optimiser's first
+        call): the last point, and the best if it is (so that a stop at once still reports the start's cost)."""
+        r = stacked(self.fitted_on, results)
+        self.last = (tuple(np.round(u, 15)), results, r)
+        cost = 0.5 * float(r @ r)
+        if cost < self.best[0]:
+            self.best = (cost, u.copy())
+            self.evaluator.bar.set_postfix(cost=f"{cost:.4g}", refresh=False)
 
     def results(self, u: np.ndarray) -> tuple[dict, np.ndarray]:
         """The fitted-on experiments' results at u and their stacked residuals."""
         if tuple(np.round(u, 15)) != self.last[0]:
             self.remember(u, self.evaluator.run([u], self.fitted_on)[0])
-        r = self.last[2]
-        cost = 0.5 * float(r @ r)
-        if cost < self.best[0]:
-            self.best = (cost, u.copy())
-            self.evaluator.bar.set_postfix(cost=f"{cost:.4g}", refresh=False)
-        return self.last[1], r
+        return self.last[1], self.last[2]
 
     def fun(self, u: np.ndarray) -> np.ndarray:
         return self.results(u)[1]
@@ -167,6 +169,21 @@ def uncertainties(jac_x: np.ndarray, r: np.ndarray, unidentified: set, names: li
     correlation[bad, :] = np.nan
     correlation[:, bad] = np.nan
     return {"sd": sd, "correlation": correlation, "chi2_per_dof": chi2_per_dof, "dof": dof}
+
+
+def sd_entry(name: str, sd: float | None, ident: dict | None) -> dict:
+    """A free parameter's standard deviation as calibration.json holds it (strict JSON: no Infinity): a number,
+    or null with the reason beside it, ``sd_reason``: the fit was stopped (no ``sd``), or the parameter is
+    unidentified (an infinite ``sd``; ``ident`` says why)."""
+    if sd is None or ident is None:
+        return {"sd": None, "sd_reason": "no uncertainty: the fit was stopped"}
+    if math.isfinite(sd):
+        return {"sd": sd, "sd_reason": None}
+    if name in ident["unused"]:
+        return {"sd": None, "sd_reason": "unidentified: the targets do not depend on it"}
+    partners = sorted({n for w in ident["weak_combinations"] if name in w["parameters"] for n in w["parameters"]})
+    others = ", ".join(n for n in partners if n != name) or "others"
+    return {"sd": None, "sd_reason": f"unidentified: it enters the targets only in a combination with {others}"}
 
 
 def experiment_rows(spec: TargetsSpec, before: dict, after: dict) -> list[dict]:
@@ -260,7 +277,7 @@ def calibrate(spec: TargetsSpec, workers: int) -> dict:
             after = {**problem.results(solution)[0], **evaluator.run([solution], spec.held_out)[0]}
         except KeyboardInterrupt as exc:
             status, message = stop_status(exc), "stopped before the fit converged; the best point reached"
-            solution = problem.best[1] if problem.best[1] is not None else u0
+            solution = problem.best[1]
     r_fit = None if after is None else problem.fun(solution)  # remembered: no run
     summary = {
         "status": status,
@@ -303,7 +320,7 @@ def describe_fit(spec: TargetsSpec, fitted: np.ndarray, jac_u: np.ndarray | None
                 "high": f.high,
                 "start": f.start,
                 "fitted": float(v),
-                "sd": None if unc is None else float(unc["sd"][k]),
+                **sd_entry(f.path, None if unc is None else float(unc["sd"][k]), ident),
                 "at_bound": bool(v - f.low <= edge or f.high - v <= edge),
             }
         )

@@ -4,7 +4,6 @@ the TARGETS file with its series, so that the folder holds all it takes to rerun
 
 from __future__ import annotations
 
-import math
 import tomllib
 from pathlib import Path
 
@@ -33,7 +32,7 @@ def fitted_text(spec: TargetsSpec, summary: dict) -> str:
         "# or copy into twin/presets/ as a preset of its own.",
     ]
     for f in summary["free"]:
-        sd = "(no uncertainty: the fit was stopped)" if f["sd"] is None else f"+- {_num(f['sd'], 3)}"
+        sd = f"({f['sd_reason']})" if f["sd"] is None else f"+- {_num(f['sd'], 3)}"
         unit = "" if f["unit"] == "-" else f" {f['unit']}"
         lines.append(f"# {f['path']} = {f['fitted']:.6g}{unit} {sd}")
     return "\n".join(lines) + "\n" + tomli_w.dumps(fitted_table(spec, summary["fitted_overrides"]))
@@ -42,9 +41,13 @@ def fitted_text(spec: TargetsSpec, summary: dict) -> str:
 def _num(value, digits: int = 4) -> str:
     if value is None:
         return "-"
-    if isinstance(value, float) and math.isinf(value):
-        return "unidentified"
     return f"{value:.{digits}g}"
+
+
+def _sd(free: dict, digits: int) -> str:
+    """A fitted parameter's standard deviation, else why it has none in a word or two: the head of its
+    ``sd_reason`` (``unidentified``, ``no uncertainty``)."""
+    return _num(free["sd"], digits) if free["sd"] is not None else free["sd_reason"].partition(":")[0]
 
 
 def _verdicts(summary: dict) -> list[str]:
@@ -117,7 +120,7 @@ def markdown(spec: TargetsSpec, summary: dict) -> str:
     ]
     for f in summary["free"]:
         md.append(
-            f"| `{f['path']}` | {f['unit']} | {f['start']:.4g} | {f['fitted']:.4g} | {_num(f['sd'], 2)} | "
+            f"| `{f['path']}` | {f['unit']} | {f['start']:.4g} | {f['fitted']:.4g} | {_sd(f, 2)} | "
             f"[{f['low']:.4g}, {f['high']:.4g}] |"
         )
     if summary.get("correlation") and len(summary["free"]) > 1:
@@ -153,34 +156,32 @@ def markdown(spec: TargetsSpec, summary: dict) -> str:
     return "\n".join(md)
 
 
-def copy_inputs(spec: TargetsSpec, folder: Path) -> None:
+def copy_inputs(spec: TargetsSpec, folder: outputs.RunFolder) -> None:
     """The TARGETS as used, its series copied to series/EXPERIMENT.csv and named there (comments are lost)."""
     table = tomllib.loads(spec.source)
     for e in spec.experiments:
         if e.series is not None:
-            copy = folder / "series" / f"{e.name}.csv"
-            copy.parent.mkdir(exist_ok=True)
-            outputs.write_whole(copy, lambda fh, source=Path(e.series.file): fh.write(source.read_bytes()))
-            table["experiments"][e.name]["series"]["file"] = f"series/{e.name}.csv"
+            copy = f"series/{e.name}.csv"
+            folder.write_whole(copy, lambda fh, source=Path(e.series.file): fh.write(source.read_bytes()))
+            table["experiments"][e.name]["series"]["file"] = copy
     header = f"# {spec.file} as used by purcell-twin calibrate; its series copied beside it.\n"
-    outputs.write_text(folder / TARGETS, header + tomli_w.dumps(table))
+    folder.write_text(TARGETS, header + tomli_w.dumps(table))
 
 
-def write_report(spec: TargetsSpec, summary: dict, folder: Path) -> Path:
+def write_report(spec: TargetsSpec, summary: dict, folder: outputs.RunFolder) -> Path:
     """Every output of a calibration; the report's path."""
-    (folder / "figures").mkdir(exist_ok=True)
     copy_inputs(spec, folder)
-    outputs.write_text(folder / FITTED, fitted_text(spec, summary))
-    outputs.write_json(folder / SUMMARY, summary)
+    folder.write_text(FITTED, fitted_text(spec, summary))
+    folder.write_json(SUMMARY, summary)
     if summary["experiments"]:
-        figures.calibration_residuals(summary["experiments"], folder / "figures" / "residuals.png")
-    return outputs.write_text(folder / REPORT, markdown(spec, summary))
+        folder.record(figures.calibration_residuals(summary["experiments"], folder.file("figures/residuals.png")))
+    return folder.write_text(REPORT, markdown(spec, summary))
 
 
 def describe(summary: dict, report: Path) -> str:
     """The result line of a calibration."""
     fitted = ", ".join(
-        f"{f['path']} = {f['fitted']:.4g}" + ("" if f["sd"] is None else f" +- {_num(f['sd'], 2)}")
+        f"{f['path']} = {f['fitted']:.4g}" + (f" ({_sd(f, 2)})" if f["sd"] is None else f" +- {_num(f['sd'], 2)}")
         for f in summary["free"]
     )
     return (

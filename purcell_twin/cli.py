@@ -8,16 +8,16 @@ from __future__ import annotations
 
 import argparse
 import contextlib
+import dataclasses
 import functools
-import json
 import sys
 import time
 import tomllib
 from importlib.metadata import PackageNotFoundError, version
-from pathlib import Path
 
 import numpy as np
 
+from purcell_twin import outputs
 from twin import config, stop
 from twin.errors import ConfigError, SimulationDiverged, stop_status
 
@@ -77,28 +77,39 @@ def _refuse_unless(applies: bool, option: str, why: str) -> None:
         raise ConfigError(f"{option} does not apply here: {why}")
 
 
-def _prepare_outputs(args) -> Path | None:
-    """Check every output path of a run (and the viewer's address) before it starts; the --out folder."""
-    from purcell_twin import outputs  # lazy
+@dataclasses.dataclass(frozen=True)
+class _Outputs:
+    """Where a run writes, each checked before it starts: the --out folder, the --json and --rrd files."""
 
-    out = outputs.prepare(args.out, args.force) if args.out is not None else None
-    if args.json not in (None, "-"):
-        outputs.prepare_file(args.json, "--json")
-    if args.rrd is not None:
-        outputs.prepare_file(args.rrd, "--rrd")
+    folder: outputs.RunFolder | None
+    json: outputs.OutputFile | None
+    rrd: outputs.OutputFile | None
+
+
+def _prepare_outputs(args) -> _Outputs:
+    """Check every output path of a run (and the viewer's address and display) before it starts."""
+    outputs.refuse_collisions(args.out, {"--json": args.json, "--rrd": args.rrd})
     _refuse_unless(args.serve or args.bind == DEFAULT_BIND, "--bind", "it is the address of --serve's web viewer")
+    if args.force and args.out is None:
+        raise ConfigError("--force does not apply here: it replaces a previous run's outputs in --out DIR")
     if args.serve:
         from purcell_twin.viewer import check_bind  # lazy: rerun
 
         check_bind(args.bind)
-    if args.force and args.out is None:
-        raise ConfigError("--force does not apply here: it replaces a previous run's outputs in --out DIR")
-    return out
+    if args.spawn:
+        from purcell_twin.viewer import check_spawn  # lazy
+
+        check_spawn()
+    json_file = None if args.json in (None, "-") else outputs.prepare_file(args.json, "--json", args.command_line)
+    rrd = None if args.rrd is None else outputs.prepare_file(args.rrd, "--rrd", args.command_line)
+    folder = None if args.out is None else outputs.prepare(args.out, args.force, args.command_line)
+    return _Outputs(folder, json_file, rrd)
 
 
 @contextlib.contextmanager
-def _viewer(args, name: str):
-    """The recording stream and web server a run asked for; the server is stopped however the run ends."""
+def _viewer(args, name: str, files: _Outputs):
+    """The recording stream and web server a run asked for; however the run ends, the stream is flushed and
+    closed, its .rrd file entered in its folder's manifest, and the server stopped."""
     from purcell_twin.viewer import ViewerOptions, open_stream  # lazy
 
     options = ViewerOptions(rrd=args.rrd, spawn=args.spawn, serve=args.serve, bind=args.bind)
@@ -110,8 +121,15 @@ def _viewer(args, name: str):
     try:
         yield stream, server
     finally:
-        if server is not None:
-            server.stop()
+        try:
+            if stream is not None:
+                stream.flush()
+                stream.disconnect()
+            if files.rrd is not None and files.rrd.path.is_file():
+                files.rrd.record()
+        finally:
+            if server is not None:
+                server.stop()
 
 
 def _say(args, line: str) -> None:
@@ -121,7 +139,6 @@ def _say(args, line: str) -> None:
 
 def cmd_gait(args) -> int:
     from controllers.gaits import gait_from_params  # lazy
-    from purcell_twin import outputs  # lazy
     from purcell_twin.runs import check_record_fits, run_gait  # lazy
     from twin.twin_plant import check_regime  # lazy: mujoco
 
@@ -146,8 +163,9 @@ def cmd_gait(args) -> int:
     check_record_fits(
         "gait.cycles", params.gait.cycles, params.gait.cycles * params.gait.period_s, params.sim.sample_rate_hz
     )
-    out = _prepare_outputs(args)
-    with _viewer(args, "gait") as (stream, server):
+    files = _prepare_outputs(args)
+    out = files.folder
+    with _viewer(args, "gait", files) as (stream, server):
         summary, traj = run_gait(params)
         series = {
             "t": traj.t,
@@ -156,25 +174,24 @@ def cmd_gait(args) -> int:
             "alpha_ref": traj.alpha_ref,
             **{k: v for k, v in traj.extra.items() if isinstance(v, np.ndarray)},
         }
-        _emit(summary, args.json)
+        _emit(summary, args.json, files)
         if out:
             from purcell_twin import figures  # lazy: matplotlib, for --out only
 
-            outputs.write_run(out, params, summary, series)
-            figures.trajectory(series, out / "trajectory.png", f"{params.gait.kind} gait on the {plant} plant")
-            figures.joints(series, out / "joints.png", params.gait.period_s)
+            out.write_run(params, summary, series)
+            title = f"{params.gait.kind} gait on the {plant} plant"
+            out.record(figures.trajectory(series, out.file("trajectory.png"), title))
+            out.record(figures.joints(series, out.file("joints.png"), params.gait.period_s))
         if stream is not None:
             from purcell_twin.recording import RunRecording  # lazy
 
             rec = RunRecording(stream, params, frame_xy=traj.pose[:, :2])
             rec.samples(traj)
             rec.close()
-        pc = summary["per_cycle"]
-        mean_dx = sum(c["dx_m"] for c in pc) / max(len(pc), 1)
         _say(
             args,
-            f"{plant}: {len(pc)} cycles of {params.gait.kind} ({params.gait.direction}), "
-            f"mean dx per cycle {mean_dx * 1000:.2f} mm, total ({summary['total']['dx_m']:.4f} m, "
+            f"{plant}: {len(summary['per_cycle'])} cycles of {params.gait.kind} ({params.gait.direction}), "
+            f"{_steady_line(summary['steady'])}, total ({summary['total']['dx_m']:.4f} m, "
             f"{summary['total']['dy_m']:.4f} m, {summary['total']['dtheta_rad']:.4f} rad), "
             f"wall {summary['wall_time_s']:.2f} s for {summary['sim_time_s']:.1f} s simulated",
         )
@@ -182,21 +199,21 @@ def cmd_gait(args) -> int:
 
 
 def cmd_motor(args) -> int:
-    from purcell_twin import outputs  # lazy
     from purcell_twin.motor_tuning import run_motor  # lazy
 
     params = _resolve(args)
-    out = _prepare_outputs(args)
-    with _viewer(args, "motor") as (stream, server):
+    files = _prepare_outputs(args)
+    out = files.folder
+    with _viewer(args, "motor", files) as (stream, server):
         summary, series, tuned = run_motor(params)
-        _emit(summary, args.json)
+        _emit(summary, args.json, files)
         if out:
             from purcell_twin import figures  # lazy: matplotlib, for --out only
 
             flat = {f"{name}_{key}": values for name, s in series.items() for key, values in s.items()}
-            outputs.write_run(out, tuned, summary, flat)
+            out.write_run(tuned, summary, flat)
             for kind in ("step", "ramp"):
-                figures.motor_responses(series, kind, out / f"motor_{kind}.png")
+                out.record(figures.motor_responses(series, kind, out.file(f"motor_{kind}.png")))
         if stream is not None:
             from purcell_twin.recording import log_motor_tests  # lazy
 
@@ -219,7 +236,6 @@ def cmd_motor(args) -> int:
 
 def cmd_follow(args) -> int:
     from controllers.primitives import characterisation_time_s  # lazy
-    from purcell_twin import outputs  # lazy
     from purcell_twin.follow_run import run_follow  # lazy
     from purcell_twin.runs import check_record_fits  # lazy
     from twin.twin_plant import check_regime  # lazy: mujoco
@@ -238,21 +254,21 @@ def cmd_follow(args) -> int:
     check_record_fits(
         "follow.time_limit_s", f.time_limit_s, f.time_limit_s + characterisation_s, params.sim.sample_rate_hz
     )
-    out = _prepare_outputs(args)
-    with _viewer(args, f"follow-{f.path}") as (stream, server):
+    files = _prepare_outputs(args)
+    out = files.folder
+    with _viewer(args, f"follow-{f.path}", files) as (stream, server):
         summary, series = run_follow(params, stream=stream, progress=True)
-        _emit(summary, args.json)
+        _emit(summary, args.json, files)
         if out:
             from purcell_twin import figures  # lazy: matplotlib, for --out only
 
-            outputs.write_run(out, params, summary, series)
+            out.write_run(params, summary, series)
             label = f"{f.path} on the {f.plant} plant"
-            figures.trajectory(series, out / "trajectory.png", label)
+            out.record(figures.trajectory(series, out.file("trajectory.png"), label))
             if summary["mse_m2"] is not None:
-                figures.error_band(
-                    series, None if f.open_loop else f.threshold_m, out / "error.png", f"cross-track error, {label}"
-                )
-            figures.joints(series, out / "joints.png", f.period_s)
+                band = None if f.open_loop else f.threshold_m
+                out.record(figures.error_band(series, band, out.file("error.png"), f"cross-track error, {label}"))
+            out.record(figures.joints(series, out.file("joints.png"), f.period_s))
         mode = "open loop" if f.open_loop else f"threshold {f.threshold_m:g} m"
         if summary["mse_m2"] is None:
             _say(args, f"{f.plant}: stopped in the {summary['stopped_in']}, before the path")
@@ -294,7 +310,6 @@ def _finish(status: str, server) -> int:
 
 
 def cmd_compare(args) -> int:
-    from purcell_twin import outputs  # lazy
     from purcell_twin.compare import compare  # lazy
     from purcell_twin.runs import check_record_fits  # lazy
     from twin.trajectory import per_cycle  # lazy
@@ -303,10 +318,11 @@ def cmd_compare(args) -> int:
     params = _resolve_gait(args)
     check_regime(params)
     check_record_fits("gait.cycles", params.gait.cycles, params.gait.cycles * params.gait.period_s, params.pd.rate_hz)
-    out = _prepare_outputs(args)
-    with _viewer(args, f"compare-{args.mode}") as (stream, server):
+    files = _prepare_outputs(args)
+    out = files.folder
+    with _viewer(args, f"compare-{args.mode}", files) as (stream, server):
         summary, twin, analytic = compare(params, args.mode)
-        _emit(summary, args.json)
+        _emit(summary, args.json, files)
         if out:
             from purcell_twin import figures  # lazy: matplotlib, for --out only
 
@@ -319,15 +335,16 @@ def cmd_compare(args) -> int:
                 "twin_alpha_ref": twin.alpha_ref[:n],
                 "analytic_alpha": analytic.alpha[:n],
             }
-            outputs.write_run(out, params, summary, series)
-            figures.comparison(
+            out.write_run(params, summary, series)
+            figure = figures.comparison(
                 twin,
                 analytic,
                 per_cycle(twin),
                 per_cycle(analytic),
-                out / "comparison.png",
+                out.file("comparison.png"),
                 f"{args.mode}: twin {params.hydro.model} vs analytic ({params.hydro.added_mass_form})",
             )
+            out.record(figure)
         if stream is not None:
             from purcell_twin.recording import RunRecording  # lazy
 
@@ -348,14 +365,22 @@ def cmd_compare(args) -> int:
         return _serve_until_interrupted(server)
 
 
+WORKERS_PER_CORE = 4  # more worker processes than this only share the cores, and each holds a model in memory
+
+
 def _check_workers(workers: int | None) -> None:
-    """Refuse ``--workers`` below one (None: the command's default)."""
-    if workers is not None and workers < 1:
-        raise ConfigError(f"--workers {workers}: expected at least 1 worker process")
+    """Refuse ``--workers`` below one or above four per core (None: the command's default)."""
+    import os  # lazy
+
+    cores = os.cpu_count() or 1
+    if workers is not None and not 1 <= workers <= WORKERS_PER_CORE * cores:
+        raise ConfigError(
+            f"--workers {workers}: expected 1 to {WORKERS_PER_CORE * cores} worker processes ({WORKERS_PER_CORE} "
+            f"per core of this machine's {cores})"
+        )
 
 
 def cmd_reproduce(args) -> int:
-    from purcell_twin import outputs  # lazy
     from purcell_twin.reproduce import Setting, reproduce  # lazy
 
     params = _resolve(args)
@@ -364,8 +389,8 @@ def cmd_reproduce(args) -> int:
     for name in presets:
         if name not in config.preset_names():
             raise ConfigError(f"--presets: {name!r} is not a preset ({', '.join(config.preset_names())})")
-    out = outputs.prepare(args.out, args.force)
-    outputs.write_text(out / "params.toml", config.dumps(params, "toml"))
+    out = outputs.prepare(args.out, args.force, args.command_line)
+    out.write_text("params.toml", config.dumps(params, "toml"))
     report = reproduce(params, out, Setting.quick() if args.quick else Setting(), args.workers, presets)
     print(f"purcell-twin: report written to {report}")
     return 0
@@ -381,8 +406,10 @@ def cmd_sweep(args) -> int:
         raise ConfigError("--executor dask: give --scheduler ADDR, the address of the dask.distributed scheduler")
     _refuse_unless(args.executor == "local" or args.workers == 1, "--workers", "the dask cluster has its workers")
     spec = load_sweep(args.sweep)
-    out = sweep.prepare_out(spec, args.out, args.force)
-    summary = sweep.run_sweep(spec, out, args.workers, args.executor, args.scheduler)
+    with contextlib.ExitStack() as stack:
+        client = stack.enter_context(sweep.connect(args.scheduler)) if args.executor == "dask" else None
+        out = sweep.prepare_out(spec, args.out, args.force, args.command_line)
+        summary = sweep.run_sweep(spec, out, args.workers, client)
     print(sweep.describe(summary))
     return EXIT_CODES.get(summary["status"], 0)
 
@@ -390,7 +417,6 @@ def cmd_sweep(args) -> int:
 def cmd_calibrate(args) -> int:
     import os  # lazy
 
-    from purcell_twin import outputs  # lazy
     from purcell_twin.calibration import calibrate  # lazy: scipy
     from purcell_twin.calibration_report import describe, write_report  # lazy
     from purcell_twin.calibration_spec import load_targets  # lazy
@@ -398,7 +424,7 @@ def cmd_calibrate(args) -> int:
     _check_workers(args.workers)
     workers = args.workers if args.workers is not None else os.cpu_count() or 1
     spec = load_targets(args.targets, args.plant)
-    out = outputs.prepare(args.out, args.force)
+    out = outputs.prepare(args.out, args.force, args.command_line)
     summary = calibrate(spec, workers)
     report = write_report(spec, summary, out)
     print(describe(summary, report))
@@ -419,13 +445,21 @@ def _serve_until_interrupted(server) -> int:
     return 0
 
 
-def _emit(summary: dict, path: str | None) -> None:
-    from purcell_twin.outputs import write_json  # lazy
-
+def _emit(summary: dict, path: str | None, files: _Outputs) -> None:
+    """The JSON summary to stdout (``--json -``) or to the --json file."""
     if path == "-":
-        print(json.dumps(summary, indent=2))
-    elif path:
-        write_json(path, summary)
+        print(outputs.strict_json(summary), end="")
+    elif files.json is not None:
+        files.json.write_json(summary)
+
+
+def _steady_line(steady: dict | None) -> str:
+    """The steady gait's figure for the result line, saying which cycles it is the mean of."""
+    if steady is None:
+        return "no whole cycle"
+    first, last = steady["cycles"]
+    which = f"cycle {last}" if first == last else f"mean of cycles {first}-{last}"
+    return f"steady dx per cycle {steady['dx_per_cycle_m'] * 1000:.2f} mm ({which}, past the start from rest)"
 
 
 class _Parser(argparse.ArgumentParser):
@@ -674,7 +708,9 @@ def _add_run_args(parser: argparse.ArgumentParser) -> None:
 
 
 def main(argv: list[str] | None = None) -> int:
+    argv = sys.argv[1:] if argv is None else argv
     args = build_parser().parse_args(argv)
+    args.command_line = ["purcell-twin", *argv]
     previous = stop.install()  # Ctrl-C and SIGTERM: stop requests, raised at the run's check points
     try:
         return args.func(args)

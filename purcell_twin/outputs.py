@@ -1,13 +1,18 @@
-"""Where a run writes: its folder, JSON and recording files, each checked before the run starts; a run
-replaces only files of the kinds runs write, and writes each file whole (temporary name, then rename)."""
+"""Where a run writes, and what it may replace: every folder a run writes into keeps a manifest of the files it
+wrote (bytes and SHA-256); ``--force`` replaces only those, unchanged, and anything else makes the run refuse
+before it starts. Every file is written whole (a temporary name, then a rename) with the user's umask."""
 
 from __future__ import annotations
 
+import hashlib
 import json
 import os
 import tempfile
-from fnmatch import fnmatch
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from importlib.metadata import PackageNotFoundError, version
 from pathlib import Path
+from typing import IO
 
 import numpy as np
 
@@ -15,53 +20,160 @@ from twin import config
 from twin.errors import ConfigError
 from twin.params import Params
 
-# Every name a purcell-twin run writes into its --out folder (the union over the commands); --force
-# replaces these and nothing else.
-RUN_OUTPUTS = (
-    "params.toml",
-    "summary.json",
-    "series.npz",
-    "trajectory.png",
-    "joints.png",
-    "error.png",
-    "comparison.png",
-    "motor_step.png",
-    "motor_ramp.png",
-    "report.md",
-    "sweep.toml",
-    "sweep.parquet",
-    "calibration.md",
-    "calibration.json",
-    "fitted.toml",
-    "targets.toml",
-    "series/*.csv",
-    "table*.csv",
-    "figures/*.png",
-    "recordings/*.rrd",
-    "recordings/*.rrd.partial",
-)
-RUN_SUBFOLDERS = ("figures", "recordings", "series")
-RRD_MAGIC = b"RRF2"
+MANIFEST = "manifest.json"  # a run folder's (--out DIR): every file the run wrote into it
+LOOSE_MANIFEST = ".purcell-twin-manifest.json"  # the files runs wrote loose into a folder (--json, --rrd)
+MANIFEST_FORMAT = "purcell-twin run manifest, version 1"
 
 
-def is_run_output(relative: str) -> bool:
-    """Whether a path relative to a run folder (``figures/fig8.png``) is one a run writes."""
-    return any(fnmatch(relative, pattern) for pattern in RUN_OUTPUTS)
+# -- writing files whole -----------------------------------------------------------------------------------
+def _file_mode() -> int:
+    """The mode a new file gets under the user's umask (0644 under the usual 022)."""
+    mask = os.umask(0o022)
+    os.umask(mask)
+    return 0o666 & ~mask
 
 
-def _foreign(folder: Path) -> list[str]:
-    """The entries of ``folder`` that no run writes (a file of another name, a link, any other folder)."""
-    found = []
-    for entry in sorted(folder.iterdir()):
-        if entry.name in RUN_SUBFOLDERS and entry.is_dir() and not entry.is_symlink():
-            found += [
-                f"{entry.name}/{e.name}"
-                for e in sorted(entry.iterdir())
-                if e.is_symlink() or not e.is_file() or not is_run_output(f"{entry.name}/{e.name}")
-            ]
-        elif entry.is_symlink() or not entry.is_file() or not is_run_output(entry.name):
-            found.append(entry.name)
-    return found
+def write_whole(path: Path, write: Callable[[IO[bytes]], object]) -> Path:
+    """Call ``write(file object)`` on a temporary file beside ``path``, then rename it into place; the file
+    gets the user's umask (not mkstemp's 0600)."""
+    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".partial")
+    try:
+        os.fchmod(fd, _file_mode())
+        with os.fdopen(fd, "wb") as fh:
+            write(fh)
+        os.replace(tmp, path)
+    except BaseException:
+        Path(tmp).unlink(missing_ok=True)
+        raise
+    return path
+
+
+def write_text(path: Path, text: str) -> Path:
+    """Write a text file whole."""
+    return write_whole(Path(path), lambda fh: fh.write(text.encode()))
+
+
+def strict_json(data: object) -> str:
+    """Indented JSON that strict parsers accept: a NaN or an infinity is refused (ValueError), never written
+    as the ``NaN``/``Infinity`` that only Python reads back."""
+    return json.dumps(data, indent=2, allow_nan=False) + "\n"
+
+
+def write_json(path: str | Path, data: object) -> Path:
+    """Write ``data`` as strict, indented JSON, whole."""
+    return write_text(Path(path), strict_json(data))
+
+
+def _sha256(path: Path) -> str:
+    digest = hashlib.sha256()
+    with open(path, "rb") as fh:
+        for block in iter(lambda: fh.read(1 << 20), b""):
+            digest.update(block)
+    return digest.hexdigest()
+
+
+def _version() -> str:
+    try:
+        return version("purcell-twin")
+    except PackageNotFoundError:
+        return "(not installed)"
+
+
+# -- manifests ---------------------------------------------------------------------------------------------
+@dataclass
+class Manifest:
+    """The files (relative POSIX paths -> bytes and SHA-256) and folders a run wrote below ``folder``, saved
+    as ``folder/name`` after every change, so that an interrupted run's manifest lists what it left."""
+
+    folder: Path
+    name: str
+    command: list[str]
+    files: dict[str, dict] = field(default_factory=dict)
+    folders: list[str] = field(default_factory=list)
+
+    @property
+    def file(self) -> Path:
+        return self.folder / self.name
+
+    @classmethod
+    def read(cls, folder: Path, name: str, shown: str) -> Manifest | None:
+        """The manifest ``folder/name``; None if there is none, a ConfigError naming ``shown`` if that file
+        is not a purcell-twin manifest."""
+        file = folder / name
+        if not file.exists() and not file.is_symlink():
+            return None
+        try:
+            if file.is_symlink() or not file.is_file():
+                raise ValueError
+            data = json.loads(file.read_text())
+            if data.get("format") != MANIFEST_FORMAT:
+                raise ValueError
+            files = {str(k): {"bytes": int(v["bytes"]), "sha256": str(v["sha256"])} for k, v in data["files"].items()}
+            return cls(folder, name, list(data["command"]), files, [str(f) for f in data["folders"]])
+        except (OSError, ValueError, TypeError, KeyError, AttributeError):
+            raise ConfigError(
+                f"{shown}: {name} there is not a purcell-twin manifest, so nothing in the folder is known to be "
+                "a run's; it is never replaced: choose another folder"
+            ) from None
+
+    def save(self) -> None:
+        data = {
+            "format": MANIFEST_FORMAT,
+            "written_by": f"purcell-twin {_version()}",
+            "command": self.command,
+            "folders": sorted(self.folders),
+            "files": dict(sorted(self.files.items())),
+        }
+        write_text(self.file, strict_json(data))
+
+    def record(self, path: Path) -> Path:
+        """Enter a file a run has just written (its bytes and hash as they are now) and save the manifest."""
+        relative = Path(path).relative_to(self.folder).as_posix()
+        self.files[relative] = {"bytes": Path(path).stat().st_size, "sha256": _sha256(Path(path))}
+        self.save()
+        return Path(path)
+
+    def unchanged(self, relative: str) -> bool:
+        """Whether the file at ``relative`` is the one this manifest recorded, byte for byte."""
+        entry, path = self.files.get(relative), self.folder / relative
+        return (
+            entry is not None
+            and path.is_file()
+            and not path.is_symlink()
+            and path.stat().st_size == entry["bytes"]
+            and _sha256(path) == entry["sha256"]
+        )
+
+
+def _manifests(folder: Path, shown: str) -> list[Manifest]:
+    return [m for name in (MANIFEST, LOOSE_MANIFEST) if (m := Manifest.read(folder, name, shown)) is not None]
+
+
+def _first_foreign(folder: Path, manifests: list[Manifest]) -> str | None:
+    """Why the first entry below ``folder`` that no manifest accounts for may not be replaced (a file no run
+    wrote, one changed since, a link, a folder no run made); None if every entry is a run's, unchanged."""
+    own_files = {f: m for m in manifests for f in m.files}
+    own_folders = {f for m in manifests for f in m.folders}
+    names = {m.name for m in manifests}
+    for root, dirs, files in os.walk(folder):
+        dirs.sort()
+        base = Path(root).relative_to(folder)
+        for name in sorted(files):
+            relative = (base / name).as_posix()
+            if relative in names:
+                continue
+            if relative not in own_files:
+                return f"{relative}, which no purcell-twin run wrote (it is in no manifest)"
+            if not own_files[relative].unchanged(relative):
+                return f"{relative}, changed since the run that wrote it"
+        for name in list(dirs):
+            relative = (base / name).as_posix()
+            if (Path(root) / name).is_symlink():
+                dirs.remove(name)
+                return f"{relative}, a link"
+            if relative not in own_folders:
+                return f"{relative}/, a folder no purcell-twin run made"
+    return None
 
 
 def _protected(path: Path) -> str | None:
@@ -79,7 +191,20 @@ def _protected(path: Path) -> str | None:
     return None
 
 
-def _make_parents(path: Path, option: str) -> None:
+def _remove_runs_files(manifests: list[Manifest]) -> None:
+    """Remove the files and folders the manifests list (checked unchanged just before), then the manifests."""
+    for manifest in manifests:
+        for relative in manifest.files:
+            (manifest.folder / relative).unlink(missing_ok=True)
+    for relative in sorted({f for m in manifests for f in m.folders}, key=lambda f: -f.count("/")):
+        folder = manifests[0].folder / relative
+        if folder.is_dir() and not any(folder.iterdir()):
+            folder.rmdir()
+    for manifest in manifests:
+        manifest.file.unlink(missing_ok=True)
+
+
+def _make_folder(path: Path, option: str) -> None:
     try:
         path.mkdir(parents=True, exist_ok=True)
     except OSError as exc:
@@ -94,76 +219,141 @@ def _probe_writable(folder: Path, option: str, shown: Path) -> None:
         raise ConfigError(f"{option} {shown}: cannot write there ({exc.strerror or exc})") from None
 
 
-def prepare(directory: str | Path, force: bool = False, option: str = "--out") -> Path:
-    """Check and create a run folder before the run. An existing folder must be empty; with ``force`` it
-    may also hold a previous run's outputs (only those), which are removed. A symbolic link, a filesystem
-    root, the home or current folder and a checkout are refused with ``force``."""
+# -- a run's folder ----------------------------------------------------------------------------------------
+class RunFolder:
+    """A run's ``--out`` folder: every file written through it, or recorded after another library wrote it
+    (a figure, a recording), is in its manifest.json, which a later ``--force`` trusts."""
+
+    def __init__(self, path: Path, command: list[str], manifest: Manifest | None = None):
+        self.path = path
+        self.manifest = manifest or Manifest(path, MANIFEST, command)
+
+    def file(self, relative: str) -> Path:
+        """The path of a file the run is about to write (its folders made and recorded as the run's)."""
+        path = self.path / relative
+        for parent in reversed(Path(relative).parents[:-1]):
+            if not (self.path / parent).is_dir():
+                (self.path / parent).mkdir()
+                self.manifest.folders.append(parent.as_posix())
+        return path
+
+    def record(self, path: Path) -> Path:
+        """Enter a file written into the folder by another library."""
+        return self.manifest.record(path)
+
+    def write_whole(self, relative: str, write: Callable[[IO[bytes]], object]) -> Path:
+        return self.record(write_whole(self.file(relative), write))
+
+    def write_text(self, relative: str, text: str) -> Path:
+        return self.record(write_text(self.file(relative), text))
+
+    def write_json(self, relative: str, data: object) -> Path:
+        return self.record(write_json(self.file(relative), data))
+
+    def write_run(self, params: Params, summary: dict, series: dict[str, np.ndarray]) -> list[Path]:
+        """params.toml, summary.json and series.npz (flat arrays keyed by name)."""
+        return [
+            self.write_text("params.toml", config.dumps(params, "toml")),
+            self.write_json("summary.json", summary),
+            self.write_whole("series.npz", lambda fh: np.savez_compressed(fh, **series)),
+        ]
+
+
+def _checked_folder(directory: str | Path, option: str) -> Path:
     if str(directory).strip() == "":
         raise ConfigError(f"{option} '': give a folder name")
     path = Path(directory).expanduser()
     if path.exists() and not path.is_dir():
         raise ConfigError(f"{option} {path}: exists and is not a folder")
+    if path.is_symlink():
+        raise ConfigError(f"{option} {path}: is a symbolic link; give the folder itself ({path.resolve()})")
+    return path
+
+
+def prepare(directory: str | Path, force: bool, command: list[str], option: str = "--out") -> RunFolder:
+    """Check and create a run folder before the run. An existing folder must be empty; with ``force`` it may
+    hold a previous run's files as its manifest lists them, unchanged (nothing else), which are removed. The
+    new run's manifest is written at once."""
+    path = _checked_folder(directory, option)
     if path.is_dir() and any(path.iterdir()):
         if not force:
             raise ConfigError(
-                f"{option} {path}: the folder exists and is not empty (use --force to replace a "
-                "previous run's outputs in it)"
-            )
-        if path.is_symlink():
-            raise ConfigError(
-                f"{option} {path}: is a symbolic link; --force replaces files only in a real "
-                f"folder (give {path.resolve()})"
+                f"{option} {path}: the folder exists and is not empty (use --force to replace a previous run's "
+                "outputs in it)"
             )
         reason = _protected(path)
         if reason:
             raise ConfigError(f"{option} {path}: {reason}; --force never replaces anything there")
-        foreign = _foreign(path)
-        if foreign:
-            shown = ", ".join(foreign[:3]) + (f" and {len(foreign) - 3} more" if len(foreign) > 3 else "")
+        manifests = _manifests(path, f"{option} {path}")
+        if not manifests:
+            first = sorted(entry.name for entry in path.iterdir())[0]
             raise ConfigError(
-                f"{option} {path}: holds files that are not a run's outputs ({shown}); --force "
-                "replaces only a previous run's outputs: choose another folder"
+                f"{option} {path}: holds {first} and no {MANIFEST}, so no purcell-twin run is known to have "
+                "written it; --force never replaces such files: choose another folder"
             )
-        for entry in path.iterdir():
-            if entry.is_dir():
-                for inner in entry.iterdir():
-                    inner.unlink()
-                entry.rmdir()
-            else:
-                entry.unlink()
-    _make_parents(path, option)
-    _probe_writable(path, option, path)
-    return path
-
-
-def prepare_resume(directory: str | Path, own: tuple[str, ...], option: str = "--out") -> Path:
-    """An existing folder a run continues in: a real folder holding only the files named in ``own``, and
-    writable; nothing in it is removed."""
-    path = Path(directory).expanduser()
-    if path.is_symlink():
-        raise ConfigError(f"{option} {path}: is a symbolic link; give {path.resolve()}")
-    others = sorted(entry.name for entry in path.iterdir() if entry.name not in own)
-    if others:
-        raise ConfigError(f"{option} {path}: holds files of its own ({', '.join(others[:3])}); give a new folder")
-    _probe_writable(path, option, path)
-    return path
-
-
-def _ours(path: Path) -> bool:
-    """Whether an existing file is a previous run's JSON summary or rerun recording."""
+        foreign = _first_foreign(path, manifests)
+        if foreign:
+            raise ConfigError(
+                f"{option} {path}: holds {foreign}; --force replaces only a previous run's own unchanged "
+                "files: move it away or choose another folder"
+            )
+        _remove_runs_files(manifests)
+    _make_folder(path, option)
+    folder = RunFolder(path, command)
     try:
-        if path.suffix.lower() == ".rrd":
-            with open(path, "rb") as fh:
-                return fh.read(len(RRD_MAGIC)) == RRD_MAGIC
-        data = json.loads(path.read_text())
-    except (OSError, UnicodeDecodeError, ValueError):
-        return False
-    return isinstance(data, dict) and "status" in data
+        folder.manifest.save()
+    except OSError as exc:
+        raise ConfigError(f"{option} {path}: cannot write there ({exc.strerror or exc})") from None
+    return folder
 
 
-def prepare_file(file: str, option: str) -> Path:
+def prepare_resume(directory: str | Path, own: tuple[str, ...], command: list[str], option: str = "--out") -> RunFolder:
+    """An existing run folder a run continues in: its manifest lists every file in it, each unchanged and
+    named in ``own``; nothing is removed, and the manifest goes on recording."""
+    path = _checked_folder(directory, option)
+    manifests = _manifests(path, f"{option} {path}")
+    manifest = next((m for m in manifests if m.name == MANIFEST), None)
+    if manifest is None:
+        raise ConfigError(f"{option} {path}: holds no {MANIFEST}, so it is no run's to continue; give a new folder")
+    strays = sorted(set(manifest.files) - set(own))
+    foreign = _first_foreign(path, manifests) or (
+        f"{strays[0]}, which the run it continues does not write" if strays else None
+    )
+    if foreign:
+        raise ConfigError(
+            f"{option} {path}: holds {foreign}; a run continues only in a folder of its own: give a new folder"
+        )
+    _probe_writable(path, option, path)
+    manifest.command = command
+    return RunFolder(path, command, manifest)
+
+
+# -- a file written loose (--json, --rrd) ------------------------------------------------------------------
+@dataclass(frozen=True)
+class OutputFile:
+    """A file a run writes outside a run folder; recorded, once written, in its folder's loose manifest."""
+
+    path: Path
+    option: str
+    command: list[str]
+
+    def record(self) -> Path:
+        """Enter the file as it is now in its folder's manifest of loose files (after the run wrote it)."""
+        folder = self.path.parent
+        manifest = Manifest.read(folder, LOOSE_MANIFEST, f"{self.option} {self.path}")
+        manifest = manifest or Manifest(folder, LOOSE_MANIFEST, self.command)
+        manifest.command = self.command
+        return manifest.record(self.path)
+
+    def write_json(self, data: object) -> Path:
+        write_json(self.path, data)
+        return self.record()
+
+
+def prepare_file(file: str, option: str, command: list[str]) -> OutputFile:
     """Check an output file path before the run and create its folder: not empty, not a folder, and, if it
-    exists, one that a previous run wrote (a summary or a recording); anything else is refused."""
+    exists, a file a previous run wrote there, unchanged (its folder's manifest of loose files says so);
+    anything else is refused."""
     if file.strip() == "":
         raise ConfigError(f"{option} '': give a file name")
     path = Path(file).expanduser()
@@ -171,41 +361,38 @@ def prepare_file(file: str, option: str) -> Path:
         raise ConfigError(f"{option} {path}: is a folder; give a file name")
     if path.is_symlink() or (path.exists() and not path.is_file()):
         raise ConfigError(f"{option} {path}: is not a regular file")
-    if path.exists() and not _ours(path):
-        kind = "rerun recording" if option == "--rrd" else "purcell-twin summary"
-        raise ConfigError(f"{option} {path}: exists and is not a {kind}; it is never replaced: choose another name")
+    if path.name in (MANIFEST, LOOSE_MANIFEST):
+        raise ConfigError(f"{option} {path}: {path.name} is the name of a run's manifest; choose another name")
     if path.parent.exists() and not path.parent.is_dir():
         raise ConfigError(f"{option} {path}: {path.parent} is not a folder")
-    _make_parents(path.parent, option)
+    if path.exists():
+        manifest = Manifest.read(path.parent, LOOSE_MANIFEST, f"{option} {path}")
+        if manifest is None or not manifest.unchanged(path.name):
+            why = (
+                "no purcell-twin run wrote it"
+                if manifest is None or path.name not in manifest.files
+                else ("it changed since the run that wrote it")
+            )
+            raise ConfigError(f"{option} {path}: exists and {why}; it is never replaced: choose another name")
+    _make_folder(path.parent, option)
     _probe_writable(path.parent, option, path)
-    return path
+    return OutputFile(path, option, command)
 
 
-def write_whole(path: Path, write) -> Path:
-    """Call ``write(file object)`` on a temporary file beside ``path``, then rename it into place."""
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".partial")
-    try:
-        with os.fdopen(fd, "wb") as fh:
-            write(fh)
-        os.replace(tmp, path)
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise
-    return path
-
-
-def write_text(path: Path, text: str) -> Path:
-    """Write a text file whole."""
-    return write_whole(Path(path), lambda fh: fh.write(text.encode()))
-
-
-def write_json(path: str | Path, data: dict) -> Path:
-    """Write ``data`` as indented JSON, whole."""
-    return write_text(Path(path), json.dumps(data, indent=2) + "\n")
-
-
-def write_run(directory: Path, params: Params, summary: dict, series: dict[str, np.ndarray]) -> list[Path]:
-    """params.toml, summary.json and series.npz (flat arrays keyed by name) in ``directory``."""
-    toml = write_text(directory / "params.toml", config.dumps(params, "toml"))
-    npz = write_whole(directory / "series.npz", lambda fh: np.savez_compressed(fh, **series))
-    return [toml, write_json(directory / "summary.json", summary), npz]
+def refuse_collisions(out: str | None, files: dict[str, str | None]) -> None:
+    """Refuse output paths that would overwrite each other: two options naming one file, or a loose file
+    inside the ``--out`` folder (whose files are the run's own)."""
+    given = {option: Path(f).expanduser().resolve() for option, f in files.items() if f not in (None, "-", "")}
+    seen: dict[Path, str] = {}
+    for option, path in given.items():
+        if path in seen:
+            raise ConfigError(f"{option} {files[option]}: is also {seen[path]}'s file; give each output its own name")
+        seen[path] = option
+    if out is None or str(out).strip() == "":
+        return
+    folder = Path(out).expanduser().resolve()
+    for option, path in given.items():
+        if path == folder or folder in path.parents:
+            raise ConfigError(
+                f"{option} {files[option]}: lies in --out {out}, whose files are the run's own; give a path outside it"
+            )

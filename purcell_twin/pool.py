@@ -48,8 +48,9 @@ class WorkerPool:
         self.pool.join()
 
     def run(self, jobs: dict, on_result=None, progress: bool = True) -> dict:
-        """Run ``{key: (function, *args)}``; the results by key, each also handed to ``on_result(key,
-        result)`` as it arrives, with a progress bar (``progress``; off when stderr is not a terminal)."""
+        """Run ``{key: (function, *args)}``; the results by key in the order of ``jobs`` (not the order they
+        finish in), each also handed to ``on_result(key, result)`` as it arrives, with a progress bar
+        (``progress``; off when stderr is not a terminal)."""
         results: dict = {}
         done = self.pool.imap_unordered(_call, jobs.items())
         with tqdm(
@@ -65,7 +66,7 @@ class WorkerPool:
                 if on_result is not None:
                     on_result(key, result)
                 bar.update()
-        return results
+        return {key: results[key] for key in jobs}
 
 
 def run_pool(jobs: dict, workers: int | None, on_stop=None, on_result=None) -> dict:

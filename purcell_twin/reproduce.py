@@ -5,6 +5,7 @@ recordings, each of our numbers next to the paper's where its text gives one."""
 from __future__ import annotations
 
 import csv
+import io
 import math
 import os
 import time
@@ -144,18 +145,23 @@ def _follow_params(base: Params, plant: str, path: str, mode: str, setting: Sett
     return config.apply(base, dotted=dotted)
 
 
+def current_angles(setting: Setting) -> list[float | None]:
+    """The currents' directions, degrees from world x (None: still water first), in the report's order."""
+    return [None] + [360.0 * k / setting.directions for k in range(setting.directions)]
+
+
 def run_study(
-    base: Params, out: Path, setting: Setting, workers: int | None = None, presets: tuple[str, ...] = ()
+    base: Params, out: outputs.RunFolder, setting: Setting, workers: int | None = None, presets: tuple[str, ...] = ()
 ) -> dict:
-    """Submit every run to a process pool; collect the results by name. Each of ``presets`` adds its own
-    gait (analytic), primitives (twin) and straight-path runs (twin) for the side-by-side section."""
+    """Submit every run to a process pool; the results by name, in the order submitted. Each of ``presets``
+    adds its own gait (analytic), primitives (twin) and straight-path runs (twin) for the side-by-side
+    section. A recording is entered in the folder's manifest when its run has written it whole."""
     gait = config.apply(
         base, dotted={"gait.kind": "square", "gait.direction": "cw", "gait.cycles": setting.gait_cycles}
     )
     jobs = {("gait", plant): (job_gait, gait, plant) for plant in ("analytic", "twin")}
     jobs[("gait", "kelasidi")] = (job_gait, config.apply(gait, table=config.preset_table("kelasidi")), "analytic")
-    angles = [None] + [360.0 * k / setting.directions for k in range(setting.directions)]
-    for angle in angles:
+    for angle in current_angles(setting):
         vx, vy = (
             (0.0, 0.0)
             if angle is None
@@ -171,7 +177,7 @@ def run_study(
         for path in ("straight", "inclined", "combined"):
             for mode in ("case 1", "case 2", "open loop"):
                 rrd = (
-                    str(out / "recordings" / f"follow_{path}_{mode.replace(' ', '')}.rrd") if plant == "twin" else None
+                    str(out.file(f"recordings/follow_{path}_{mode.replace(' ', '')}.rrd")) if plant == "twin" else None
                 )
                 jobs[("follow", plant, path, mode)] = (
                     job_follow,
@@ -184,26 +190,33 @@ def run_study(
         jobs[("preset", name, "primitives")] = (job_primitives, params, "twin", setting.repetitions)
         for mode in ("case 1", "case 2"):
             jobs[("preset", name, mode)] = (job_follow, _follow_params(params, "twin", "straight", mode, setting), None)
-    (out / "recordings").mkdir(parents=True, exist_ok=True)
-    recordings = out / "recordings"
+    recordings = {key: Path(job[2]) for key, job in jobs.items() if job[0] is job_follow and job[2]}
 
-    def remove_partial_recordings() -> None:
-        for f in recordings.glob(f"*{PARTIAL}"):
-            f.unlink(missing_ok=True)
+    def record(key, result) -> None:
+        if key in recordings:
+            out.record(recordings[key])
 
-    return run_pool(jobs, workers, on_stop=remove_partial_recordings)
+    def keep_whole_recordings() -> None:
+        """After a stop: each recording its run renamed whole is the run's; one half written is removed."""
+        for path in recordings.values():
+            Path(str(path) + PARTIAL).unlink(missing_ok=True)
+            if path.is_file() and path.relative_to(out.path).as_posix() not in out.manifest.files:
+                out.record(path)
+
+    return run_pool(jobs, workers, on_stop=keep_whole_recordings, on_result=record)
 
 
 # -- tables ---------------------------------------------------------------------------------------------
-def write_table(out: Path, name: str, header: list[str], rows: list[list]) -> str:
-    """CSV file and the same table as Markdown."""
-    with open(out / f"{name}.csv", "w", newline="") as fh:
-        csv.writer(fh).writerows([header, *rows])
+def write_table(out: outputs.RunFolder, name: str, header: list[str], rows: list[list]) -> str:
+    """CSV file and the same table as Markdown (a ``|`` in a cell escaped)."""
+    text = io.StringIO(newline="")
+    csv.writer(text).writerows([header, *rows])
+    out.write_text(f"{name}.csv", text.getvalue())
 
     def cell(v):
-        return f"{v:.4g}" if isinstance(v, float) else str(v)
+        return (f"{v:.4g}" if isinstance(v, float) else str(v)).replace("|", "\\|")
 
-    lines = ["| " + " | ".join(header) + " |", "|" + "---|" * len(header)]
+    lines = ["| " + " | ".join(cell(h) for h in header) + " |", "|" + "---|" * len(header)]
     lines += ["| " + " | ".join(cell(v) for v in row) + " |" for row in rows]
     return "\n".join(lines)
 
@@ -234,16 +247,14 @@ def gait_metrics(result: dict) -> dict:
     }
 
 
-def gait_section(results: dict, out: Path, fig_dir: Path, setting: Setting, base: Params) -> list[str]:
+def gait_section(results: dict, out: outputs.RunFolder, setting: Setting, base: Params) -> list[str]:
     """Figure 8: the open-loop square gait on both plants and with the paper's ref. [45] hydrodynamics."""
     md: list[str] = []
     g = {plant: gait_metrics(results[("gait", plant)]) for plant in ("analytic", "kelasidi", "twin")}
-    figures.xy_against_time({p: results[("gait", p)] for p in g}, fig_dir / "fig8a_xy_time.png")
-    figures.trajectories(
-        {p: results[("gait", p)]["pose"] for p in g},
-        fig_dir / "fig8b_trajectory.png",
-        "open-loop clockwise square gait",
-    )
+    out.record(figures.xy_against_time({p: results[("gait", p)] for p in g}, out.file("figures/fig8a_xy_time.png")))
+    trajectories = {p: results[("gait", p)]["pose"] for p in g}
+    title = "open-loop clockwise square gait"
+    out.record(figures.trajectories(trajectories, out.file("figures/fig8b_trajectory.png"), title))
     experiment = {
         "dx_per_gait_m": PAPER["exp_dx_per_gait_m"].value,
         "final_y_drift_m": f"{PAPER['exp_y_drift_m']} (path runs)",
@@ -304,16 +315,17 @@ def gait_section(results: dict, out: Path, fig_dir: Path, setting: Setting, base
     return md
 
 
-def flow_section(results: dict, out: Path, fig_dir: Path, setting: Setting, base: Params) -> list[str]:
+def flow_section(results: dict, out: outputs.RunFolder, setting: Setting, base: Params) -> list[str]:
     """Table 4 and Figure 9: the same gait in a uniform current from every direction."""
     md: list[str] = []
-    angles = [k for k in results if k[0] == "flow"]
     ref = gait_metrics(results[("flow", None)])
-    rows, trajs = [], {}
-    for key in angles:
-        m = gait_metrics(results[key])
-        label = "none" if key[1] is None else f"{key[1]:.0f} deg"
-        trajs[label] = results[key]["pose"]
+    rows, trajs, flowing = [], {}, []
+    for angle in current_angles(setting):
+        m = gait_metrics(results[("flow", angle)])
+        label = "none" if angle is None else f"{angle:.0f} deg"
+        trajs[label] = results[("flow", angle)]["pose"]
+        if angle is not None:
+            flowing.append(len(rows))
         rows.append(
             [
                 label,
@@ -323,9 +335,10 @@ def flow_section(results: dict, out: Path, fig_dir: Path, setting: Setting, base
                 m["y_amplitude_m"],
             ]
         )
-    figures.trajectories(trajs, fig_dir / "fig9_flow.png", f"square gait in a {setting.current_mps:g} m/s current")
-    changes = [r[2] for r in rows[1:]]
-    amps = [r[4] for r in rows[1:]]
+    title = f"square gait in a {setting.current_mps:g} m/s current"
+    out.record(figures.trajectories(trajs, out.file("figures/fig9_flow.png"), title))
+    changes = [rows[k][2] for k in flowing]
+    amps = [rows[k][4] for k in flowing]
     md += [
         "## Uniform current (Table 4, Figure 9)",
         "",
@@ -362,7 +375,7 @@ def flow_section(results: dict, out: Path, fig_dir: Path, setting: Setting, base
     return md
 
 
-def primitives_section(results: dict, out: Path, fig_dir: Path, setting: Setting, base: Params) -> list[str]:
+def primitives_section(results: dict, out: outputs.RunFolder, setting: Setting, base: Params) -> list[str]:
     """Table 5 and Figure 12: the primitives repeated from rest, their distance, rotation and asymmetry."""
     md: list[str] = []
     rows = []
@@ -371,10 +384,8 @@ def primitives_section(results: dict, out: Path, fig_dir: Path, setting: Setting
             pose = results[("primitives", plant)][sense]["pose"]
             d = pose[-1] - pose[0]
             rows.append([plant, sense, float(d[0]), float(d[1]), float(d[2])])
-    figures.primitives(
-        {("twin", sense): run for sense, run in results[("primitives", "twin")].items()},
-        fig_dir / "fig12_primitives.png",
-    )
+    runs = {("twin", sense): run for sense, run in results[("primitives", "twin")].items()}
+    out.record(figures.primitives(runs, out.file("figures/fig12_primitives.png")))
     twin = primitive_metrics(results[("primitives", "twin")], setting.repetitions)
     ratio, rot, per_gait = twin["exp_translation_ratio"], twin["exp_rotation_30_rad"], twin["exp_dx_per_gait_m"]
     rot_ideal = primitive_metrics(results[("primitives", "analytic")], setting.repetitions)["exp_rotation_30_rad"]
@@ -402,7 +413,7 @@ def primitives_section(results: dict, out: Path, fig_dir: Path, setting: Setting
     return md
 
 
-def follow_section(results: dict, out: Path, fig_dir: Path, setting: Setting, base: Params) -> list[str]:
+def follow_section(results: dict, out: outputs.RunFolder, setting: Setting, base: Params) -> list[str]:
     """Table 6 and Figures 13-15: path following on every path, both cases and open loop."""
     md: list[str] = []
     rows = []
@@ -424,13 +435,14 @@ def follow_section(results: dict, out: Path, fig_dir: Path, setting: Setting, ba
                 )
     for path in ("straight", "inclined", "combined"):
         runs = {mode: results[("follow", "twin", path, mode)] for mode in ("case 1", "case 2", "open loop")}
-        figures.follow_runs(runs, fig_dir / f"fig13_{path}.png", f"{path} path, twin")
-        figures.error_bands(
+        out.record(figures.follow_runs(runs, out.file(f"figures/fig13_{path}.png"), f"{path} path, twin"))
+        bands = figures.error_bands(
             {m: r["series"] for m, r in runs.items()},
             {"case 1": 0.10, "case 2": 0.20},
-            fig_dir / f"fig15_{path}.png",
+            out.file(f"figures/fig15_{path}.png"),
             f"{path} path, twin",
         )
+        out.record(bands)
     lookup = {(r[0], r[1], r[2]): r for r in rows}
     lower = all(
         lookup[(p, q, "case 1")][4] < lookup[(p, q, "case 2")][4]
@@ -448,8 +460,8 @@ def follow_section(results: dict, out: Path, fig_dir: Path, setting: Setting, ba
     md += [
         "## Path following (Figures 13-15, Table 6)",
         "",
-        "Thresholds case 1 = 0.10 m and case 2 = 0.20 m (estimates), evaluation every 4 primitives, mocap "
-        "at 10 Hz with 0.1 s latency:",
+        f"Thresholds case 1 = 0.10 m and case 2 = 0.20 m (estimates), evaluation every {base.follow.eval_every} "
+        f"primitives, mocap at {base.mocap.rate_hz:g} Hz with {base.mocap.delay_s:g} s latency:",
         "",
         write_table(
             out,
@@ -484,7 +496,7 @@ def primitive_metrics(runs: dict, repetitions: int) -> dict:
     }
 
 
-def presets_section(results: dict, out: Path, fig_dir: Path, setting: Setting, base: Params) -> list[str]:
+def presets_section(results: dict, out: outputs.RunFolder, setting: Setting, base: Params) -> list[str]:
     """The paper's numbers against each preset given with --presets, side by side."""
     names = list(dict.fromkeys(key[1] for key in results if key[0] == "preset"))
     if not names:
@@ -523,14 +535,13 @@ def presets_section(results: dict, out: Path, fig_dir: Path, setting: Setting, b
     ]
 
 
-def report(results: dict, out: Path, setting: Setting, wall_s: float, base: Params) -> Path:
-    """report.md (written whole), the CSV tables and the figures, one section function after another."""
-    fig_dir = out / "figures"
-    fig_dir.mkdir(exist_ok=True)
+def report(results: dict, out: outputs.RunFolder, setting: Setting, base: Params) -> Path:
+    """report.md (written whole), the CSV tables and the figures, one section function after another: the
+    same results give the same bytes (the run's timing is in timings.json)."""
     md = [
         "# The paper's results, reproduced on the twin and the analytic model",
         "",
-        f"Generated by `purcell-twin reproduce` in {wall_s:.0f} s on {os.cpu_count()} cores"
+        "Generated by `purcell-twin reproduce` with the parameters in `params.toml`"
         f"{' (reduced setting: --quick)' if setting != Setting() else ''}. The analytic model stands for the "
         "paper's simulations, the MuJoCo twin (motors, PD, 10 Hz motion capture) for its experiments. "
         "Figures are in `figures/`, tables in `*.csv`, recordings of the twin's path-following runs in "
@@ -538,13 +549,20 @@ def report(results: dict, out: Path, setting: Setting, wall_s: float, base: Para
         "",
     ]
     for section in (gait_section, flow_section, primitives_section, follow_section, presets_section):
-        md += section(results, out, fig_dir, setting, base)
-    return outputs.write_text(out / "report.md", "\n".join(md) + "\n")
+        md += section(results, out, setting, base)
+    return out.write_text("report.md", "\n".join(md) + "\n")
 
 
 def reproduce(
-    base: Params, out: Path, setting: Setting = Setting(), workers: int | None = None, presets: tuple[str, ...] = ()
+    base: Params,
+    out: outputs.RunFolder,
+    setting: Setting = Setting(),
+    workers: int | None = None,
+    presets: tuple[str, ...] = (),
 ) -> Path:
+    """Run the study and write its report; the wall time and the cores it ran on go to timings.json."""
     start = time.perf_counter()
     results = run_study(base, out, setting, workers, presets)
-    return report(results, out, setting, time.perf_counter() - start, base)
+    path = report(results, out, setting, base)
+    out.write_json("timings.json", {"wall_time_s": time.perf_counter() - start, "cores": os.cpu_count()})
+    return path

@@ -4,7 +4,9 @@ so that Ctrl-C leaves a valid table and a rerun skips the finished runs."""
 
 from __future__ import annotations
 
+import contextlib
 import time
+from collections.abc import Iterator
 from pathlib import Path
 
 import pyarrow as pa
@@ -21,6 +23,7 @@ from twin import config, stop
 from twin.errors import ConfigError, SimulationDiverged, stop_status
 
 TABLE, SPEC = "sweep.parquet", "sweep.toml"
+CONNECT_S = 5.0  # how long a dask scheduler may take to answer before the sweep is refused
 SAVE_EVERY_S = 1.0  # the table is rewritten at most this often while runs finish (and at the end)
 
 
@@ -64,10 +67,12 @@ def execute(command: str, preset: str, dotted: dict) -> dict:
 
 
 class Table:
-    """The sweep's rows by run id, saved whole (temporary name, then rename) as Parquet."""
+    """The sweep's rows by run id, saved whole (temporary name, then rename) as Parquet into the run folder."""
 
-    def __init__(self, path: Path):
-        self.path, self.rows, self.saved = path, {}, time.perf_counter()
+    def __init__(self, folder: outputs.RunFolder):
+        self.folder, self.path = folder, folder.path / TABLE
+        self.rows, self.saved = {}, time.perf_counter()
+        path = self.path
         if path.exists():
             self.rows = {row["run_id"]: row for row in pq.read_table(path).to_pylist()}
 
@@ -82,32 +87,59 @@ class Table:
             columns.update(dict.fromkeys(row))
         rows = [{name: row.get(name) for name in columns} for row in self.rows.values()]
         table = pa.Table.from_pylist(rows) if rows else pa.table({"run_id": pa.array([], pa.string())})
-        outputs.write_whole(self.path, lambda fh: pq.write_table(table, fh))
+        self.folder.write_whole(TABLE, lambda fh: pq.write_table(table, fh))
         self.saved = time.perf_counter()
 
 
-def prepare_out(spec: SweepSpec, out: str, force: bool) -> Path:
+def prepare_out(spec: SweepSpec, out: str, force: bool, command: list[str]) -> outputs.RunFolder:
     """The output folder: a folder holding this same sweep is resumed; otherwise it must be new, empty, or
     (with --force) hold only a previous run's outputs, which are replaced."""
     folder = Path(out)
     kept = folder / SPEC
-    if kept.is_file() and not force:
+    if kept.is_file() and not kept.is_symlink() and not force:
         if kept.read_text() != spec.source:
             raise ConfigError(f"--out {out}: holds another sweep ({SPEC} differs); give a new folder, or --force")
-        return outputs.prepare_resume(folder, (SPEC, TABLE))
-    return outputs.prepare(folder, force=force)
+        return outputs.prepare_resume(folder, (SPEC, TABLE), command)
+    return outputs.prepare(folder, force, command)
 
 
-def run_sweep(spec: SweepSpec, folder: Path, workers: int, executor: str, scheduler: str | None) -> dict:
-    """Every run not in the folder's table yet; the counts and the status of the sweep."""
-    outputs.write_text(folder / SPEC, spec.source)
-    table = Table(folder / TABLE)
+@contextlib.contextmanager
+def connect(scheduler: str) -> Iterator:
+    """A dask.distributed client of the scheduler at ``scheduler``, connected before any output is made; one
+    line if dask is not installed, the address is malformed or nothing answers there within CONNECT_S."""
+    try:
+        from distributed import Client  # dask loads only for --executor dask
+    except ImportError:
+        raise ConfigError(
+            "--executor dask: dask.distributed is not installed (pip install 'purcell-twin[cluster]')"
+        ) from None
+    try:
+        client = Client(scheduler, timeout=f"{CONNECT_S}s")
+    except (ValueError, TypeError) as exc:
+        raise ConfigError(
+            f"--scheduler {scheduler}: not a scheduler address ({exc}); give one such as tcp://host:8786"
+        ) from None
+    except (OSError, TimeoutError) as exc:
+        raise ConfigError(
+            f"--scheduler {scheduler}: no dask scheduler answered there within {CONNECT_S:g} s "
+            f"({type(exc).__name__}: {str(exc).splitlines()[0] if str(exc) else 'no reply'}); give an address "
+            "such as tcp://host:8786"
+        ) from None
+    with client:
+        yield client
+
+
+def run_sweep(spec: SweepSpec, folder: outputs.RunFolder, workers: int, client=None) -> dict:
+    """Every run not in the folder's table yet, on a local pool of ``workers`` or on the dask ``client``'s
+    cluster; the counts and the status of the sweep."""
+    folder.write_text(SPEC, spec.source)
+    table = Table(folder)
     runs = {run.run_id: run for run in spec.runs()}
     pending = {key: run for key, run in runs.items() if key not in table.rows}
     status = "completed"
     try:
-        if executor == "dask":
-            _on_dask(spec, pending, table, scheduler)
+        if client is not None:
+            _on_dask(spec, pending, table, client)
         elif pending:
             jobs = {key: (execute, spec.command, spec.preset, run.dotted) for key, run in pending.items()}
             run_pool(jobs, workers, on_result=lambda key, row: table.add(pending[key], row))
@@ -122,34 +154,33 @@ def run_sweep(spec: SweepSpec, folder: Path, workers: int, executor: str, schedu
         "skipped_as_finished": len(runs) - len(pending),
         "finished": len(done),
         "by_status": {s: sum(row["status"] == s for row in done) for s in sorted({r["status"] for r in done})},
-        "table": str(folder / TABLE),
+        "table": str(folder.path / TABLE),
     }
 
 
-def _on_dask(spec: SweepSpec, pending: dict, table: Table, scheduler: str | None) -> None:
-    """Submit the runs to the dask.distributed scheduler at ``scheduler`` (the user's cluster) and take their
-    rows as they finish; on Ctrl-C or SIGTERM the runs not finished are cancelled."""
-    from distributed import Client, as_completed  # dask loads only for --executor dask
+def _on_dask(spec: SweepSpec, pending: dict, table: Table, client) -> None:
+    """Submit the runs to the dask.distributed cluster of ``client`` (the user's) and take their rows as they
+    finish; on Ctrl-C or SIGTERM the runs not finished are cancelled."""
+    from distributed import as_completed  # dask loads only for --executor dask
 
-    with Client(scheduler, timeout="10s") as client:
-        futures = {
-            client.submit(execute, spec.command, spec.preset, run.dotted, key=f"purcell-twin-{key}", pure=False): key
-            for key, run in pending.items()
-        }
-        finished = as_completed(list(futures))
-        try:
-            with tqdm(total=len(futures), desc="runs", unit="run", delay=2.0, leave=False, disable=None) as bar:
-                while not finished.is_empty():
-                    stop.check()
-                    if not finished.has_ready():
-                        time.sleep(0.1)
-                        continue
-                    for future in finished.next_batch(block=False):
-                        key = futures[future]
-                        table.add(pending[key], future.result())
-                        bar.update()
-        finally:
-            client.cancel([f for f in futures if not f.done()])
+    futures = {
+        client.submit(execute, spec.command, spec.preset, run.dotted, key=f"purcell-twin-{key}", pure=False): key
+        for key, run in pending.items()
+    }
+    finished = as_completed(list(futures))
+    try:
+        with tqdm(total=len(futures), desc="runs", unit="run", delay=2.0, leave=False, disable=None) as bar:
+            while not finished.is_empty():
+                stop.check()
+                if not finished.has_ready():
+                    time.sleep(0.1)
+                    continue
+                for future in finished.next_batch(block=False):
+                    key = futures[future]
+                    table.add(pending[key], future.result())
+                    bar.update()
+    finally:
+        client.cancel([f for f in futures if not f.done()])
 
 
 def describe(summary: dict) -> str:

@@ -23,6 +23,8 @@ COMMANDS = ("gait", "follow", "compare")
 DESIGNS = ("grid", "random", "lhs")
 TOP_LEVEL = {"command", "preset", "repetitions", "base", "design", "axes"}
 MAX_RUNS = 100_000
+# The parameter sections a command never reads: a sweep over one would run the same run again and again.
+UNREAD_SECTIONS = {"gait": ("follow", "mocap"), "compare": ("follow", "mocap"), "follow": ("gait",)}
 
 
 @dataclass(frozen=True)
@@ -70,6 +72,15 @@ class SweepSpec:
         return [Run({**self.base, **point, **seed}) for point in points for seed in seeds]
 
 
+def _refuse_unread(file: str, entry: str, command: str, path: str) -> None:
+    """Refuse a parameter the sweep's command does not read."""
+    section = path.split(".")[0]
+    if section in UNREAD_SECTIONS[command]:
+        raise entry_error(
+            file, entry, f"{command} does not read the {section}.* parameters, so every run would be the same run"
+        )
+
+
 def load_sweep(file: str | Path) -> SweepSpec:
     """Read and check a SWEEP.toml; every run's parameters are resolved here, so that a bad value fails
     before any run starts, with the entry named."""
@@ -86,6 +97,7 @@ def load_sweep(file: str | Path) -> SweepSpec:
         raise entry_error(name, "base", "a table of dotted parameter paths")
     for path in base:
         parameter_meta(name, f"base.{path}", path)
+        _refuse_unread(name, f"base.{path}", command, path)
     design_table = table.get("design", {})
     if not isinstance(design_table, dict):
         raise entry_error(name, "design", "a table (kind, samples, seed)")
@@ -101,6 +113,7 @@ def load_sweep(file: str | Path) -> SweepSpec:
     axes = {}
     for path, values in axes_table.items():
         meta = parameter_meta(name, f"axes.{path}", path)
+        _refuse_unread(name, f"axes.{path}", command, path)
         if path in base:
             raise entry_error(name, f"axes.{path}", "is also in base")
         if design == "grid":

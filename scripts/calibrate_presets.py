@@ -7,6 +7,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import os
 import shutil
 from pathlib import Path
 
@@ -21,8 +22,11 @@ NAMES = ("paper-sim", "prototype-pool")
 
 
 def fit(name: str, workers: int | None) -> None:
-    out = EXAMPLES / name
-    argv = ["calibrate", str(EXAMPLES / f"{name}.toml"), "--out", str(out), "--force"]
+    """One fit, from the repository's root with relative paths, so that the report and its manifest name no
+    folder of this machine; it replaces the previous fit's own files (as its manifest lists them)."""
+    os.chdir(ROOT)
+    out = EXAMPLES.relative_to(ROOT) / name
+    argv = ["calibrate", str(EXAMPLES.relative_to(ROOT) / f"{name}.toml"), "--out", str(out), "--force"]
     if cli.main(argv + (["--workers", str(workers)] if workers else [])) != 0:
         raise SystemExit(f"calibrate {name} failed")
     shutil.copyfile(out / "fitted.toml", PRESETS / f"{name}.toml")
@@ -32,9 +36,7 @@ def summary_lines(name: str) -> list[str]:
     """One preset's fit: status, cost, fitted values, unidentified parameters, targets and held-out met."""
     s = json.loads((EXAMPLES / name / "calibration.json").read_text())
     values = ", ".join(
-        f"`{f['path']}` = {f['fitted']:.4g}"
-        + ("" if f["sd"] is None or f["sd"] == float("inf") else f" ± {f['sd']:.2g}")
-        for f in s["free"]
+        f"`{f['path']}` = {f['fitted']:.4g}" + ("" if f["sd"] is None else f" ± {f['sd']:.2g}") for f in s["free"]
     )
     lines = [
         f"- `{name}` ({s['plant']} plant, preset `{s['preset']}` underneath; {s['evaluations']} model runs in "

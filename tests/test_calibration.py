@@ -167,13 +167,15 @@ metrics."total.dy_m" = { value = 0.01, sigma = 0.002, abs = true }
 def test_a_pair_that_enters_only_as_a_product_is_reported_unidentified(tmp_path):
     """Without its added mass the float enters the analytic model only through its drag, rho C_D draft x
     its length or width: C_D and draft are one parameter to the targets. The report names both, gives them
-    no finite uncertainty and says so; C_A, which acts otherwise, is left identified."""
+    no uncertainty (null, and why) and says so; C_A, which acts otherwise, is left identified."""
     summary = calibration.calibrate(load_targets(targets(tmp_path, PRODUCT_PAIR)), workers=1)
     ident = summary["identifiability"]
     assert ident["unidentified"] == ["float.C_D", "float.draft_m"]
     assert [w["parameters"] for w in ident["weak_combinations"]] == [["float.C_D", "float.draft_m"]]
-    sd = {f["path"]: f["sd"] for f in summary["free"]}
-    assert math.isinf(sd["float.C_D"]) and math.isinf(sd["float.draft_m"]) and math.isfinite(sd["hydro.C_A"])
+    sd = {f["path"]: (f["sd"], f["sd_reason"]) for f in summary["free"]}
+    assert sd["float.C_D"] == (None, "unidentified: it enters the targets only in a combination with float.draft_m")
+    assert sd["float.draft_m"] == (None, "unidentified: it enters the targets only in a combination with float.C_D")
+    assert math.isfinite(sd["hydro.C_A"][0]) and sd["hydro.C_A"][1] is None
     text = markdown(load_targets(tmp_path / "targets.toml"), summary)
     assert "`float.C_D`, `float.draft_m` enter the targets only in a combination" in text
 

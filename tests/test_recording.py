@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import json
-import os
 
 import numpy as np
 import psutil
@@ -87,11 +86,11 @@ def test_npz_round_trip(tmp_path):
     from twin import config
 
     arrays = {"t": np.linspace(0, 1, 5), "pose": np.arange(15.0).reshape(5, 3), "kind": np.array(["a", "bb"])}
-    outputs.write_run(tmp_path, config.load(), {"x": 1}, arrays)
-    back = np.load(tmp_path / "series.npz")
+    outputs.prepare(tmp_path / "run", False, ["test"]).write_run(config.load(), {"x": 1}, arrays)
+    back = np.load(tmp_path / "run" / "series.npz")
     for key, value in arrays.items():
         np.testing.assert_array_equal(back[key], value)
-    assert config.load(files=[tmp_path / "params.toml"]) == config.load()
+    assert config.load(files=[tmp_path / "run" / "params.toml"]) == config.load()
 
 
 @pytest.mark.slow
@@ -192,14 +191,15 @@ exec "{rerun}" --serve-grpc --port "$port" > /dev/null 2>&1
 
 @pytest.mark.slow
 def test_spawn_starts_the_native_viewer_and_streams_to_it(tmp_path, monkeypatch):
-    from purcell_twin.viewer import _rerun_executable
+    from purcell_twin import viewer
 
     log = tmp_path / "viewer.log"
     fake = tmp_path / "bin" / "rerun"
     fake.parent.mkdir()
-    fake.write_text(FAKE_VIEWER.format(log=log, rerun=_rerun_executable()))
+    fake.write_text(FAKE_VIEWER.format(log=log, rerun=viewer._rerun_executable("--spawn")))
     fake.chmod(0o755)
-    monkeypatch.setenv("PATH", f"{fake.parent}{os.pathsep}{os.environ['PATH']}")
+    monkeypatch.setattr(viewer, "_rerun_executable", lambda option: str(fake))
+    monkeypatch.setenv("DISPLAY", ":0")  # the stand-in opens no window
     try:
         assert cli.main(["follow", "--plant", "analytic", *SHORT, "--spawn", "--out", str(tmp_path / "out")]) == 0
         started = [line.split() for line in log.read_text().splitlines() if "--version" not in line]

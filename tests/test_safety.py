@@ -52,21 +52,21 @@ BAD_INPUT = [  # (arguments, what the one line must say)
     (["gait", "--out", "/proc/x"], "--out /proc/x: cannot create the folder"),
     (["gait", "--json", "other"], "--json other: is a folder"),
     (["gait", "--json", "/proc/x.json"], "--json /proc/x.json: cannot write there"),
-    (["gait", "--json", "notes.json"], "--json notes.json: exists and is not a purcell-twin summary"),
+    (["gait", "--json", "notes.json"], "--json notes.json: exists and no purcell-twin run wrote it"),
     (["gait", "--rrd", "other"], "--rrd other: is a folder"),
     (["gait", "--rrd", "/proc/r.rrd"], "--rrd /proc/r.rrd: cannot write there"),
-    (["gait", "--rrd", "afile"], "--rrd afile: exists and is not a rerun recording"),
+    (["gait", "--rrd", "afile"], "--rrd afile: exists and no purcell-twin run wrote it"),
     (["follow", "--seed", "-1"], "mocap.seed = -1 is out of range: valid [0, "),
-    (["reproduce", "--workers", "-1", "--out", "rep"], "--workers -1: expected at least 1"),
-    (["reproduce", "--workers", "0", "--out", "rep"], "--workers 0: expected at least 1"),
+    (["reproduce", "--workers", "-1", "--out", "rep"], "--workers -1: expected 1 to "),
+    (["reproduce", "--workers", "0", "--out", "rep"], "--workers 0: expected 1 to "),
     (["reproduce", "--presets", "prototype,nope", "--out", "rep"], "--presets: 'nope' is not a preset"),
     (["calibrate", "other", "--out", "cal"], "TARGETS other: is a folder"),
     (["calibrate", "nowhere.toml", "--out", "cal"], "TARGETS nowhere.toml: no such file"),
-    (["calibrate", "notes.json", "--out", "cal", "--workers", "0"], "--workers 0: expected at least 1"),
+    (["calibrate", "notes.json", "--out", "cal", "--workers", "0"], "--workers 0: expected 1 to "),
     (["follow", "--serve", "--bind", "nonsense.invalid"], "--bind nonsense.invalid: this machine cannot listen"),
     (["gait", "--bind", "0.0.0.0"], "--bind does not apply here"),
     (["gait", "--out", "link", "--force"], "--out link: is a symbolic link"),
-    (["gait", "--out", "other", "--force"], "holds files that are not a run's outputs (precious.txt)"),
+    (["gait", "--out", "other", "--force"], "--out other: holds precious.txt and no manifest.json"),
     (["gait", "--out", "other"], "--out other: the folder exists and is not empty"),
     (["gait", "--out", ".", "--force"], "--out .: is the current folder"),
     (["gait", "--out", "/", "--force"], "--out /: is a filesystem root"),
@@ -109,15 +109,14 @@ def test_bad_input_is_one_line_before_any_work_and_nothing_changes(workspace, ca
 @pytest.mark.slow
 def test_force_replaces_a_previous_runs_outputs_and_nothing_else(workspace, capsys):
     run = workspace / "run"
-    assert cli.main(["follow", *SHORT, "--out", str(run)]) == 0
-    (run / "comparison.png").write_bytes(b"a stale output of an earlier compare")
+    assert cli.main(["compare", "--cycles", "1", "--out", str(run)]) == 0
     assert cli.main(["follow", *SHORT, "--out", str(run), "--force"]) == 0
-    assert not (run / "comparison.png").exists()  # a run's own kind of file: replaced
+    assert not (run / "comparison.png").exists()  # the compare's own figure, which follow does not write
     assert {"summary.json", "series.npz", "params.toml", "error.png"} <= {p.name for p in run.iterdir()}
     (run / "precious.txt").write_text("keep me")
     before = snapshot(workspace)
     assert cli.main(["follow", *SHORT, "--out", str(run), "--force"]) == 2
-    assert "(precious.txt)" in capsys.readouterr().err
+    assert "holds precious.txt, which no purcell-twin run wrote" in capsys.readouterr().err
     assert snapshot(workspace) == before
     checkout = workspace / "checkout"
     (checkout / ".git").mkdir(parents=True)

@@ -62,15 +62,20 @@ def per_cycle(traj: Trajectory) -> list[dict]:
     return rows
 
 
-def steady(rows: list[dict]) -> dict:
+def steady(rows: list[dict]) -> dict | None:
     """The means over the second half of the cycles (past the start-up from rest) of the per-cycle rows:
-    displacement (m) and rotation (rad) per cycle in the cycle's start frame, lateral peak-to-peak (m)."""
-    later = rows[len(rows) // 2 :] or rows
+    displacement (m) and rotation (rad) per cycle in the cycle's start frame, lateral peak-to-peak (m), and
+    the cycles they are taken over (1-based, inclusive); None without a whole cycle."""
+    if not rows:
+        return None
+    first = len(rows) // 2 if len(rows) > 1 else 0
+    later = rows[first:]
     return {
         "dx_per_cycle_m": float(np.mean([c["dx_m"] for c in later])),
         "dy_per_cycle_m": float(np.mean([c["dy_m"] for c in later])),
         "dtheta_per_cycle_rad": float(np.mean([c["dtheta_rad"] for c in later])),
         "y_peak_to_peak_m": float(np.mean([c["y_peak_to_peak_m"] for c in later])),
+        "cycles": [first + 1, len(rows)],
     }
 
 
