@@ -109,7 +109,10 @@ class Manifest:
             if data.get("format") != MANIFEST_FORMAT:
                 raise ValueError
             files = {str(k): {"bytes": int(v["bytes"]), "sha256": str(v["sha256"])} for k, v in data["files"].items()}
-            return cls(folder, name, list(data["command"]), files, [str(f) for f in data["folders"]])
+            folders = [str(f) for f in data["folders"]]
+            if not all(map(_inside, [*files, *folders])):
+                raise ValueError
+            return cls(folder, name, list(data["command"]), files, folders)
         except (OSError, ValueError, TypeError, KeyError, AttributeError):
             raise ConfigError(
                 f"{shown}: {name} there is not a purcell-twin manifest, so nothing in the folder is known to be "
@@ -145,35 +148,55 @@ class Manifest:
         )
 
 
+def _inside(relative: str) -> bool:
+    """Whether a manifest's entry names a path inside its folder, as a run writes it (``figures/a.png``; not
+    ``../a``, ``/a``, ``a/./b`` or ``.``)."""
+    path = Path(relative)
+    return bool(relative) and not path.is_absolute() and path.as_posix() == relative and ".." not in path.parts
+
+
 def _manifests(folder: Path, shown: str) -> list[Manifest]:
     return [m for name in (MANIFEST, LOOSE_MANIFEST) if (m := Manifest.read(folder, name, shown)) is not None]
 
 
-def _first_foreign(folder: Path, manifests: list[Manifest]) -> str | None:
-    """Why the first entry below ``folder`` that no manifest accounts for may not be replaced (a file no run
-    wrote, one changed since, a link, a folder no run made); None if every entry is a run's, unchanged."""
+@dataclass(frozen=True)
+class Survey:
+    """What a folder holds against its manifests: the run's files and folders found in it (relative POSIX
+    paths), and why the first other entry may not be replaced (None if every entry is a run's, unchanged)."""
+
+    files: list[str]
+    folders: list[str]
+    foreign: str | None
+
+
+def survey(folder: Path, manifests: list[Manifest]) -> Survey:
+    """Walk ``folder`` (not following links): each file must be in a manifest and unchanged, each folder one
+    a run made; the first entry that is not says why."""
     own_files = {f: m for m in manifests for f in m.files}
     own_folders = {f for m in manifests for f in m.folders}
     names = {m.name for m in manifests}
-    for root, dirs, files in os.walk(folder):
+    files: list[str] = []
+    folders: list[str] = []
+    for root, dirs, found in os.walk(folder):
         dirs.sort()
         base = Path(root).relative_to(folder)
-        for name in sorted(files):
+        for name in sorted(found):
             relative = (base / name).as_posix()
             if relative in names:
                 continue
             if relative not in own_files:
-                return f"{relative}, which no purcell-twin run wrote (it is in no manifest)"
+                return Survey(files, folders, f"{relative}, which no purcell-twin run wrote (it is in no manifest)")
             if not own_files[relative].unchanged(relative):
-                return f"{relative}, changed since the run that wrote it"
-        for name in list(dirs):
+                return Survey(files, folders, f"{relative}, changed since the run that wrote it")
+            files.append(relative)
+        for name in dirs:
             relative = (base / name).as_posix()
             if (Path(root) / name).is_symlink():
-                dirs.remove(name)
-                return f"{relative}, a link"
+                return Survey(files, folders, f"{relative}, a link")
             if relative not in own_folders:
-                return f"{relative}/, a folder no purcell-twin run made"
-    return None
+                return Survey(files, folders, f"{relative}/, a folder no purcell-twin run made")
+            folders.append(relative)
+    return Survey(files, folders, None)
 
 
 def _protected(path: Path) -> str | None:
@@ -191,15 +214,14 @@ def _protected(path: Path) -> str | None:
     return None
 
 
-def _remove_runs_files(manifests: list[Manifest]) -> None:
-    """Remove the files and folders the manifests list (checked unchanged just before), then the manifests."""
-    for manifest in manifests:
-        for relative in manifest.files:
-            (manifest.folder / relative).unlink(missing_ok=True)
-    for relative in sorted({f for m in manifests for f in m.folders}, key=lambda f: -f.count("/")):
-        folder = manifests[0].folder / relative
-        if folder.is_dir() and not any(folder.iterdir()):
-            folder.rmdir()
+def _remove_runs_files(folder: Path, found: Survey, manifests: list[Manifest]) -> None:
+    """Remove the run's files and folders the survey found (each checked unchanged just then), then the
+    manifests: never a path a manifest names but the walk of the folder did not find."""
+    for relative in found.files:
+        (folder / relative).unlink()
+    for relative in sorted(found.folders, key=lambda f: -f.count("/")):
+        if not any((folder / relative).iterdir()):
+            (folder / relative).rmdir()
     for manifest in manifests:
         manifest.file.unlink(missing_ok=True)
 
@@ -291,13 +313,13 @@ def prepare(directory: str | Path, force: bool, command: list[str], option: str 
                 f"{option} {path}: holds {first} and no {MANIFEST}, so no purcell-twin run is known to have "
                 "written it; --force never replaces such files: choose another folder"
             )
-        foreign = _first_foreign(path, manifests)
-        if foreign:
+        found = survey(path, manifests)
+        if found.foreign:
             raise ConfigError(
-                f"{option} {path}: holds {foreign}; --force replaces only a previous run's own unchanged "
+                f"{option} {path}: holds {found.foreign}; --force replaces only a previous run's own unchanged "
                 "files: move it away or choose another folder"
             )
-        _remove_runs_files(manifests)
+        _remove_runs_files(path, found, manifests)
     _make_folder(path, option)
     folder = RunFolder(path, command)
     try:
@@ -316,7 +338,7 @@ def prepare_resume(directory: str | Path, own: tuple[str, ...], command: list[st
     if manifest is None:
         raise ConfigError(f"{option} {path}: holds no {MANIFEST}, so it is no run's to continue; give a new folder")
     strays = sorted(set(manifest.files) - set(own))
-    foreign = _first_foreign(path, manifests) or (
+    foreign = survey(path, manifests).foreign or (
         f"{strays[0]}, which the run it continues does not write" if strays else None
     )
     if foreign:

@@ -4,6 +4,7 @@ follow scores its samples right; reproduce's report does not depend on the order
 
 from __future__ import annotations
 
+import hashlib
 import json
 import os
 import stat
@@ -78,6 +79,11 @@ REFUSED = [  # (how the folder is made, what the one line names)
         "holds figures/, a folder no purcell-twin run made",
     ),
     (
+        "a manifest naming a file outside its folder",
+        _previous_run_then(lambda f: _claim(f, "../outside.txt")),
+        "manifest.json there is not a purcell-twin manifest",
+    ),
+    (
         "a manifest that is not a run's",
         lambda f: (f / "manifest.json").write_text('{"files": {}}'),
         "manifest.json there is not a purcell-twin manifest",
@@ -97,6 +103,16 @@ start = 2.0
 command = "gait"
 metrics."steady.dx_per_cycle_m" = { value = 0.05, sigma = 0.005, abs = true }
 """
+
+
+def _claim(folder: Path, relative: str) -> None:
+    """A hand-edited manifest that claims a user's file beside the folder, with its true size and hash."""
+    outside = folder / relative
+    outside.write_text("the user's")
+    manifest = json.loads((folder / "manifest.json").read_text())
+    digest = hashlib.sha256(outside.read_bytes()).hexdigest()
+    manifest["files"][relative] = {"bytes": outside.stat().st_size, "sha256": digest}
+    (folder / "manifest.json").write_text(json.dumps(manifest))
 
 
 def _photo(folder: Path) -> None:
