@@ -8,8 +8,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from controllers.measurement import PoseMeasurements
 from controllers.primitives import Primitive
-from twin.mocap import MotionCapture
 from twin.se2 import compose
 
 MIN_SAMPLES = 3  # fewer samples of a primitive than this and its cycle mean is predicted, not measured
@@ -50,7 +50,7 @@ class CycleMeanEstimator:
     """Cycle-mean poses of the primitives run so far: measured where enough samples have arrived, predicted
     from the previous one by the primitives' half steps where not (a delayed or lossy motion capture)."""
 
-    def __init__(self, mocap: MotionCapture, translate: Primitive, start_pose, drift_pairs: int):
+    def __init__(self, mocap: PoseMeasurements, translate: Primitive, start_pose, drift_pairs: int):
         """``drift_pairs``: how many consecutive observed pairs of primitives the drift is averaged over."""
         self.mocap, self.drift_pairs = mocap, drift_pairs
         # before any motion: the centre of the wobble a translation started at the start pose would have
@@ -64,6 +64,7 @@ class CycleMeanEstimator:
         """A primitive has run from t_start_s to t_end_s (now): take in every sample that has arrived, then
         measure the drift anew."""
         self.history.append(Executed(primitive, t_start_s, t_end_s))
+        self.mocap.poll(t_end_s)
         self._update(t_end_s)
         drift = self.measured_drift_mps(self.drift_pairs)
         if drift is not None:
@@ -73,7 +74,7 @@ class CycleMeanEstimator:
         """Take in the samples arrived by ``now_s`` and renew the chain of beliefs from the last primitive
         whose samples have all arrived and were enough: its mean is measured for good, so the beliefs before
         it no longer feed anything and are kept."""
-        delay = self.mocap.settings.delay_s
+        complete_s = self.mocap.complete_until_s(now_s)
         means = self.means[: self._settled]
         settled = self._settled
         for k in range(self._settled, len(self.history)):
@@ -87,7 +88,7 @@ class CycleMeanEstimator:
                     run.measured = cycle_mean_from_samples(
                         t[during], poses[during], run.t_start_s, run.primitive, predicted[2]
                     )
-                run.final = now_s >= run.t_end_s + delay - 1e-9
+                run.final = complete_s >= run.t_end_s - 1e-9
             means.append(run.measured if run.observed and run.measured is not None else predicted)
             if run.final and run.observed:
                 settled = k

@@ -9,9 +9,9 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from controllers.estimator import CycleMeanEstimator
+from controllers.measurement import Actuation, PoseMeasurements
 from controllers.path import Path
 from controllers.primitives import Primitive
-from twin.mocap import MotionCapture
 from twin.params import Follow
 from twin.se2 import compose, wrap
 
@@ -47,16 +47,22 @@ class EventTriggeredFollower:
     slow motion capture postpones an evaluation rather than deciding on predictions alone."""
 
     def __init__(
-        self, settings: Follow, path: Path, primitives: dict[str, Primitive], mocap: MotionCapture, observer=None
+        self,
+        settings: Follow,
+        path: Path,
+        primitives: dict[str, Primitive],
+        mocap: PoseMeasurements,
+        observer=None,
     ):
-        """``observer(follower, plant)``, if given, is called after every primitive (progress, live
-        recording)."""
+        """The follower sees the robot only through ``plant`` (:class:`Actuation`, given to :meth:`run`) and
+        ``mocap`` (its pose measurements). ``observer(follower, plant)``, if given, is called after every
+        primitive (progress, live recording)."""
         self.settings, self.path, self.primitives, self.mocap = settings, path, primitives, mocap
         self.observer = observer
         self.log = FollowLog()
         self.estimator = CycleMeanEstimator(mocap, primitives["translate"], (0.0, 0.0, 0.0), settings.eval_every)
 
-    def run(self, plant, start_pose) -> FollowLog:
+    def run(self, plant: Actuation, start_pose) -> FollowLog:
         """The run; ``self.log`` holds it as far as it got if it is interrupted or diverges."""
         s = self.settings
         log = self.log = FollowLog()
@@ -210,8 +216,6 @@ class EventTriggeredFollower:
         plant.advance(prim.period_s)
         log.running = None
         t_end = plant.time_s()
-        traj = plant.trajectory()
-        self.mocap.observe(traj.t, traj.pose)
         self.estimator.add(prim, t_start, t_end)
         log.primitives.append({"name": name, "t_start_s": t_start, "t_end_s": t_end, "segment": self.segment})
         path, xy = self.path, self.centre()[:2]

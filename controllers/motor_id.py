@@ -1,9 +1,11 @@
-"""Motor identification as on the bench: open-loop voltage steps and ramps on the twin, least-squares fit
-of G(s) = K / (s (tau s + 1)) from voltage to encoder angle."""
+"""Motor identification as on the bench: open-loop voltage steps and ramps on a plant that takes voltages
+and logs its encoders (the twin, or the robot), least-squares fit of G(s) = K / (s (tau s + 1)) from
+voltage to encoder angle."""
 
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import Protocol
 
 import numpy as np
 from scipy.optimize import least_squares
@@ -11,8 +13,22 @@ from scipy.signal import cont2discrete, dlsim
 
 from twin.mjcf import JOINTS
 from twin.params import Params
+from twin.sensors import joint_zeros
 from twin.shape_space import commandable_limit
-from twin.twin_plant import TwinPlant
+
+
+class MotorBench(Protocol):
+    """What identification needs of the robot: hold voltages over control periods and log the encoders."""
+
+    control_period_s: float
+
+    def reset(self, pose=(0.0, 0.0, 0.0), shape=(0.0, 0.0), velocity=(0.0, 0.0, 0.0)) -> None: ...
+
+    def set_voltage(self, voltage) -> None: ...
+
+    def advance(self, duration_s: float, record_every: int | None = None) -> None: ...
+
+    def encoder_readings(self) -> np.ndarray: ...
 
 
 @dataclass(frozen=True)
@@ -105,10 +121,9 @@ def excitations(params: Params, joint: int) -> list[tuple[str, np.ndarray, np.nd
     return signals
 
 
-def run_experiments(params: Params, joint: int) -> list[Experiment]:
-    """Drive one motor of the twin open loop (the other motor's terminals shorted, 0 V), link in water,
+def run_experiments(plant: MotorBench, params: Params, joint: int) -> list[Experiment]:
+    """Drive one motor of ``plant`` open loop (the other motor's terminals shorted, 0 V), link in water,
     swimmer free; record the encoder at every control period."""
-    plant = TwinPlant(params)
     h = plant.control_period_s
     out = []
     for name, shape, signal in excitations(params, joint):
@@ -118,9 +133,8 @@ def run_experiments(params: Params, joint: int) -> list[Experiment]:
             voltage[joint] = v
             plant.set_voltage(voltage)
             plant.advance(h, record_every=1)
-        true = plant.trajectory().alpha
-        reading = plant.encoder.read(true)[:, joint]
-        margin = params.geometry.joint_limit_rad - np.max(np.abs(true[:, joint]))
+        reading = plant.encoder_readings()[:, joint]
+        margin = params.geometry.joint_limit_rad - np.max(np.abs(reading + joint_zeros(params)[joint]))
         if margin < 0.02:
             raise RuntimeError(
                 f"identification {name} of the {JOINTS[joint]} motor reached the joint stop; "
@@ -130,11 +144,11 @@ def run_experiments(params: Params, joint: int) -> list[Experiment]:
     return out
 
 
-def identify(params: Params) -> dict[str, MotorFit]:
-    """K and tau of each motor of the twin, with residuals."""
+def identify(plant: MotorBench, params: Params) -> dict[str, MotorFit]:
+    """K and tau of each motor of ``plant``, with residuals."""
     fits = {}
     for j, name in enumerate(JOINTS):
-        experiments = run_experiments(params, j)
+        experiments = run_experiments(plant, params, j)
         K, tau, rms = fit(experiments)
         fits[name] = MotorFit(name, K, tau, rms, sum(len(e.angle_rad) for e in experiments))
     return fits

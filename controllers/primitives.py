@@ -1,5 +1,6 @@
 """The follower's motion primitives: the square that translates and the two senses of the bi-square that
-rotate, all starting and ending at the shape (A, A); each characterised by running it on the plant."""
+rotate, all starting and ending at the shape (A, A); each is characterised on the plant beforehand (by the
+application, which may read the plant's truth, as a tank's tracker would) and given its role here."""
 
 from __future__ import annotations
 
@@ -82,24 +83,9 @@ def characterisation_time_s(amplitude_rad: float, period_s: float) -> float:
     return len(candidate_gaits(amplitude_rad, period_s)) * CHARACTERISATION_CYCLES * period_s
 
 
-def characterise(plant, gait: PolygonGait) -> tuple[np.ndarray, np.ndarray]:
-    """Run a gait from rest on the plant; the body-frame profile of its last cycle (times, motions)."""
-    plant.reset(shape=gait.start)
-    for _ in range(CHARACTERISATION_CYCLES):
-        plant.set_reference(gait)
-        plant.advance(gait.period_s)
-    traj = plant.trajectory()
-    t0 = traj.t[-1] - gait.period_s
-    last = traj.t >= t0 - 1e-9
-    return traj.t[last] - t0, relative(traj.pose[last][0], traj.pose[last])
-
-
-def library(plant, amplitude_rad: float, period_s: float) -> dict[str, Primitive]:
-    """The square sense that moves forward (+x of the body) and the bi-square senses by the way they turn."""
-    measured = {
-        name: Primitive(name, gait, *characterise(plant, gait))
-        for name, gait in candidate_gaits(amplitude_rad, period_s).items()
-    }
+def assign_roles(measured: dict[str, Primitive]) -> dict[str, Primitive]:
+    """The follower's library from the candidate gaits as measured (``candidate_gaits``' names): the square
+    sense that moves forward (+x of the body) and the bi-square senses by the way they turn."""
     forward = max(("square_ccw", "square_cw"), key=lambda n: measured[n].net[0])
     left = max(("bisquare_a", "bisquare_b"), key=lambda n: measured[n].net[2])
     right = "bisquare_b" if left == "bisquare_a" else "bisquare_a"

@@ -11,7 +11,8 @@ from tqdm import tqdm
 
 from controllers.follower import EventTriggeredFollower, FollowLog
 from controllers.path import Path, load_path
-from controllers.primitives import characterisation_time_s, library
+from controllers.primitives import characterisation_time_s
+from purcell_twin.characterisation import library
 from purcell_twin.follow_score import SCORE_KEYS, measure_truth, score, true_errors
 from purcell_twin.runs import make_plant
 from twin import config
@@ -98,6 +99,7 @@ def run_follow(params: Params, stream=None, progress: bool = False) -> tuple[dic
     plant, follower, primitives, status, stage = None, None, {}, "completed", "setup"
     try:
         plant = make_plant(params, f.plant)
+        mocap = MotionCapture(params.mocap, truth=plant.trajectory)  # the controller's view of the plant
         stage = "characterisation"
         if stream is not None:
             from purcell_twin.recording import RunRecording  # rerun and its blueprints load only when recording

@@ -102,7 +102,7 @@ def responses(params: Params) -> tuple[dict, dict]:
 
 def tune(params: Params) -> tuple[dict, Design]:
     """Identify both motors; design one gain set (the firmware's) from their mean K and tau."""
-    fits = identify(params)
+    fits = identify(TwinPlant(params), params)
     K = float(np.mean([f.K_rad_s_per_v for f in fits.values()]))
     tau = float(np.mean([f.tau_s for f in fits.values()]))
     step = 2 * STEP_FRACTION * commandable_limit(params)

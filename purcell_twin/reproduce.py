@@ -14,8 +14,9 @@ from pathlib import Path
 
 import numpy as np
 
-from controllers.primitives import candidate_gaits, library
+from controllers.primitives import candidate_gaits
 from purcell_twin import figures, outputs
+from purcell_twin.characterisation import library
 from purcell_twin.follow_run import run_follow
 from purcell_twin.pool import run_pool
 from purcell_twin.runs import make_plant, simulate_gait

@@ -17,7 +17,8 @@ import pytest
 from controllers.estimator import CycleMeanEstimator, cycle_mean_from_samples
 from controllers.follower import EventTriggeredFollower, FollowLog, deviation_event
 from controllers.path import scenario
-from controllers.primitives import Primitive, candidate_gaits, library
+from controllers.primitives import Primitive, candidate_gaits
+from purcell_twin.characterisation import library
 from purcell_twin.follow_run import run_follow
 from purcell_twin.follow_score import AUDIT_MARGIN_M, SCORE_KEYS, audit_trigger, measure_truth, score, true_errors
 from twin import config
@@ -77,7 +78,9 @@ def kinematic_run(prototype, path="straight", drift=0.0, **follow):
     f = params.follow
     plant = KinematicPlant(f.amplitude_rad, f.period_s, drift=drift)
     prims = library(plant, f.amplitude_rad, f.period_s)
-    follower = EventTriggeredFollower(f, scenario(path, f.path_length_m), prims, MotionCapture(params.mocap))
+    follower = EventTriggeredFollower(
+        f, scenario(path, f.path_length_m), prims, MotionCapture(params.mocap, plant.trajectory)
+    )
     return follower.run(plant, (0.0, 0.0, 0.0)), f
 
 
@@ -147,7 +150,9 @@ def test_a_correction_never_turns_back(prototype):
     plant = KinematicPlant(f.amplitude_rad, f.period_s, drift=0.03)
     prims = library(plant, f.amplitude_rad, f.period_s)
     plant.motion = [(g, (m[0], m[1], 2.5 * m[2]) if m[0] == 0 else m) for g, m in plant.motion]
-    follower = EventTriggeredFollower(f, scenario("combined", f.path_length_m), prims, MotionCapture(params.mocap))
+    follower = EventTriggeredFollower(
+        f, scenario("combined", f.path_length_m), prims, MotionCapture(params.mocap, plant.trajectory)
+    )
     log = follower.run(plant, (0.0, 0.0, 0.0))
     assert sum(p["name"] != "translate" for p in log.primitives) >= 3
     assert_no_alternating_rotations(log.primitives)
@@ -212,14 +217,13 @@ def test_primitives_not_observed_yet_are_predicted_from_the_last_observed():
     params = config.load(dotted={"mocap.delay_s": 3.0, "mocap.noise_m": 0.0, "mocap.noise_rad": 0.0})
     plant = KinematicPlant(params.follow.amplitude_rad, params.follow.period_s)
     prims = library(plant, params.follow.amplitude_rad, params.follow.period_s)
-    mocap = MotionCapture(params.mocap)
+    mocap = MotionCapture(params.mocap, plant.trajectory)
     plant.reset()
     estimator = CycleMeanEstimator(mocap, prims["translate"], (0.0, 0.0, 0.0), drift_pairs=4)
     for name in ["translate"] * 3 + ["rotate_left"] * 2 + ["translate"] * 2:
         t0 = plant.time_s()
         plant.set_reference(prims[name].gait)
         plant.advance(prims[name].period_s)
-        mocap.observe(plant.trajectory().t, plant.trajectory().pose)
         estimator.add(prims[name], t0, plant.time_s())
     assert [run.observed for run in estimator.history[-2:]] == [True, False]
     np.testing.assert_allclose(estimator.now(), plant.pose(), atol=1e-9)  # no wobble: the centre is the pose
@@ -232,7 +236,7 @@ def test_the_drift_is_measured_from_any_two_observed_primitives():
     plant = KinematicPlant(params.follow.amplitude_rad, params.follow.period_s)
     prims = library(plant, params.follow.amplitude_rad, params.follow.period_s)
     plant.current = np.array([0.004, -0.007])
-    mocap = MotionCapture(params.mocap)
+    mocap = MotionCapture(params.mocap, plant.trajectory)
     plant.reset()
     estimator = CycleMeanEstimator(mocap, prims["translate"], (0.0, 0.0, 0.0), drift_pairs=4)
     measured = []
@@ -240,7 +244,6 @@ def test_the_drift_is_measured_from_any_two_observed_primitives():
         t0 = plant.time_s()
         plant.set_reference(prims[name].gait)
         plant.advance(prims[name].period_s)
-        mocap.observe(plant.trajectory().t, plant.trajectory().pose)
         estimator.add(prims[name], t0, plant.time_s())
         measured.append(estimator.measured_drift_mps(pairs=4))
     assert measured[0] is None  # one primitive is no pair

@@ -10,6 +10,7 @@ from controllers.pd_design import closed_loop_poles, design
 from purcell_twin.motor_tuning import run_motor
 from twin import config
 from twin.sensors import Encoder
+from twin.twin_plant import TwinPlant
 
 pytestmark = pytest.mark.slow  # every test here runs the twin for seconds
 
@@ -40,7 +41,7 @@ def test_without_water_the_gain_is_the_no_load_speed_per_volt(prototype):
     """No fluid, no friction: the steady speed is V / (k_motor G), i.e. the datasheet's no-load speed per
     volt, scaled by each motor's constant (K ~ 1 / k). The fit holds it within 1 %."""
     dry = config.apply(prototype, dotted={"fluid.density_kg_m3": 0.0, "fluid.viscosity_pa_s": 0.0})
-    fits = identify(dry)
+    fits = identify(TwinPlant(dry), dry)
     m = dry.motor
     for name, scale in (("rear", m.rear_motorconst_scale), ("front", m.front_motorconst_scale)):
         assert fits[name].K_rad_s_per_v == pytest.approx(m.no_load_speed_rad_s / m.voltage_v / scale, rel=0.01)
@@ -51,7 +52,7 @@ def test_identification_finds_the_motor_spread(motor_run, symmetric):
     (weaker constant, faster) higher; the symmetric swimmer's two fits are identical."""
     ratio = motor_run[0]["identification"]["K_ratio_rear_over_front"]
     assert 1.02 < ratio < 1.07
-    fits = identify(symmetric)
+    fits = identify(TwinPlant(symmetric), symmetric)
     assert fits["rear"].K_rad_s_per_v == pytest.approx(fits["front"].K_rad_s_per_v, rel=1e-9)
     for f in fits.values():
         assert f.rms_residual_rad < 0.03  # the fluid's quadratic drag is what the linear model misses

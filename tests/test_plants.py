@@ -46,7 +46,8 @@ def test_every_joint_reference_implements_the_protocol(prototype):
     from controllers.primitives import candidate_gaits
     from purcell_twin.compare import ReplayedJoints
     from tests.conftest import HoldShape
-    from twin.plant import JointReference, Shifted
+    from twin.joint_motion import JointReference
+    from twin.plant import Shifted
 
     gait = gait_from_params(prototype)
     references = [

@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from typing import Protocol, runtime_checkable
 
 import numpy as np
 from numba import njit
@@ -78,3 +79,26 @@ class JointMotion:
         alpha, alpha_dot, alpha_ddot = _motion_many(np.ascontiguousarray(t.reshape(-1)), *self.arguments)
         shape = t.shape + (2,)
         return alpha.reshape(shape), alpha_dot.reshape(shape), alpha_ddot.reshape(shape)
+
+
+@runtime_checkable
+class JointReference(Protocol):
+    """Joint angles commanded over time, what every plant follows: gaits, primitives' gaits, replayed
+    joints, references started later (``Shifted``) and the tests' held shapes implement it."""
+
+    period_s: float  # s, the period of one cycle
+    motion: JointMotion  # the same angles as a piecewise function, for compiled code
+
+    @property
+    def start(self) -> np.ndarray:
+        """(alpha1, alpha2) at t = 0, rad."""
+        ...
+
+    @property
+    def breakpoints(self) -> np.ndarray:
+        """Times in [0, period) where alpha_dot or alpha_ddot jumps (a piecewise gait's corners), s."""
+        ...
+
+    def __call__(self, t) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """alpha (rad), alpha_dot (rad/s), alpha_ddot (rad/s^2) at the times t (s), each (..., 2)."""
+        ...

@@ -1,19 +1,23 @@
 """Motion capture of the float: its planar pose at a fixed rate, with latency, Gaussian noise and packet
-loss, reproducible from a seed. The mocap site sits straight above the central link's origin, so the
-float's (x, y, yaw) is the central link's pose."""
+loss, reproducible from a seed, taken from a plant's recorded truth. The mocap site sits straight above
+the central link's origin, so the float's (x, y, yaw) is the central link's pose."""
 
 from __future__ import annotations
+
+from collections.abc import Callable
 
 import numpy as np
 
 from twin.params import Mocap
+from twin.trajectory import Trajectory
 
 
 class MotionCapture:
-    """Samples the recorded pose of a plant at k / rate; each sample arrives ``delay_s`` later, or never."""
+    """Samples the recorded pose of a plant at k / rate; each sample arrives ``delay_s`` later, or never.
+    With ``truth`` (the plant's record), :meth:`poll` captures from it: the controllers' pose measurements."""
 
-    def __init__(self, settings: Mocap):
-        self.settings = settings
+    def __init__(self, settings: Mocap, truth: Callable[[], Trajectory] | None = None):
+        self.settings, self.truth = settings, truth
         self.rng = np.random.default_rng(settings.seed)
         self._next = 0  # index k of the next capture time k / rate
         self.capture_t: list[float] = []
@@ -36,6 +40,16 @@ class MotionCapture:
         self.capture_t.extend(at.tolist())
         self.pose.extend(true + noise)
         self.arrived.extend(kept.tolist())
+
+    def poll(self, now_s: float) -> None:
+        """Capture every sample time up to ``now_s`` from the plant's record (the plant is at ``now_s``)."""
+        if self.truth is not None and self._next / self.settings.rate_hz <= now_s + 1e-9:
+            record = self.truth()
+            self.observe(record.t, record.pose)
+
+    def complete_until_s(self, now_s: float) -> float:
+        """Every sample captured before ``now_s - delay_s`` that will arrive has arrived (s)."""
+        return now_s - self.settings.delay_s
 
     def received(self, now_s: float, since_s: float = -np.inf) -> tuple[np.ndarray, np.ndarray]:
         """Samples captured at or after ``since_s`` that have reached the controller by ``now_s``: capture

@@ -1,16 +1,17 @@
-"""The plant interface every controller talks to, and the analytic model (ideal joints) as a plant."""
+"""The plant interface the application drives (the controllers see it through controllers.measurement), and
+the analytic model (ideal joints) as a plant."""
 
 from __future__ import annotations
 
 from dataclasses import dataclass, field
-from typing import Protocol, runtime_checkable
+from typing import Protocol
 
 import numpy as np
 
 from twin import stop
 from twin.analytic import AnalyticModel
 from twin.errors import ConfigError
-from twin.joint_motion import JointMotion
+from twin.joint_motion import JointMotion, JointReference
 from twin.params import Params
 from twin.sensors import joint_zeros
 from twin.trajectory import Trajectory
@@ -23,29 +24,6 @@ def whole_periods(duration_s: float, period_s: float) -> int:
     if abs(n - periods) > 1e-6:
         raise ConfigError(f"advance({duration_s:g} s) is not a whole number of control periods ({period_s:g} s)")
     return n
-
-
-@runtime_checkable
-class JointReference(Protocol):
-    """Joint angles commanded over time, what every plant follows: gaits, primitives' gaits, replayed
-    joints, references started later (``Shifted``) and the tests' held shapes implement it."""
-
-    period_s: float  # s, the period of one cycle
-    motion: JointMotion  # the same angles as a piecewise function, for compiled code
-
-    @property
-    def start(self) -> np.ndarray:
-        """(alpha1, alpha2) at t = 0, rad."""
-        ...
-
-    @property
-    def breakpoints(self) -> np.ndarray:
-        """Times in [0, period) where alpha_dot or alpha_ddot jumps (a piecewise gait's corners), s."""
-        ...
-
-    def __call__(self, t) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """alpha (rad), alpha_dot (rad/s), alpha_ddot (rad/s^2) at the times t (s), each (..., 2)."""
-        ...
 
 
 class Plant(Protocol):

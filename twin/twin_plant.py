@@ -10,9 +10,10 @@ import numpy as np
 from twin import config, control_loop, hydro, mujoco_c, stop
 from twin.errors import ConfigError, SimulationDiverged, stop_status
 from twin.firmware import JointPD
+from twin.joint_motion import JointReference
 from twin.mjcf import JOINTS, Addresses, compile_model
 from twin.params import Params
-from twin.plant import JointReference, whole_periods
+from twin.plant import whole_periods
 from twin.sensors import Encoder, joint_zeros
 from twin.trajectory import Trajectory
 
@@ -142,6 +143,11 @@ class TwinPlant:
             wall_time_s=wall_time_s,
             extra={"voltage": log["voltage"], "current": log["current"]},
         )
+
+    def encoder_readings(self) -> np.ndarray:
+        """What the encoders read at every recorded sample since the last reset (n, 2) rad: the robot's own
+        log, the joints as its controller sees them (quantised, from the encoders' zero)."""
+        return self.encoder.read(self.trajectory().alpha)
 
     # -- gait runs ----------------------------------------------------------------------------------
     def run_gait(
