@@ -8,10 +8,10 @@ import time
 import numpy as np
 from scipy.optimize import minimize_scalar
 
+from purcell_twin import commands
 from purcell_twin.calibration_spec import Experiment
 from purcell_twin.compare import ReplayedJoints
-from purcell_twin.follow_run import run_follow
-from purcell_twin.runs import run_gait, swimmer_length
+from purcell_twin.runs import swimmer_length
 from purcell_twin.sweep import metrics
 from twin import config
 from twin.analytic import AnalyticModel
@@ -40,12 +40,12 @@ def evaluate(command: str, preset: str, dotted: dict, want_series: bool, encoder
     result: dict = {"status": "completed", "error": None}
     try:
         params = config.load(preset, dotted=dotted)
-        if command == "gait":
-            summary, traj = run_gait(params) if encoders is None else replay_encoders(params, *encoders)
-            if want_series:
-                result.update(t=traj.t, pose=traj.pose)
+        if encoders is not None:
+            summary, traj = replay_encoders(params, *encoders)
         else:
-            summary, _ = run_follow(params)
+            summary, traj = commands.run(command, params)
+        if want_series:
+            result.update(t=traj.t, pose=traj.pose)
         result["metrics"] = metrics(summary)
         if summary["status"].startswith("diverged"):
             result.update(status="diverged", error=summary["status"])

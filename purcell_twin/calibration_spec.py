@@ -15,14 +15,15 @@ from pathlib import Path
 import numpy as np
 
 from controllers.follower import EVENT_KINDS
+from purcell_twin.commands import command
 from purcell_twin.follow_score import SCORE_KEYS
+from purcell_twin.plants import PLANTS, plant_kind
 from purcell_twin.spec_entries import entry_error, one_of, parameter_meta, refuse_unknown, whole_number
 from twin import config
 from twin.errors import ConfigError
 from twin.input_files import read_input, read_toml_input
 
 COMMANDS = ("gait", "follow")
-PLANTS = ("analytic", "twin")
 LOSSES = ("linear", "soft_l1", "huber", "cauchy", "arctan")  # scipy.optimize.least_squares's
 TOP_LEVEL = {
     "preset",
@@ -40,7 +41,7 @@ TOP_LEVEL = {
 EXPERIMENT_KEYS = {"command", "held_out", "set", "metrics", "series"}
 METRIC_KEYS = {"value", "sigma", "abs"}
 SERIES_KEYS = {"file", "sigma_m", "sigma_rad"}
-PLANT_PATHS = {"gait": "gait.plant", "follow": "follow.plant"}
+PLANT_PATHS = {name: str(command(name).plant_path) for name in ("gait", "follow")}  # the commands it fits
 
 # the numeric metrics each command's JSON summary produces, as dotted names (checked against real runs)
 _PRIMITIVE_METRICS = tuple(
@@ -312,7 +313,7 @@ def load_targets(file: str | Path, plant: str | None = None) -> TargetsSpec:
     preset = one_of(name, "preset", table.get("preset", config.DEFAULT_PRESET), config.preset_names())
     plant = plant or table.get("plant")
     if plant is not None:
-        one_of(name, "plant", plant, PLANTS)
+        one_of(name, "plant", plant, tuple(PLANTS))
     loss = one_of(name, "loss", table.get("loss", "linear"), LOSSES)
     f_scale = _number(name, "f_scale", table.get("f_scale", 1.0), positive=True)
     max_evaluations = whole_number(name, "max_evaluations", table.get("max_evaluations", 200), 1, 100_000)
@@ -348,7 +349,7 @@ def load_targets(file: str | Path, plant: str | None = None) -> TargetsSpec:
                 raise ConfigError(f"{name}: experiments.{experiment.name} at {at}: {exc}") from None
             series = experiment.series
             duration = params.gait.cycles * params.gait.period_s
-            if series is not None and series.encoders is not None and params.gait.plant != "analytic":
+            if series is not None and series.encoders is not None and plant_kind(params.gait.plant).motors:
                 raise entry_error(
                     name,
                     f"experiments.{experiment.name}.series",

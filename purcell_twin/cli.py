@@ -17,7 +17,7 @@ from importlib.metadata import PackageNotFoundError, version
 
 import numpy as np
 
-from purcell_twin import outputs
+from purcell_twin import commands, outputs
 from twin import config, stop
 from twin.errors import ConfigError, SimulationDiverged, stop_status
 
@@ -139,26 +139,22 @@ def _say(args, line: str) -> None:
 
 def cmd_gait(args) -> int:
     from controllers.gaits import gait_from_params  # lazy
-    from purcell_twin.runs import check_record_fits, run_gait  # lazy
-    from twin.twin_plant import check_regime  # lazy: mujoco
+    from purcell_twin.plants import plant_kind  # lazy: mujoco
+    from purcell_twin.runs import check_record_fits  # lazy
 
     extra = {}
     if args.current is not None:
         extra["fluid.current_x_mps"], extra["fluid.current_y_mps"] = args.current
     params = _resolve_gait(args, extra)
     plant = params.gait.plant
+    kind = plant_kind(plant)
     _refuse_unless(
-        args.regime is None or plant == "analytic",
-        "--regime",
-        "it chooses the analytic model's regime, and the plant is the twin",
+        args.regime is None or kind.regime, "--regime", f"it chooses the analytic model, and the plant is {plant}"
     )
     _refuse_unless(
-        args.hydro is None or plant == "twin",
-        "--hydro",
-        "it chooses the twin's fluid model, and the plant is the analytic model",
+        args.hydro is None or kind.hydro, "--hydro", f"it chooses the twin's fluid model, and the plant is {plant}"
     )
-    if plant == "twin":
-        check_regime(params)
+    kind.check(params)
     gait_from_params(params)
     check_record_fits(
         "gait.cycles", params.gait.cycles, params.gait.cycles * params.gait.period_s, params.sim.sample_rate_hz
@@ -166,7 +162,7 @@ def cmd_gait(args) -> int:
     files = _prepare_outputs(args)
     out = files.folder
     with _viewer(args, "gait", files) as (stream, server):
-        summary, traj = run_gait(params)
+        summary, traj = commands.run("gait", params)
         series = {
             "t": traj.t,
             "pose": traj.pose,
@@ -199,13 +195,12 @@ def cmd_gait(args) -> int:
 
 
 def cmd_motor(args) -> int:
-    from purcell_twin.motor_tuning import run_motor  # lazy
 
     params = _resolve(args)
     files = _prepare_outputs(args)
     out = files.folder
     with _viewer(args, "motor", files) as (stream, server):
-        summary, series, tuned = run_motor(params)
+        summary, (series, tuned) = commands.run("motor", params)
         _emit(summary, args.json, files)
         if out:
             from purcell_twin import figures  # lazy: matplotlib, for --out only
@@ -236,20 +231,17 @@ def cmd_motor(args) -> int:
 
 def cmd_follow(args) -> int:
     from controllers.primitives import characterisation_time_s  # lazy
-    from purcell_twin.follow_run import run_follow  # lazy
+    from purcell_twin.plants import plant_kind  # lazy: mujoco
     from purcell_twin.runs import check_record_fits  # lazy
-    from twin.twin_plant import check_regime  # lazy: mujoco
 
     params = _resolve(args)
     f = params.follow
+    kind = plant_kind(f.plant)
     _refuse_unless(
-        args.hydro is None or f.plant == "twin",
-        "--hydro",
-        "it chooses the twin's fluid model, and the plant is the analytic model",
+        args.hydro is None or kind.hydro, "--hydro", f"it chooses the twin's fluid model, and the plant is {f.plant}"
     )
     _refuse_unless(args.threshold is None or not f.open_loop, "--threshold", "an open-loop run fires no events")
-    if f.plant == "twin":
-        check_regime(params)
+    kind.check(params)
     characterisation_s = characterisation_time_s(f.amplitude_rad, f.period_s)
     check_record_fits(
         "follow.time_limit_s", f.time_limit_s, f.time_limit_s + characterisation_s, params.sim.sample_rate_hz
@@ -257,7 +249,7 @@ def cmd_follow(args) -> int:
     files = _prepare_outputs(args)
     out = files.folder
     with _viewer(args, f"follow-{f.path}", files) as (stream, server):
-        summary, series = run_follow(params, stream=stream, progress=True)
+        summary, series = commands.run("follow", params, stream=stream, progress=True)
         _emit(summary, args.json, files)
         if out:
             from purcell_twin import figures  # lazy: matplotlib, for --out only
@@ -310,7 +302,6 @@ def _finish(status: str, server) -> int:
 
 
 def cmd_compare(args) -> int:
-    from purcell_twin.compare import compare  # lazy
     from purcell_twin.runs import check_record_fits  # lazy
     from twin.trajectory import per_cycle  # lazy
     from twin.twin_plant import check_regime  # lazy: mujoco
@@ -321,7 +312,7 @@ def cmd_compare(args) -> int:
     files = _prepare_outputs(args)
     out = files.folder
     with _viewer(args, f"compare-{args.mode}", files) as (stream, server):
-        summary, twin, analytic = compare(params, args.mode)
+        summary, (twin, analytic) = commands.run("compare", params, mode=args.mode)
         _emit(summary, args.json, files)
         if out:
             from purcell_twin import figures  # lazy: matplotlib, for --out only
@@ -587,7 +578,11 @@ def build_parser() -> argparse.ArgumentParser:
 
     k = sub.add_parser("calibrate", help="fit parameters to measured experiments; DIR/calibration.md, fitted.toml")
     k.add_argument("targets", metavar="TARGETS.toml", help="the experiments, their measurements, the free parameters")
-    k.add_argument("--plant", choices=("analytic", "twin"), help="plant of every experiment (default: the file's)")
+    k.add_argument(
+        "--plant",
+        choices=config.field_meta("gait.plant")["options"],
+        help="plant of every experiment (default: the file's)",
+    )
     k.add_argument("--out", metavar="DIR", required=True, help="folder for the report, fitted.toml and the figure")
     k.add_argument("--force", action="store_true", help="replace a previous run's outputs in --out (only those)")
     k.add_argument("--workers", type=int, metavar="N", help="worker processes, at least 1 (default: one per core)")

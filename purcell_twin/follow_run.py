@@ -14,6 +14,7 @@ from controllers.path import Path, load_path
 from controllers.primitives import characterisation_time_s
 from purcell_twin.characterisation import library
 from purcell_twin.follow_score import SCORE_KEYS, measure_truth, score, true_errors
+from purcell_twin.plants import plant_kind
 from purcell_twin.runs import make_plant
 from twin import config
 from twin.errors import SimulationDiverged, stop_status
@@ -135,7 +136,7 @@ def run_follow(params: Params, stream=None, progress: bool = False) -> tuple[dic
         "status": status,
         "stopped_in": stage,
         "plant": f.plant,
-        **({"hydro_model": params.hydro.model} if f.plant == "twin" else {}),
+        **({"hydro_model": params.hydro.model} if plant_kind(f.plant).hydro else {}),
         "path": {"spec": f.path, **path.as_dict()},
         "threshold_m": f.threshold_m,
         "eval_every": f.eval_every,

@@ -173,13 +173,11 @@ def run_study(
         )
         flow = config.apply(gait, dotted={"fluid.current_x_mps": vx, "fluid.current_y_mps": vy})
         jobs[("flow", angle)] = (job_gait, flow, "analytic")
-    for plant in ("twin", "analytic"):
+    for plant, recorded in (("twin", True), ("analytic", False)):  # the twin's runs stand for the experiments
         jobs[("primitives", plant)] = (job_primitives, base, plant, setting.repetitions)
         for path in ("straight", "inclined", "combined"):
             for mode in ("case 1", "case 2", "open loop"):
-                rrd = (
-                    str(out.file(f"recordings/follow_{path}_{mode.replace(' ', '')}.rrd")) if plant == "twin" else None
-                )
+                rrd = str(out.file(f"recordings/follow_{path}_{mode.replace(' ', '')}.rrd")) if recorded else None
                 jobs[("follow", plant, path, mode)] = (
                     job_follow,
                     _follow_params(base, plant, path, mode, setting),

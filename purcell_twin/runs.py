@@ -7,14 +7,12 @@ import os
 from tqdm import tqdm
 
 from controllers.gaits import gait_from_params
+from purcell_twin.plants import plant_kind
 from twin import config
-from twin.analytic import AnalyticModel
 from twin.errors import ConfigError
 from twin.params import Params
-from twin.plant import AnalyticPlant, Shifted
-from twin.sensors import joint_zeros
 from twin.trajectory import Trajectory, gait_summary
-from twin.twin_plant import RECORD_WIDTHS, TwinPlant
+from twin.twin_plant import RECORD_WIDTHS
 
 
 def swimmer_length(params: Params) -> float:
@@ -33,11 +31,7 @@ def simulate_gait(params: Params, plant: str, keep_partial: bool = False) -> Tra
         def on_cycle(done: int) -> None:
             bar.update(done - bar.n)
 
-        if plant == "analytic":
-            return AnalyticModel(params).simulate(
-                Shifted(gait, 0.0, joint_zeros(params)), cycles, on_cycle=on_cycle, keep_partial=keep_partial
-            )
-        return TwinPlant(params).run_gait(gait, cycles, on_cycle=on_cycle, keep_partial=keep_partial)
+        return plant_kind(plant).run_gait(params, gait, cycles, on_cycle, keep_partial)
 
 
 def run_gait(params: Params) -> tuple[dict, Trajectory]:
@@ -46,9 +40,9 @@ def run_gait(params: Params) -> tuple[dict, Trajectory]:
     plant = params.gait.plant
     traj = simulate_gait(params, plant, keep_partial=True)
     summary = {"status": traj.extra.get("status", "completed"), "plant": plant}
-    if plant == "analytic":
+    if plant_kind(plant).regime:
         summary["regime"] = params.sim.regime
-    else:
+    if plant_kind(plant).hydro:
         summary["hydro_model"] = params.hydro.model
     summary.update(gait_summary(traj, swimmer_length(params)))
     summary.update(traj.extra.get("statistics", {}))
@@ -57,8 +51,8 @@ def run_gait(params: Params) -> tuple[dict, Trajectory]:
 
 
 def make_plant(params: Params, plant: str):
-    """The twin or the analytic model behind the plant interface."""
-    return AnalyticPlant(params) if plant == "analytic" else TwinPlant(params)
+    """The plant named ``plant`` behind the plant interface."""
+    return plant_kind(plant).make(params)
 
 
 RECORD_FLOATS_PER_SAMPLE = sum(RECORD_WIDTHS.values())  # the twin's record: t, pose, velocity, joints, motors

@@ -14,10 +14,8 @@ import pyarrow.parquet as pq
 from tqdm import tqdm
 
 from purcell_twin import outputs
-from purcell_twin.compare import compare
-from purcell_twin.follow_run import run_follow
+from purcell_twin.commands import evaluate
 from purcell_twin.pool import run_pool
-from purcell_twin.runs import run_gait
 from purcell_twin.sweep_spec import Run, SweepSpec
 from twin import config, stop
 from twin.errors import ConfigError, SimulationDiverged, stop_status
@@ -25,15 +23,6 @@ from twin.errors import ConfigError, SimulationDiverged, stop_status
 TABLE, SPEC = "sweep.parquet", "sweep.toml"
 CONNECT_S = 5.0  # how long a dask scheduler may take to answer before the sweep is refused
 SAVE_EVERY_S = 1.0  # the table is rewritten at most this often while runs finish (and at the end)
-
-
-def _summary(command: str, params) -> dict:
-    """The JSON summary of one run of the command."""
-    if command == "gait":
-        return run_gait(params)[0]
-    if command == "follow":
-        return run_follow(params)[0]
-    return compare(params)[0]
 
 
 def metrics(summary: dict, prefix: str = "") -> dict:
@@ -56,7 +45,7 @@ def execute(command: str, preset: str, dotted: dict) -> dict:
     start = time.perf_counter()
     row: dict = {"status": "completed", "error": None}
     try:
-        summary = _summary(command, config.load(preset, dotted=dotted))
+        summary = evaluate(command, config.load(preset, dotted=dotted))
         row.update(metrics(summary))
     except (ConfigError, SimulationDiverged) as exc:
         row.update(status="diverged" if isinstance(exc, SimulationDiverged) else "failed", error=str(exc))

@@ -14,17 +14,16 @@ from pathlib import Path
 import numpy as np
 from scipy.stats import qmc
 
+from purcell_twin import commands
 from purcell_twin.spec_entries import entry_error, one_of, parameter_meta, refuse_unknown, whole_number
 from twin import config
 from twin.errors import ConfigError
 from twin.input_files import read_toml_input
 
-COMMANDS = ("gait", "follow", "compare")
+COMMANDS = ("gait", "follow", "compare")  # the commands a sweep runs: those with a table row of scalars
 DESIGNS = ("grid", "random", "lhs")
 TOP_LEVEL = {"command", "preset", "repetitions", "base", "design", "axes"}
 MAX_RUNS = 100_000
-# The parameter sections a command never reads: a sweep over one would run the same run again and again.
-UNREAD_SECTIONS = {"gait": ("follow", "mocap"), "compare": ("follow", "mocap"), "follow": ("gait",)}
 
 
 @dataclass(frozen=True)
@@ -75,7 +74,7 @@ class SweepSpec:
 def _refuse_unread(file: str, entry: str, command: str, path: str) -> None:
     """Refuse a parameter the sweep's command does not read."""
     section = path.split(".")[0]
-    if section in UNREAD_SECTIONS[command]:
+    if section in commands.command(command).unread:
         raise entry_error(
             file, entry, f"{command} does not read the {section}.* parameters, so every run would be the same run"
         )

@@ -11,7 +11,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from purcell_twin import calibration, calibration_residuals, cli
+from purcell_twin import calibration, cli, commands
 from purcell_twin.calibration_report import markdown
 from purcell_twin.calibration_residuals import evaluate, residuals
 from purcell_twin.calibration_spec import METRICS, PLANT_PATHS, load_targets
@@ -275,14 +275,14 @@ def test_the_metric_names_are_those_the_runs_produce():
 def test_a_diverging_evaluation_is_a_large_residual_and_the_fit_goes_on(tmp_path, monkeypatch):
     """The target wants C_D about 2.4, but evaluations beyond 2.2 'diverge': each is reported and costs
     PENALTY_SIGMA per residual, and the fit ends at a finite point short of them, better than its start."""
-    real = calibration_residuals.run_gait
+    real = commands.run
 
-    def diverging(params):
+    def diverging(name, params, **options):
         if params.hydro.C_D > 2.2:
             raise SimulationDiverged("the model blew up", 1.0)
-        return real(params)
+        return real(name, params, **options)
 
-    monkeypatch.setattr(calibration_residuals, "run_gait", diverging)
+    monkeypatch.setattr(commands, "run", diverging)
     summary = calibration.calibrate(load_targets(targets(tmp_path, GOOD)), workers=1)
     failed = summary["failed_evaluations"]
     assert failed and {f["status"] for f in failed} == {"diverged"}

@@ -78,14 +78,14 @@ seed = 3
 
 
 def test_a_failed_run_is_a_row_and_the_sweep_goes_on(tmp_path, monkeypatch):
-    real = sweep._summary
+    real = sweep.evaluate
 
     def failing(command, params):
         if params.hydro.C_D == 2.0:
             raise RuntimeError("the model broke")
         return real(command, params)
 
-    monkeypatch.setattr(sweep, "_summary", failing)  # the pool's workers are forked: they see it too
+    monkeypatch.setattr(sweep, "evaluate", failing)  # the pool's workers are forked: they see it too
     assert cli.main(["sweep", str(write(tmp_path, GRID)), "--out", str(tmp_path / "out"), "--workers", "2"]) == 0
     table = {r["param.hydro.C_D"]: r for r in rows(tmp_path / "out")}
     assert table[2.0]["status"] == "failed" and table[2.0]["error"] == "RuntimeError: the model broke"

@@ -1,0 +1,75 @@
+"""The commands a parameter set can be run as, by name, and the one evaluator: ``evaluate(command, params)``
+runs a command as a pure function of its resolved parameters and returns its JSON summary; ``run`` also
+returns what it recorded. The CLI, sweep and calibrate run commands through these."""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import dataclass
+from typing import Any
+
+from twin.errors import ConfigError
+from twin.params import Params
+
+
+def _gait(params: Params, **options) -> tuple[dict, Any]:
+    from purcell_twin.runs import run_gait  # lazy: each command loads only what it runs
+
+    return run_gait(params)
+
+
+def _follow(params: Params, **options) -> tuple[dict, Any]:
+    from purcell_twin.follow_run import run_follow  # lazy
+
+    return run_follow(params, **options)
+
+
+def _compare(params: Params, **options) -> tuple[dict, Any]:
+    from purcell_twin.compare import compare  # lazy
+
+    summary, twin, analytic = compare(params, **options)
+    return summary, (twin, analytic)
+
+
+def _motor(params: Params, **options) -> tuple[dict, Any]:
+    from purcell_twin.motor_tuning import run_motor  # lazy
+
+    summary, series, tuned = run_motor(params)
+    return summary, (series, tuned)
+
+
+@dataclass(frozen=True)
+class Command:
+    """A command: ``run(params, **options)`` gives its summary and record; ``plant_path`` is the parameter
+    that chooses its plant (None: it runs on the twin, or on both); ``unread`` the parameter sections it
+    never reads (a sweep over one would repeat one run)."""
+
+    name: str
+    run: Callable[..., tuple[dict, Any]]
+    plant_path: str | None
+    unread: tuple[str, ...]
+
+
+COMMANDS = {
+    "gait": Command("gait", _gait, "gait.plant", ("follow", "mocap")),
+    "follow": Command("follow", _follow, "follow.plant", ("gait",)),
+    "compare": Command("compare", _compare, None, ("follow", "mocap")),
+    "motor": Command("motor", _motor, None, ("follow", "mocap")),
+}
+
+
+def command(name: str) -> Command:
+    try:
+        return COMMANDS[name]
+    except KeyError:
+        raise ConfigError(f"command {name!r}: expected one of {', '.join(COMMANDS)}") from None
+
+
+def run(name: str, params: Params, **options) -> tuple[dict, Any]:
+    """Run the command ``name`` on ``params``: its JSON summary and what it recorded."""
+    return command(name).run(params, **options)
+
+
+def evaluate(name: str, params: Params) -> dict:
+    """The JSON summary of the command ``name`` run on ``params``: a pure function of them."""
+    return run(name, params)[0]
