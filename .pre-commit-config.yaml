@@ -13,13 +13,13 @@ repos:
         language: system
         types: [python]
       - id: mypy
-        name: mypy (twin/ and controllers/)
+        name: mypy (the whole package)
         entry: mypy
         language: system
         pass_filenames: false
         types: [python]
       - id: import-linter
-        name: import contract (three layers, one way)
+        name: import contracts (three layers, one way; no simulator in controllers/)
         entry: lint-imports
         language: system
         pass_filenames: false

@@ -20,9 +20,11 @@ from purcell_twin.pool import WorkerPool
 from twin import stop
 from twin.errors import stop_status
 
-# of the column-normalised Jacobian: below it a direction is not identified. Differences of runs integrated to
-# sim.rtol 1e-6 over a step of 1e-3 of the range carry ~1e-3 of noise, and an exact product pair measures
-# 5e-3; 1e-2 flags pairs correlated beyond 0.99995, whose uncertainties the targets amplify a hundredfold
+# of the column-normalised Jacobian: below it a direction is not identified. Runs integrated to the default
+# sim.rtol, 1e-8 (twin/params.py), vary smoothly with the parameters (to ~3e-9 of the displacement per cycle), so
+# differences over a step of 1e-3 of the range carry ~1e-5 of noise or less, and an exact product pair (float.C_D
+# and float.draft_m without the float's added mass, tests/test_calibration.py) measures ~4e-5 of the largest
+# singular value; 1e-2 flags pairs correlated beyond 0.99995, whose uncertainties the targets amplify a hundredfold
 WEAK_SINGULAR_VALUE = 1e-2
 WEAK_COMPONENT = 0.3  # a parameter takes part in a weak direction with at least this share of it
 
@@ -45,7 +47,7 @@ class Evaluator:
 
     def run(self, points: list[np.ndarray], experiments: tuple[Experiment, ...]) -> list[dict]:
         """Per point, experiment name -> result."""
-        jobs = {
+        jobs: dict[tuple[int, str], tuple] = {
             (i, e.name): (
                 evaluate,
                 e.command,
@@ -140,7 +142,7 @@ def identifiability(jac_u: np.ndarray, names: list[str]) -> dict:
     scaled = jac_u / np.where(norms > 0, norms, 1.0)
     _, s, vt = np.linalg.svd(scaled, full_matrices=True)
     s_full = np.concatenate([s, np.zeros(len(names) - len(s))])
-    weak = []
+    weak: list[dict] = []
     for k, value in enumerate(s_full):
         if value < WEAK_SINGULAR_VALUE * max(s_full.max(), 1e-300):
             involved = [n for n, c in zip(names, vt[k]) if abs(c) >= WEAK_COMPONENT and n not in unused]
@@ -186,7 +188,7 @@ def sd_entry(name: str, sd: float | None, ident: dict | None) -> dict:
     return {"sd": None, "sd_reason": f"unidentified: it enters the targets only in a combination with {others}"}
 
 
-def experiment_rows(spec: TargetsSpec, before: dict, after: dict) -> list[dict]:
+def experiment_rows(spec: TargetsSpec, before: dict, after: dict | None) -> list[dict]:
     """Every experiment's targets before and after the fit, with residuals in units of their uncertainties."""
     rows = []
     unknown = {"status": "not run", "error": None}
@@ -241,9 +243,12 @@ def calibrate(spec: TargetsSpec, workers: int) -> dict:
     u0 = (np.array([f.start for f in spec.free]) - low) / span
     after, jac_u = None, None
     workers = min(workers, 2 * len(spec.free) * len(spec.experiments))  # the most runs a round holds
-    pool = WorkerPool(workers) if workers > 1 else contextlib.nullcontext()
-    with tqdm(desc="calibrate", unit="run", delay=2.0, leave=False, disable=None) as bar, pool:
-        evaluator = Evaluator(spec, pool if workers > 1 else None, bar)
+    pool = WorkerPool(workers) if workers > 1 else None
+    with (
+        tqdm(desc="calibrate", unit="run", delay=2.0, leave=False, disable=None) as bar,
+        pool or contextlib.nullcontext(),
+    ):
+        evaluator = Evaluator(spec, pool, bar)
         problem = Problem(evaluator)
         before = evaluator.run([u0], spec.experiments)[0]
         problem.remember(u0, before)  # the first fit starts here: not run again
@@ -272,6 +277,7 @@ def calibrate(spec: TargetsSpec, workers: int) -> dict:
                 )
                 if best is None or _cost(fit.fun) < _cost(best.fun):
                     best = fit
+            assert best is not None  # there is at least one start
             solution, status, message = best.x, "completed" if best.success else "stopped", best.message
             jac_u = problem.central_jac(solution)
             after = {**problem.results(solution)[0], **evaluator.run([solution], spec.held_out)[0]}

@@ -162,7 +162,7 @@ def copy_inputs(spec: TargetsSpec, folder: outputs.RunFolder) -> None:
     for e in spec.experiments:
         if e.series is not None:
             copy = f"series/{e.name}.csv"
-            folder.write_whole(copy, lambda fh, source=Path(e.series.file): fh.write(source.read_bytes()))
+            folder.write_bytes(copy, Path(e.series.file).read_bytes())
             table["experiments"][e.name]["series"]["file"] = copy
     header = f"# {spec.file} as used by purcell-twin calibrate; its series copied beside it.\n"
     folder.write_text(TARGETS, header + tomli_w.dumps(table))

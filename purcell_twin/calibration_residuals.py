@@ -106,7 +106,8 @@ def residuals(experiment: Experiment, result: dict) -> np.ndarray:
     """The experiment's residuals in units of their uncertainties; PENALTY_SIGMA each if the run failed."""
     if result["status"] != "completed":
         return np.full(experiment.residual_count, PENALTY_SIGMA)
-    r = [t.residual(v) for v, t in zip(model_values(experiment, result), experiment.targets)]
+    values = model_values(experiment, result)  # every one a number: the run completed
+    r = [t.residual(v) for v, t in zip(values, experiment.targets) if v is not None]
     if experiment.series is not None:
         r += series_residuals(experiment, result).tolist()
     return np.array(r, dtype=float)

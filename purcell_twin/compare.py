@@ -12,7 +12,7 @@ from scipy.interpolate import CubicSpline
 from controllers.gaits import gait_from_params
 from purcell_twin.runs import swimmer_length
 from twin.analytic import AnalyticModel
-from twin.joint_motion import JointMotion
+from twin.joint_motion import JointMotion, JointReference
 from twin.params import Params
 from twin.plant import Shifted
 from twin.sensors import joint_zeros
@@ -69,6 +69,7 @@ def compare(params: Params, mode: str = "replay") -> tuple[dict, Trajectory, Tra
     cycles, period = params.gait.cycles, gait.period_s
     twin = TwinPlant(params).run_gait(gait, cycles, record_every=1)  # every control period, for the replay
     samples = round(period * params.pd.rate_hz)
+    reference: JointReference
     if mode == "replay":
         reference = ReplayedJoints(np.arange(len(twin.t)) / params.pd.rate_hz, twin.alpha, period)
     else:

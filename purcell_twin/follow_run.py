@@ -97,7 +97,8 @@ def run_follow(params: Params, stream=None, progress: bool = False) -> tuple[dic
     mocap = MotionCapture(params.mocap)
     recording = None
     watcher = _Watcher(path, recording, progress)
-    plant, follower, primitives, status, stage = None, None, {}, "completed", "setup"
+    plant, follower, primitives, status = None, None, {}, "completed"
+    stage: str | None = "setup"
     try:
         plant = make_plant(params, f.plant)
         mocap = MotionCapture(params.mocap, truth=plant.trajectory)  # the controller's view of the plant

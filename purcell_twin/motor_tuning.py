@@ -37,6 +37,20 @@ class JointProfile:
         poly[:, 1, self.joint] = np.diff(self.angles) / np.diff(self.times)
         object.__setattr__(self, "motion", JointMotion.polynomial(self.times, poly, periodic=False))
 
+    @property
+    def period_s(self) -> float:
+        """The profile's span, s (it is not repeated)."""
+        return float(self.times[-1])
+
+    @property
+    def start(self) -> np.ndarray:
+        return self.motion(np.zeros(1))[0][0]
+
+    @property
+    def breakpoints(self) -> np.ndarray:
+        """The knots inside the span, where the angular rate jumps, s."""
+        return self.times[1:-1]
+
     def __call__(self, t):
         return self.motion(t)
 
@@ -67,7 +81,8 @@ def _whole(duration_s: float, period_s: float) -> float:
 def responses(params: Params) -> tuple[dict, dict]:
     """Step and ramp of each joint on the twin under its PD: metrics and the sampled series."""
     plant = TwinPlant(params)
-    metrics, series = {}, {}
+    metrics: dict[str, dict] = {}
+    series: dict[str, dict] = {}
     for name, (times, angles, duration) in bench_signals(params).items():
         for j, joint in enumerate(JOINTS):
             shape = np.zeros(2)

@@ -266,6 +266,9 @@ class RunFolder:
     def write_whole(self, relative: str, write: Callable[[IO[bytes]], object]) -> Path:
         return self.record(write_whole(self.file(relative), write))
 
+    def write_bytes(self, relative: str, data: bytes) -> Path:
+        return self.write_whole(relative, lambda fh: fh.write(data))
+
     def write_text(self, relative: str, text: str) -> Path:
         return self.record(write_text(self.file(relative), text))
 
@@ -277,7 +280,7 @@ class RunFolder:
         return [
             self.write_text("params.toml", config.dumps(params, "toml")),
             self.write_json("summary.json", summary),
-            self.write_whole("series.npz", lambda fh: np.savez_compressed(fh, **series)),
+            self.write_whole("series.npz", lambda fh: np.savez_compressed(fh, allow_pickle=False, **series)),
         ]
 
 
@@ -404,7 +407,9 @@ def prepare_file(file: str, option: str, command: list[str]) -> OutputFile:
 def refuse_collisions(out: str | None, files: dict[str, str | None]) -> None:
     """Refuse output paths that would overwrite each other: two options naming one file, or a loose file
     inside the ``--out`` folder (whose files are the run's own)."""
-    given = {option: Path(f).expanduser().resolve() for option, f in files.items() if f not in (None, "-", "")}
+    given = {
+        option: Path(f).expanduser().resolve() for option, f in files.items() if f is not None and f not in ("-", "")
+    }
     seen: dict[Path, str] = {}
     for option, path in given.items():
         if path in seen:

@@ -50,7 +50,7 @@ def blueprint(centre_xy=(0.75, 0.4), span_m: float = 2.0) -> rrb.Blueprint:
 
 def _geoms(model: mujoco.MjModel, body: str):
     """The visual geoms of a body as rerun archetypes in the body's frame (boxes and meshes)."""
-    out = []
+    out: list[tuple[str, rr.Boxes3D | rr.Mesh3D]] = []
     b = model.body(body).id
     for g in range(model.ngeom):
         if model.geom_bodyid[g] != b or model.geom_group[g] >= 3:  # groups 3+ hold collision/fluid shapes

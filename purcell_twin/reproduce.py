@@ -134,7 +134,7 @@ PARTIAL = ".partial"
 
 # -- the study ------------------------------------------------------------------------------------------
 def _follow_params(base: Params, plant: str, path: str, mode: str, setting: Setting) -> Params:
-    dotted = {"follow.plant": plant, "follow.path": path}
+    dotted: dict[str, object] = {"follow.plant": plant, "follow.path": path}
     if mode == "open loop":
         dotted["follow.open_loop"] = True
     else:
@@ -160,7 +160,7 @@ def run_study(
     gait = config.apply(
         base, dotted={"gait.kind": "square", "gait.direction": "cw", "gait.cycles": setting.gait_cycles}
     )
-    jobs = {("gait", plant): (job_gait, gait, plant) for plant in ("analytic", "twin")}
+    jobs: dict[tuple, tuple] = {("gait", plant): (job_gait, gait, plant) for plant in ("analytic", "twin")}
     jobs[("gait", "kelasidi")] = (job_gait, config.apply(gait, table=config.preset_table("kelasidi")), "analytic")
     for angle in current_angles(setting):
         vx, vy = (
@@ -237,7 +237,10 @@ def verdict(ours: float, paper: PaperValue | float | tuple) -> str:
 
 
 def gait_metrics(result: dict) -> dict:
+    """Figure 8's numbers of a gait run: per gait and oscillation in its steady cycles, totals (m)."""
     later = steady(result["per_cycle"])
+    if later is None:
+        raise RuntimeError("a gait run of the study ended before its first whole cycle")
     return {
         "dx_per_gait_m": later["dx_per_cycle_m"],
         "total_dx_m": float(result["pose"][-1, 0] - result["pose"][0, 0]),
@@ -318,7 +321,9 @@ def flow_section(results: dict, out: outputs.RunFolder, setting: Setting, base: 
     """Table 4 and Figure 9: the same gait in a uniform current from every direction."""
     md: list[str] = []
     ref = gait_metrics(results[("flow", None)])
-    rows, trajs, flowing = [], {}, []
+    rows: list[list] = []
+    trajs: dict[str, np.ndarray] = {}
+    flowing: list[int] = []
     for angle in current_angles(setting):
         m = gait_metrics(results[("flow", angle)])
         label = "none" if angle is None else f"{angle:.0f} deg"

@@ -10,6 +10,7 @@ import math
 from dataclasses import dataclass
 from itertools import product
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 from scipy.stats import qmc
@@ -109,7 +110,7 @@ def load_sweep(file: str | Path) -> SweepSpec:
     axes_table = table.get("axes", {})
     if not isinstance(axes_table, dict) or not axes_table:
         raise entry_error(name, "axes", "a table of at least one dotted parameter path")
-    axes = {}
+    axes: dict[str, Any] = {}  # a grid's list of values, or a sampled axis' (low, high, integer)
     for path, values in axes_table.items():
         meta = parameter_meta(name, f"axes.{path}", path)
         _refuse_unread(name, f"axes.{path}", command, path)

@@ -16,7 +16,7 @@ import time
 import uuid
 from dataclasses import dataclass
 from pathlib import Path
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, Any
 from urllib.parse import quote
 
 from twin.errors import ConfigError
@@ -184,7 +184,8 @@ def open_stream(options: ViewerOptions, name: str) -> tuple[rr.RecordingStream |
     import rerun as rr  # lazy: a headless run never loads rerun
 
     rec = new_stream(name)
-    sinks, server = [], None
+    sinks: list[Any] = []  # rerun's FileSink and GrpcSink
+    server = None
     if options.rrd:
         sinks.append(rr.FileSink(str(options.rrd)))
     if options.spawn:

@@ -86,8 +86,15 @@ class JointReference(Protocol):
     """Joint angles commanded over time, what every plant follows: gaits, primitives' gaits, replayed
     joints, references started later (``Shifted``) and the tests' held shapes implement it."""
 
-    period_s: float  # s, the period of one cycle
-    motion: JointMotion  # the same angles as a piecewise function, for compiled code
+    @property
+    def period_s(self) -> float:
+        """The period of one cycle, s."""
+        ...
+
+    @property
+    def motion(self) -> JointMotion:
+        """The same angles as a piecewise function, for compiled code."""
+        ...
 
     @property
     def start(self) -> np.ndarray:
