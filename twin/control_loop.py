@@ -1,17 +1,25 @@
 """The twin's control periods compiled whole: per period the encoders, the firmware PD, the motor voltages,
 the physics steps (with the added mass, or MuJoCo's alone) and a record sample, in one numba loop that
 releases the GIL; the same operations in the same order as TwinPlant's Python loop, so the same trajectory
-to the last bit (a test)."""
+to the last bit (a test). Where MuJoCo's C functions cannot be called from numba (twin.mujoco_c.probe), a
+plant asking for it runs the Python loop instead: :func:`loop_to_run`."""
 
 from __future__ import annotations
 
 import numpy as np
 from numba import njit
 
+from twin import mujoco_c
 from twin.firmware import _pd_law
 from twin.hydro import _steps as added_mass_steps
 from twin.mujoco_c import steps as mujoco_steps
 from twin.sensors import _quantise
+
+
+def loop_to_run(requested: str) -> str:
+    """The loop a plant runs for ``sim.loop = requested``: ``compiled`` only where :func:`mujoco_c.available`
+    (else ``python``, the same trajectory; the probe has warned once on stderr). ``python`` never probes."""
+    return "compiled" if requested == "compiled" and mujoco_c.available() else "python"
 
 
 @njit(nogil=True, cache=True)

@@ -98,13 +98,14 @@ class TwinPlant:
     def advance(self, duration_s: float, record_every: int | None = None) -> None:
         """Advance by a whole number of control periods; records a sample every ``record_every`` periods
         into a preallocated chunk (kept, up to the last sample, if the run diverges or is interrupted).
-        With ``sim.loop = compiled`` the periods run in compiled batches (twin.control_loop), checking for
-        a stop between batches; with a voltage override, or ``python``, one period at a time."""
+        With ``sim.loop = compiled`` (where it can run: :attr:`loop`) the periods run in compiled batches
+        (twin.control_loop), checking for a stop between batches; with a voltage override, or ``python``,
+        one period at a time."""
         n = whole_periods(duration_s, self.control_period_s)
         every = record_every or max(1, round(self.params.pd.rate_hz / self.params.sim.sample_rate_hz))
         chunk, filled = self._empty_chunk(n // every), 0
         try:
-            if self.params.sim.loop == "compiled" and self.voltage_override is None:
+            if self.loop == "compiled" and self.voltage_override is None:
                 for k0 in range(0, n, COMPILED_BATCH):
                     stop.check()
                     filled = self._compiled_periods(k0, min(COMPILED_BATCH, n - k0), every, chunk, filled)
@@ -178,13 +179,19 @@ class TwinPlant:
 
     # -- internals ----------------------------------------------------------------------------------
     def _bind_compiled_loop(self) -> None:
-        """The arguments of twin.control_loop's periods_native or periods_hooked that stay for the plant's
-        life (views into data)."""
+        """The loop this plant runs, :attr:`loop`: ``sim.loop``, but ``python`` where MuJoCo's C functions
+        cannot be called from numba (twin.control_loop.loop_to_run: probed once per process, one warning on
+        stderr); for ``compiled``, the arguments of twin.control_loop's periods_native or periods_hooked that
+        stay for the plant's life (views into data)."""
+        self.loop = control_loop.loop_to_run(self.params.sim.loop)
+        if self.loop != "compiled":
+            return
         m, d, spc = self.model, self.data, self.steps_per_control
+        self._pointers = mujoco_c.pointers(m, d)
         self._periods = (
-            (control_loop.periods_native, (m._address, d._address, spc))
+            (control_loop.periods_native, (*self._pointers, spc))
             if self.hook is None
-            else (control_loop.periods_hooked, (m._address, d._address, spc, *self.hook.compiled_arguments))
+            else (control_loop.periods_hooked, (*self._pointers, spc, *self.hook.compiled_arguments))
         )
         self._loop_views = (d.qpos, d.qvel, d.ctrl, d.actuator_force)
         pd = self.pd
@@ -242,9 +249,9 @@ class TwinPlant:
             voltage = self.pd.update(self._ref, self.encoder.read(d.qpos[self.qpos_adr]))
         d.ctrl[self.act] = voltage
         t_start = d.time
-        if self.params.sim.loop == "compiled":
+        if self.loop == "compiled":
             if self.hook is None:
-                mujoco_c.steps(self.model._address, d._address, self.steps_per_control)
+                mujoco_c.steps(*self._pointers, self.steps_per_control)
             else:
                 self.hook.steps(self.model, d, self.steps_per_control)
         else:
