@@ -1,4 +1,4 @@
-"""The event-triggered path follower (DESIGN section 5): translation primitives while the swimmer keeps to
+"""The event-triggered path follower (docs/design.md §7): translation primitives while the swimmer keeps to
 its path, rotation primitives after an event, decided only when a primitive ends, from motion capture."""
 
 from __future__ import annotations

@@ -1,4 +1,4 @@
-"""Invariances and limits of the inertial analytic model (DESIGN section 2)."""
+"""Invariances and limits of the inertial analytic model (docs/design.md §2.8)."""
 
 from __future__ import annotations
 

@@ -1,4 +1,4 @@
-"""The low-Reynolds limit reproduces classic Purcell kinematics (DESIGN section 2, 'Stokes limit')."""
+"""The low-Reynolds limit reproduces classic Purcell kinematics (docs/design.md §2.7)."""
 
 from __future__ import annotations
 

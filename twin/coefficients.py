@@ -1,4 +1,4 @@
-"""Per-element hydrodynamic coefficients (DESIGN section 2), derived once from the parameters.
+"""Per-element hydrodynamic coefficients (docs/design.md §2.5), derived once from the parameters.
 
 Elements, in this order: the central link, the rear link, the front link (each centred on its body),
 and the float's immersed part (on the central body: drag and added mass). Link-frame axes: t along the

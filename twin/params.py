@@ -209,7 +209,7 @@ class LinkCoefficients:
 
 @dataclass(frozen=True)
 class Hydro:
-    """Hydrodynamic model and coefficients (Morison/Kelasidi style, DESIGN section 2)."""
+    """Hydrodynamic model and coefficients (Morison/Kelasidi style, docs/design.md §2; the twin's models §3.3)."""
 
     model: str = choice(
         "morison",
@@ -218,7 +218,7 @@ class Hydro:
         "mass, or MuJoCo ellipsoid alone",
     )
     added_mass_form: str = choice(
-        "kirchhoff", ("kirchhoff", "inertial", "kelasidi"), "velocity terms of the added mass (DESIGN section 2)"
+        "kirchhoff", ("kirchhoff", "inertial", "kelasidi"), "velocity terms of the added mass (docs/design.md §2.3)"
     )
     C_f: float = num(0.03, "-", "estimate", "skin-friction coefficient (ref [45] value)", 0.0, 1.0)
     C_D: float = num(2.0, "-", "estimate", "normal drag coefficient (2-D flat plate)", 0.0, 5.0)
@@ -335,7 +335,7 @@ class Sim:
 
 @dataclass(frozen=True)
 class Follow:
-    """The event-triggered path follower and its primitives (DESIGN section 5)."""
+    """The event-triggered path follower and its primitives (docs/design.md §5.3 and §7)."""
 
     plant: str = choice("twin", ("twin", "analytic"), "plant of a path-following run")
     path: str = path_spec(
@@ -387,9 +387,9 @@ class Follow:
         0.22,
         "rad",
         "estimate",
-        "after an event the swimmer heads back at this angle to the segment from the band's edge on, in "
-        "proportion to e inside it; 0.22 rad lets one evaluation window (4 x 5.8 cm) cross at most half of "
-        "case 1's band",
+        "after an event outside the band the swimmer heads back at this angle to the segment (inside the "
+        "band, along it); 0.22 rad lets one evaluation window (4 x 5.8 cm) cross at most half of case 1's "
+        "band",
         0.0,
         PI_2,
     )

@@ -24,7 +24,7 @@ NQ = 5
 
 
 class Form(IntEnum):
-    """The added-mass velocity terms of the fluid loads (DESIGN section 2)."""
+    """The added-mass velocity terms of the fluid loads (docs/design.md §2.3)."""
 
     INERTIAL = 0  # none: the Morison form
     KIRCHHOFF = 1  # potential flow
