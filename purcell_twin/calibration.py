@@ -17,14 +17,15 @@ from tqdm import tqdm
 from purcell_twin.calibration_residuals import evaluate, model_values, series_residuals, stacked
 from purcell_twin.calibration_spec import Experiment, TargetsSpec
 from purcell_twin.pool import WorkerPool
-from twin import stop
 from twin.errors import stop_status
+from twin.stop import StopToken
 
 # of the column-normalised Jacobian: below it a direction is not identified. Runs integrated to the default
 # sim.rtol, 1e-8 (twin/params.py), vary smoothly with the parameters (to ~3e-9 of the displacement per cycle), so
 # differences over a step of 1e-3 of the range carry ~1e-5 of noise or less, and an exact product pair (float.C_D
 # and float.draft_m without the float's added mass, tests/test_calibration.py) measures ~4e-5 of the largest
-# singular value; 1e-2 flags pairs correlated beyond 0.99995, whose uncertainties the targets amplify a hundredfold
+# singular value; 1e-2 flags pairs correlated beyond 0.9998 (two unit columns with correlation c have singular values
+# sqrt(1 +- c)), whose uncertainties the targets amplify a hundredfold
 WEAK_SINGULAR_VALUE = 1e-2
 WEAK_COMPONENT = 0.3  # a parameter takes part in a weak direction with at least this share of it
 
@@ -37,6 +38,7 @@ class Evaluator:
     spec: TargetsSpec
     pool: WorkerPool | None
     bar: tqdm
+    stop: StopToken = field(default_factory=StopToken)
     evaluations: int = 0
     failures: list = field(default_factory=list)
 
@@ -63,10 +65,12 @@ class Evaluator:
             results = {}
             for key, (fn, *args) in jobs.items():
                 results[key] = fn(*args)
-                stop.check()  # a run stopped by Ctrl-C returns; the stop goes on from here
+                self.stop.check()  # a run stopped by Ctrl-C returns; the stop goes on from here
                 self.bar.update()
         else:
-            results = self.pool.run(jobs, on_result=lambda key, result: self.bar.update(), progress=False)
+            results = self.pool.run(
+                jobs, on_result=lambda key, result: self.bar.update(), progress=False, stop=self.stop
+            )
         self.evaluations += len(jobs)
         for (i, name), result in results.items():
             if result["status"] != "completed":
@@ -232,7 +236,7 @@ def experiment_rows(spec: TargetsSpec, before: dict, after: dict | None) -> list
     return rows
 
 
-def calibrate(spec: TargetsSpec, workers: int) -> dict:
+def calibrate(spec: TargetsSpec, workers: int, stop: StopToken | None = None) -> dict:
     """Fit the free parameters from the given start and ``starts - 1`` more (a seeded Latin hypercube over
     the bounds), keeping the best fit; the summary. Its status is ``completed``, ``stopped`` (the
     optimiser's limit), or ``interrupted`` / ``terminated`` (Ctrl-C, SIGTERM: the best point reached is
@@ -248,7 +252,7 @@ def calibrate(spec: TargetsSpec, workers: int) -> dict:
         tqdm(desc="calibrate", unit="run", delay=2.0, leave=False, disable=None) as bar,
         pool or contextlib.nullcontext(),
     ):
-        evaluator = Evaluator(spec, pool, bar)
+        evaluator = Evaluator(spec, pool, bar, stop or StopToken())
         problem = Problem(evaluator)
         before = evaluator.run([u0], spec.experiments)[0]
         problem.remember(u0, before)  # the first fit starts here: not run again

@@ -162,7 +162,7 @@ def cmd_gait(args) -> int:
     files = _prepare_outputs(args)
     out = files.folder
     with _viewer(args, "gait", files) as (stream, server):
-        summary, traj = commands.run("gait", params)
+        summary, traj = commands.run("gait", params, stop=args.stop)
         series = {
             "t": traj.t,
             "pose": traj.pose,
@@ -191,7 +191,7 @@ def cmd_gait(args) -> int:
             f"{summary['total']['dy_m']:.4f} m, {summary['total']['dtheta_rad']:.4f} rad), "
             f"wall {summary['wall_time_s']:.2f} s for {summary['sim_time_s']:.1f} s simulated",
         )
-        return _finish(summary["status"], server)
+        return _finish(summary["status"], server, args.stop)
 
 
 def cmd_motor(args) -> int:
@@ -200,7 +200,7 @@ def cmd_motor(args) -> int:
     files = _prepare_outputs(args)
     out = files.folder
     with _viewer(args, "motor", files) as (stream, server):
-        summary, (series, tuned) = commands.run("motor", params)
+        summary, (series, tuned) = commands.run("motor", params, stop=args.stop)
         _emit(summary, args.json, files)
         if out:
             from purcell_twin import figures  # lazy: matplotlib, for --out only
@@ -226,7 +226,7 @@ def cmd_motor(args) -> int:
             f"{ident['front']['tau_s'] * 1000:.1f} ms; designed Kp {d['kp_v_per_rad']:.3f} V/rad, Kd "
             f"{d['kd_v_s_per_rad']:.4f} V s/rad; twin step settling / overshoot: {steps}",
         )
-        return _serve_until_interrupted(server)
+        return _serve_until_interrupted(server, args.stop)
 
 
 def cmd_follow(args) -> int:
@@ -249,7 +249,7 @@ def cmd_follow(args) -> int:
     files = _prepare_outputs(args)
     out = files.folder
     with _viewer(args, f"follow-{f.path}", files) as (stream, server):
-        summary, series = commands.run("follow", params, stream=stream, progress=True)
+        summary, series = commands.run("follow", params, stream=stream, progress=True, stop=args.stop)
         _emit(summary, args.json, files)
         if out:
             from purcell_twin import figures  # lazy: matplotlib, for --out only
@@ -283,17 +283,17 @@ def cmd_follow(args) -> int:
                 + f"; {summary['n_translation_primitives']} translation and "
                 f"{summary['n_rotation_primitives']} rotation primitives; wall {summary['wall_time_s']:.1f} s",
             )
-        return _finish(summary["status"], server)
+        return _finish(summary["status"], server, args.stop)
 
 
 EXIT_CODES = {"interrupted": 130, "terminated": 143}
 
 
-def _finish(status: str, server) -> int:
+def _finish(status: str, server, token: stop.StopToken) -> int:
     """Exit code of a run that may have been stopped (130 Ctrl-C, 143 SIGTERM) or diverged (3); its
     outputs are written. A completed or stalled run serves its recording on with --serve."""
     if status in ("completed", "stalled"):
-        return _serve_until_interrupted(server)
+        return _serve_until_interrupted(server, token)
     if status in EXIT_CODES:
         print(f"purcell-twin: {status}; the outputs hold the run up to then", file=sys.stderr)
         return EXIT_CODES[status]
@@ -312,7 +312,7 @@ def cmd_compare(args) -> int:
     files = _prepare_outputs(args)
     out = files.folder
     with _viewer(args, f"compare-{args.mode}", files) as (stream, server):
-        summary, (twin, analytic) = commands.run("compare", params, mode=args.mode)
+        summary, (twin, analytic) = commands.run("compare", params, mode=args.mode, stop=args.stop)
         _emit(summary, args.json, files)
         if out:
             from purcell_twin import figures  # lazy: matplotlib, for --out only
@@ -353,7 +353,7 @@ def cmd_compare(args) -> int:
             f"central links {1000 * summary['rms_distance_m']:.2f} mm apart (RMS), "
             f"{1000 * summary['max_distance_m']:.2f} mm at most",
         )
-        return _serve_until_interrupted(server)
+        return _serve_until_interrupted(server, args.stop)
 
 
 WORKERS_PER_CORE = 4  # more worker processes than this only share the cores, and each holds a model in memory
@@ -382,7 +382,7 @@ def cmd_reproduce(args) -> int:
             raise ConfigError(f"--presets: {name!r} is not a preset ({', '.join(config.preset_names())})")
     out = outputs.prepare(args.out, args.force, args.command_line)
     out.write_text("params.toml", config.dumps(params, "toml"))
-    report = reproduce(params, out, Setting.quick() if args.quick else Setting(), args.workers, presets)
+    report = reproduce(params, out, Setting.quick() if args.quick else Setting(), args.workers, presets, args.stop)
     print(f"purcell-twin: report written to {report}")
     return 0
 
@@ -400,7 +400,7 @@ def cmd_sweep(args) -> int:
     with contextlib.ExitStack() as stack:
         client = stack.enter_context(sweep.connect(args.scheduler)) if args.executor == "dask" else None
         out = sweep.prepare_out(spec, args.out, args.force, args.command_line)
-        summary = sweep.run_sweep(spec, out, args.workers, client)
+        summary = sweep.run_sweep(spec, out, args.workers, client, args.stop)
     print(sweep.describe(summary))
     return EXIT_CODES.get(summary["status"], 0)
 
@@ -416,20 +416,20 @@ def cmd_calibrate(args) -> int:
     workers = args.workers if args.workers is not None else os.cpu_count() or 1
     spec = load_targets(args.targets, args.plant)
     out = outputs.prepare(args.out, args.force, args.command_line)
-    summary = calibrate(spec, workers)
+    summary = calibrate(spec, workers, args.stop)
     report = write_report(spec, summary, out)
     print(describe(summary, report))
     return EXIT_CODES.get(summary["status"], 0)
 
 
-def _serve_until_interrupted(server) -> int:
+def _serve_until_interrupted(server, token: stop.StopToken) -> int:
     """With --serve, keep the web viewer up after the run until Ctrl-C or SIGTERM."""
     if server is None:
         return 0
     print(f"purcell-twin: serving the recording at {server.url} (Ctrl-C to stop)", file=sys.stderr)
     try:
         while server.process.poll() is None:
-            stop.check()
+            token.check()
             time.sleep(0.1)
     except KeyboardInterrupt:
         pass
@@ -706,7 +706,8 @@ def main(argv: list[str] | None = None) -> int:
     argv = sys.argv[1:] if argv is None else argv
     args = build_parser().parse_args(argv)
     args.command_line = ["purcell-twin", *argv]
-    previous = stop.install()  # Ctrl-C and SIGTERM: stop requests, raised at the run's check points
+    args.stop = stop.StopToken()
+    previous = stop.install(args.stop)  # Ctrl-C and SIGTERM: stop requests, raised at the run's check points
     try:
         return args.func(args)
     except ConfigError as exc:

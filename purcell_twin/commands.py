@@ -15,7 +15,7 @@ from twin.params import Params
 def _gait(params: Params, **options) -> tuple[dict, Any]:
     from purcell_twin.runs import run_gait  # lazy: each command loads only what it runs
 
-    return run_gait(params)
+    return run_gait(params, **options)
 
 
 def _follow(params: Params, **options) -> tuple[dict, Any]:
@@ -34,7 +34,7 @@ def _compare(params: Params, **options) -> tuple[dict, Any]:
 def _motor(params: Params, **options) -> tuple[dict, Any]:
     from purcell_twin.motor_tuning import run_motor  # lazy
 
-    summary, series, tuned = run_motor(params)
+    summary, series, tuned = run_motor(params, **options)
     return summary, (series, tuned)
 
 

@@ -16,6 +16,7 @@ from twin.joint_motion import JointMotion, JointReference
 from twin.params import Params
 from twin.plant import Shifted
 from twin.sensors import joint_zeros
+from twin.stop import StopToken
 from twin.trajectory import Trajectory, gait_summary, per_cycle
 from twin.twin_plant import TwinPlant
 
@@ -63,18 +64,19 @@ def rel_diff_displacement(twin: list[dict], analytic: list[dict]) -> float:
     return float(np.mean(diffs))
 
 
-def compare(params: Params, mode: str = "replay") -> tuple[dict, Trajectory, Trajectory]:
+def compare(params: Params, mode: str = "replay", stop: StopToken | None = None) -> tuple[dict, Trajectory, Trajectory]:
     """Both plants on ``params.gait``; the JSON summary and both trajectories."""
     gait = gait_from_params(params)
     cycles, period = params.gait.cycles, gait.period_s
-    twin = TwinPlant(params).run_gait(gait, cycles, record_every=1)  # every control period, for the replay
+    stop = stop or StopToken()
+    twin = TwinPlant(params, stop).run_gait(gait, cycles, record_every=1)  # every control period, for the replay
     samples = round(period * params.pd.rate_hz)
     reference: JointReference
     if mode == "replay":
         reference = ReplayedJoints(np.arange(len(twin.t)) / params.pd.rate_hz, twin.alpha, period)
     else:
         reference = Shifted(gait, 0.0, joint_zeros(params))  # ideal joints on the links as mounted
-    analytic = AnalyticModel(params).simulate(reference, cycles, samples_per_cycle=samples)
+    analytic = AnalyticModel(params, stop).simulate(reference, cycles, samples_per_cycle=samples)
     length = swimmer_length(params)
     d = distances(twin, analytic)
     summary = {

@@ -20,17 +20,18 @@ from twin import config
 from twin.errors import SimulationDiverged, stop_status
 from twin.mocap import MotionCapture
 from twin.params import Params
+from twin.stop import StopToken
 from twin.trajectory import Trajectory
 
 
-def still_water_plant(params: Params, plant):
+def still_water_plant(params: Params, plant, stop: StopToken | None = None):
     """The plant the primitives are characterised on: in still water, as in a tank before the flow is on
     (a current is a disturbance the follower measures, not part of the primitives); ``plant`` itself when
     there is no current."""
     if params.fluid.current_x_mps == params.fluid.current_y_mps == 0.0:
         return plant
     still = config.apply(params, dotted={"fluid.current_x_mps": 0.0, "fluid.current_y_mps": 0.0})
-    return make_plant(still, params.follow.plant)
+    return make_plant(still, params.follow.plant, stop)
 
 
 def at_rest(pose) -> Trajectory:
@@ -86,7 +87,7 @@ class _Watcher:
         self.bar.close()
 
 
-def run_follow(params: Params, stream=None, progress: bool = False) -> tuple[dict, dict]:
+def run_follow(params: Params, stream=None, progress: bool = False, stop: StopToken | None = None) -> tuple[dict, dict]:
     """Characterise the primitives on the plant (``follow.plant``) in still water, follow ``follow.path`` from its start
     (heading along world x, as the swimmer is put in the pool), and score the run on the true trajectory.
     A run stopped by Ctrl-C, SIGTERM or a divergence, in the characterisation or on the path, is summarised
@@ -100,7 +101,7 @@ def run_follow(params: Params, stream=None, progress: bool = False) -> tuple[dic
     plant, follower, primitives, status = None, None, {}, "completed"
     stage: str | None = "setup"
     try:
-        plant = make_plant(params, f.plant)
+        plant = make_plant(params, f.plant, stop)
         mocap = MotionCapture(params.mocap, truth=plant.trajectory)  # the controller's view of the plant
         stage = "characterisation"
         if stream is not None:
@@ -108,7 +109,7 @@ def run_follow(params: Params, stream=None, progress: bool = False) -> tuple[dic
 
             recording = watcher.recording = RunRecording(stream, params, frame_xy=path.points)
             recording.path(path.points, None if f.open_loop else f.threshold_m)
-        primitives = library(still_water_plant(params, plant), f.amplitude_rad, f.period_s)
+        primitives = library(still_water_plant(params, plant, stop), f.amplitude_rad, f.period_s)
         stage = "path"
         follower = EventTriggeredFollower(f, path, primitives, mocap, observer=watcher)
         follower.run(plant, (*path.points[0], 0.0))

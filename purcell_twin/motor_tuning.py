@@ -15,6 +15,7 @@ from twin.joint_motion import JointMotion
 from twin.mjcf import JOINTS
 from twin.params import Params
 from twin.shape_space import commandable_limit
+from twin.stop import StopToken
 from twin.twin_plant import TwinPlant
 
 STEP_FRACTION = 0.95  # the step spans this fraction of the commandable range, keeping clear of the stops
@@ -78,9 +79,9 @@ def _whole(duration_s: float, period_s: float) -> float:
     return round(duration_s / period_s) * period_s
 
 
-def responses(params: Params) -> tuple[dict, dict]:
+def responses(params: Params, stop: StopToken | None = None) -> tuple[dict, dict]:
     """Step and ramp of each joint on the twin under its PD: metrics and the sampled series."""
-    plant = TwinPlant(params)
+    plant = TwinPlant(params, stop)
     metrics: dict[str, dict] = {}
     series: dict[str, dict] = {}
     for name, (times, angles, duration) in bench_signals(params).items():
@@ -115,24 +116,24 @@ def responses(params: Params) -> tuple[dict, dict]:
     return metrics, series
 
 
-def tune(params: Params) -> tuple[dict, Design]:
+def tune(params: Params, stop: StopToken | None = None) -> tuple[dict, Design]:
     """Identify both motors; design one gain set (the firmware's) from their mean K and tau."""
-    fits = identify(TwinPlant(params), params)
+    fits = identify(TwinPlant(params, stop), params)
     K = float(np.mean([f.K_rad_s_per_v for f in fits.values()]))
     tau = float(np.mean([f.tau_s for f in fits.values()]))
     step = 2 * STEP_FRACTION * commandable_limit(params)
     return fits, design(K, tau, params.pd, params.motor.voltage_v, step)
 
 
-def run_motor(params: Params) -> tuple[dict, dict, Params]:
+def run_motor(params: Params, stop: StopToken | None = None) -> tuple[dict, dict, Params]:
     """Identify, design, verify. Returns the JSON summary, the response series and the parameters with
     the designed gains."""
     start = time.perf_counter()
-    fits, result = tune(params)
+    fits, result = tune(params, stop)
     tuned = config.apply(
         params, dotted={"pd.kp_v_per_rad": result.kp_v_per_rad, "pd.kd_v_s_per_rad": result.kd_v_s_per_rad}
     )
-    metrics, series = responses(tuned)
+    metrics, series = responses(tuned, stop)
     speed = metrics[JOINTS[0]]["ramp"]["speed_rad_s"]
     design_out = result.as_dict()
     design_out["predicted"]["ramp_lag_rad"] = speed / result.pole_rad_s

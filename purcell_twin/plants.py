@@ -12,18 +12,19 @@ from twin.errors import ConfigError
 from twin.params import Params
 from twin.plant import AnalyticPlant, Shifted
 from twin.sensors import joint_zeros
+from twin.stop import StopToken
 from twin.trajectory import Trajectory
 from twin.twin_plant import TwinPlant, check_regime
 
 
-def _analytic_gait(params: Params, gait, cycles: int, on_cycle, keep_partial: bool) -> Trajectory:
+def _analytic_gait(params: Params, gait, cycles: int, on_cycle, keep_partial: bool, stop: StopToken) -> Trajectory:
     """The analytic model's joints follow the gait exactly, on the links as mounted (their zero offsets)."""
     reference = Shifted(gait, 0.0, joint_zeros(params))
-    return AnalyticModel(params).simulate(reference, cycles, on_cycle=on_cycle, keep_partial=keep_partial)
+    return AnalyticModel(params, stop).simulate(reference, cycles, on_cycle=on_cycle, keep_partial=keep_partial)
 
 
-def _twin_gait(params: Params, gait, cycles: int, on_cycle, keep_partial: bool) -> Trajectory:
-    return TwinPlant(params).run_gait(gait, cycles, on_cycle=on_cycle, keep_partial=keep_partial)
+def _twin_gait(params: Params, gait, cycles: int, on_cycle, keep_partial: bool, stop: StopToken) -> Trajectory:
+    return TwinPlant(params, stop).run_gait(gait, cycles, on_cycle=on_cycle, keep_partial=keep_partial)
 
 
 def _any_regime(params: Params) -> None:
@@ -32,13 +33,14 @@ def _any_regime(params: Params) -> None:
 
 @dataclass(frozen=True)
 class PlantKind:
-    """A plant: ``make(params)`` builds it behind the plant interface, ``run_gait`` runs whole cycles of a
-    gait on it; ``check`` refuses a parameter set it cannot run; ``motors``: its joints are driven by the
-    motors' model (the twin), else they follow their reference exactly; ``regime`` and ``hydro``: whether
+    """A plant: ``make(params, stop)`` builds it behind the plant interface and ``run_gait(params, gait,
+    cycles, on_cycle, keep_partial, stop)`` runs whole cycles of a gait on it (``stop``: the run's stop
+    token); ``check`` refuses a parameter set it cannot run; ``motors``: its joints are driven by the motors'
+    model (the twin), else they follow their reference exactly; ``regime`` and ``hydro``: whether
     ``sim.regime`` or ``hydro.model`` choose its model."""
 
     name: str
-    make: Callable[[Params], Any]
+    make: Callable[[Params, StopToken | None], Any]
     run_gait: Callable[..., Trajectory]
     check: Callable[[Params], None]
     motors: bool

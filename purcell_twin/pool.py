@@ -10,7 +10,7 @@ import sys
 
 from tqdm import tqdm
 
-from twin import stop
+from twin.stop import StopToken
 
 
 def _worker_init() -> None:
@@ -47,11 +47,12 @@ class WorkerPool:
             self.pool.terminate()
         self.pool.join()
 
-    def run(self, jobs: dict, on_result=None, progress: bool = True) -> dict:
+    def run(self, jobs: dict, on_result=None, progress: bool = True, stop: StopToken | None = None) -> dict:
         """Run ``{key: (function, *args)}``; the results by key in the order of ``jobs`` (not the order they
         finish in), each also handed to ``on_result(key, result)`` as it arrives, with a progress bar
         (``progress``; off when stderr is not a terminal)."""
         results: dict = {}
+        stop = stop or StopToken()
         done = self.pool.imap_unordered(_call, jobs.items())
         with tqdm(
             total=len(jobs), desc="runs", unit="run", delay=2.0, leave=False, disable=None if progress else True
@@ -69,14 +70,14 @@ class WorkerPool:
         return {key: results[key] for key in jobs}
 
 
-def run_pool(jobs: dict, workers: int | None, on_stop=None, on_result=None) -> dict:
+def run_pool(jobs: dict, workers: int | None, on_stop=None, on_result=None, stop: StopToken | None = None) -> dict:
     """Run ``{key: (function, *args)}`` on a pool of worker processes; the results by key, each also
     handed to ``on_result(key, result)`` as it arrives. On Ctrl-C, SIGTERM or a failed job the queued jobs
     are dropped and the workers ended at once; then ``on_stop()`` (remove what they had half written, or
     save what is done), and the exception goes on."""
     try:
         with WorkerPool(max(1, min(workers or os.cpu_count() or 1, len(jobs)))) as pool:
-            return pool.run(jobs, on_result)
+            return pool.run(jobs, on_result, stop=stop)
     except BaseException:
         if on_stop is not None:
             on_stop()

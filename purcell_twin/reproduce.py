@@ -23,6 +23,7 @@ from purcell_twin.runs import make_plant, simulate_gait
 from purcell_twin.viewer import new_stream
 from twin import config
 from twin.params import Params
+from twin.stop import StopToken
 from twin.trajectory import per_cycle, steady
 
 
@@ -152,7 +153,12 @@ def current_angles(setting: Setting) -> list[float | None]:
 
 
 def run_study(
-    base: Params, out: outputs.RunFolder, setting: Setting, workers: int | None = None, presets: tuple[str, ...] = ()
+    base: Params,
+    out: outputs.RunFolder,
+    setting: Setting,
+    workers: int | None = None,
+    presets: tuple[str, ...] = (),
+    stop: StopToken | None = None,
 ) -> dict:
     """Submit every run to a process pool; the results by name, in the order submitted. Each of ``presets``
     adds its own gait (analytic), primitives (twin) and straight-path runs (twin) for the side-by-side
@@ -202,7 +208,7 @@ def run_study(
             if path.is_file() and path.relative_to(out.path).as_posix() not in out.manifest.files:
                 out.record(path)
 
-    return run_pool(jobs, workers, on_stop=keep_whole_recordings, on_result=record)
+    return run_pool(jobs, workers, on_stop=keep_whole_recordings, on_result=record, stop=stop)
 
 
 # -- tables ---------------------------------------------------------------------------------------------
@@ -563,10 +569,11 @@ def reproduce(
     setting: Setting = Setting(),
     workers: int | None = None,
     presets: tuple[str, ...] = (),
+    stop: StopToken | None = None,
 ) -> Path:
     """Run the study and write its report; the wall time and the cores it ran on go to timings.json."""
     start = time.perf_counter()
-    results = run_study(base, out, setting, workers, presets)
+    results = run_study(base, out, setting, workers, presets, stop)
     path = report(results, out, setting, base)
     out.write_json("timings.json", {"wall_time_s": time.perf_counter() - start, "cores": os.cpu_count()})
     return path

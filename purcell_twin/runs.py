@@ -11,6 +11,7 @@ from purcell_twin.plants import plant_kind
 from twin import config
 from twin.errors import ConfigError
 from twin.params import Params
+from twin.stop import StopToken
 from twin.trajectory import Trajectory, gait_summary
 from twin.twin_plant import RECORD_WIDTHS
 
@@ -21,7 +22,7 @@ def swimmer_length(params: Params) -> float:
     return g.central_length_m + g.front_length_m + g.rear_length_m
 
 
-def simulate_gait(params: Params, plant: str, keep_partial: bool = False) -> Trajectory:
+def simulate_gait(params: Params, plant: str, keep_partial: bool = False, stop: StopToken | None = None) -> Trajectory:
     """Whole cycles of ``params.gait`` on the analytic model or the twin, with a progress bar on long runs
     (cycles done; off when stderr is not a terminal). ``keep_partial``: see ``AnalyticModel.simulate``."""
     gait = gait_from_params(params)
@@ -31,14 +32,14 @@ def simulate_gait(params: Params, plant: str, keep_partial: bool = False) -> Tra
         def on_cycle(done: int) -> None:
             bar.update(done - bar.n)
 
-        return plant_kind(plant).run_gait(params, gait, cycles, on_cycle, keep_partial)
+        return plant_kind(plant).run_gait(params, gait, cycles, on_cycle, keep_partial, stop or StopToken())
 
 
-def run_gait(params: Params) -> tuple[dict, Trajectory]:
+def run_gait(params: Params, stop: StopToken | None = None) -> tuple[dict, Trajectory]:
     """The gait JSON of one run on ``gait.plant`` (per-cycle metrics, totals, plant statistics, the resolved
     parameters) and its trajectory; a stopped or diverged run is summarised up to its last whole cycle."""
     plant = params.gait.plant
-    traj = simulate_gait(params, plant, keep_partial=True)
+    traj = simulate_gait(params, plant, keep_partial=True, stop=stop)
     summary = {"status": traj.extra.get("status", "completed"), "plant": plant}
     if plant_kind(plant).regime:
         summary["regime"] = params.sim.regime
@@ -50,9 +51,9 @@ def run_gait(params: Params) -> tuple[dict, Trajectory]:
     return summary, traj
 
 
-def make_plant(params: Params, plant: str):
-    """The plant named ``plant`` behind the plant interface."""
-    return plant_kind(plant).make(params)
+def make_plant(params: Params, plant: str, stop: StopToken | None = None):
+    """The plant named ``plant`` behind the plant interface, stopped by ``stop``'s request."""
+    return plant_kind(plant).make(params, stop)
 
 
 RECORD_FLOATS_PER_SAMPLE = sum(RECORD_WIDTHS.values())  # the twin's record: t, pose, velocity, joints, motors

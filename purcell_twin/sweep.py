@@ -17,8 +17,9 @@ from purcell_twin import outputs
 from purcell_twin.commands import evaluate
 from purcell_twin.pool import run_pool
 from purcell_twin.sweep_spec import Run, SweepSpec
-from twin import config, stop
+from twin import config
 from twin.errors import ConfigError, SimulationDiverged, stop_status
+from twin.stop import StopToken
 
 TABLE, SPEC = "sweep.parquet", "sweep.toml"
 CONNECT_S = 5.0  # how long a dask scheduler may take to answer before the sweep is refused
@@ -118,7 +119,9 @@ def connect(scheduler: str) -> Iterator:
         yield client
 
 
-def run_sweep(spec: SweepSpec, folder: outputs.RunFolder, workers: int, client=None) -> dict:
+def run_sweep(
+    spec: SweepSpec, folder: outputs.RunFolder, workers: int, client=None, stop: StopToken | None = None
+) -> dict:
     """Every run not in the folder's table yet, on a local pool of ``workers`` or on the dask ``client``'s
     cluster; the counts and the status of the sweep."""
     folder.write_text(SPEC, spec.source)
@@ -128,10 +131,10 @@ def run_sweep(spec: SweepSpec, folder: outputs.RunFolder, workers: int, client=N
     status = "completed"
     try:
         if client is not None:
-            _on_dask(spec, pending, table, client)
+            _on_dask(spec, pending, table, client, stop or StopToken())
         elif pending:
             jobs = {key: (execute, spec.command, spec.preset, run.dotted) for key, run in pending.items()}
-            run_pool(jobs, workers, on_result=lambda key, row: table.add(pending[key], row))
+            run_pool(jobs, workers, on_result=lambda key, row: table.add(pending[key], row), stop=stop)
     except KeyboardInterrupt as exc:
         status = stop_status(exc)
     finally:
@@ -147,7 +150,7 @@ def run_sweep(spec: SweepSpec, folder: outputs.RunFolder, workers: int, client=N
     }
 
 
-def _on_dask(spec: SweepSpec, pending: dict, table: Table, client) -> None:
+def _on_dask(spec: SweepSpec, pending: dict, table: Table, client, stop: StopToken) -> None:
     """Submit the runs to the dask.distributed cluster of ``client`` (the user's) and take their rows as they
     finish; on Ctrl-C or SIGTERM the runs not finished are cancelled."""
     from distributed import as_completed  # dask loads only for --executor dask

@@ -1,4 +1,4 @@
-"""The analytic swimmer model of DESIGN section 2: prescribed joint angles, central-link pose integrated.
+"""The analytic swimmer model of docs/design.md §2: prescribed joint angles, central-link pose integrated.
 
 Regime ``inertial``: rigid bodies plus per-element added mass (in the mass matrix), linear and quadratic
 drag and a uniform current; M_gg(q) g_ddot = Q_g - h_g - M_galpha alpha_ddot. Regime ``stokes``: the
@@ -13,19 +13,19 @@ from __future__ import annotations
 
 import time
 import warnings
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 from numba import njit
 from scipy.integrate import ODEintWarning, odeint
 
-from twin import stop
 from twin.coefficients import ELEMENT_BODY, element_coefficients
 from twin.errors import SimulationDiverged, stop_status
 from twin.joint_motion import motion_at
 from twin.mass_properties import planar_bodies
 from twin.params import Params
 from twin.planar import FORMS, planar_terms
+from twin.stop import StopToken
 from twin.trajectory import Trajectory
 
 START_TOLERANCE = 1e-9  # a sample this close to an edge's start (a fraction of the edge) is taken at the start
@@ -33,9 +33,11 @@ START_TOLERANCE = 1e-9  # a sample this close to an edge's start (a fraction of 
 
 @dataclass
 class AnalyticModel:
-    """The swimmer's equations of motion for one resolved parameter set."""
+    """The swimmer's equations of motion for one resolved parameter set; ``stop`` is the token whose request
+    stops a simulation between cycles (a fresh one: never)."""
 
     params: Params
+    stop: StopToken = field(default_factory=StopToken)
 
     def __post_init__(self):
         p = self.params
@@ -130,7 +132,7 @@ class AnalyticModel:
         done, status = 0, "completed"
         try:
             for k in range(cycles):
-                stop.check()
+                self.stop.check()
                 rows = slice(k * n_per, (k + 1) * n_per + (k == cycles - 1))
                 mine = edges[(edges >= k * period - 1e-12) & (edges <= (k + 1) * period + 1e-12)]
                 out[rows], state = self.integrate(

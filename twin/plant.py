@@ -8,12 +8,12 @@ from typing import Protocol
 
 import numpy as np
 
-from twin import stop
 from twin.analytic import AnalyticModel
 from twin.errors import ConfigError
 from twin.joint_motion import JointMotion, JointReference
 from twin.params import Params
 from twin.sensors import joint_zeros
+from twin.stop import StopToken
 from twin.trajectory import Trajectory
 
 
@@ -87,9 +87,10 @@ class Shifted:
 class AnalyticPlant:
     """The analytic inertial model as a plant: the joints follow the reference exactly (ideal motors)."""
 
-    def __init__(self, params: Params):
+    def __init__(self, params: Params, stop: StopToken | None = None):
+        """``stop``: the token whose request stops a run at the next advance (a fresh one: never)."""
         self.params = params
-        self.model = AnalyticModel(params)
+        self.model = AnalyticModel(params, stop or StopToken())
         self.zero = joint_zeros(params)
         self.control_period_s = 1.0 / params.pd.rate_hz
         self.reset()
@@ -108,7 +109,7 @@ class AnalyticPlant:
     def advance(self, duration_s: float) -> None:
         """Integrate a whole number of control periods, the joints on the reference (or held still)."""
         whole_periods(duration_s, self.control_period_s)
-        stop.check()
+        self.model.stop.check()
         a, b = self._t, self._t + duration_s
         if self.reference is None:
             raise ConfigError("set_reference() before advance() on the analytic plant")

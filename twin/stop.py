@@ -1,8 +1,9 @@
-"""Ctrl-C and SIGTERM as a clean stop. While a command runs, either signal only sets a request, and the
-long loops (each control period of the twin, each cycle, each primitive, the servers and the worker
-pool) raise it at their next check point as ``KeyboardInterrupt`` or ``Terminated``. An exception raised
-by the handler itself could land inside a C extension or a numba dispatcher and come out as a
-``SystemError``, or inside a ``__del__`` and be lost. A second Ctrl-C raises at once."""
+"""Ctrl-C and SIGTERM as a clean stop, through a stop token handed to the long loops (each control period
+of the twin, each cycle, each primitive, the servers and the worker pool): whoever runs the twin sets the
+token (a signal handler, a GUI's stop button, a supervising program) and the loops raise the request at
+their next check point as ``KeyboardInterrupt`` or ``Terminated``. An exception raised by a signal handler
+itself could land inside a C extension or a numba dispatcher and come out as a ``SystemError``, or inside
+a ``__del__`` and be lost, hence a request, not a raise. A second Ctrl-C raises at once."""
 
 from __future__ import annotations
 
@@ -10,31 +11,35 @@ import signal
 
 from twin.errors import Terminated
 
-_requested: type[BaseException] | None = None
+
+class StopToken:
+    """A stop request, raised at the loops' check points; a fresh token never stops anything."""
+
+    def __init__(self) -> None:
+        self.requested: type[BaseException] | None = None
+
+    def request(self, kind: type[BaseException] = KeyboardInterrupt) -> None:
+        """Ask the run to stop (``KeyboardInterrupt``: interrupted; ``Terminated``: terminated)."""
+        self.requested = kind
+
+    def check(self) -> None:
+        """A check point: raise the stop that was asked for, if any."""
+        if self.requested is not None:
+            raise self.requested()
 
 
-def _on_signal(signum, frame) -> None:
-    global _requested
-    if signum == signal.SIGINT and _requested is KeyboardInterrupt:
-        raise KeyboardInterrupt  # the second Ctrl-C: the user insists
-    _requested = Terminated if signum == signal.SIGTERM else KeyboardInterrupt
+def install(token: StopToken) -> dict:
+    """Ctrl-C and SIGTERM request a stop of ``token`` from now on; the previous handlers, for
+    :func:`uninstall`."""
 
+    def on_signal(signum, frame) -> None:
+        if signum == signal.SIGINT and token.requested is KeyboardInterrupt:
+            raise KeyboardInterrupt  # the second Ctrl-C: the user insists
+        token.request(Terminated if signum == signal.SIGTERM else KeyboardInterrupt)
 
-def install() -> dict:
-    """Handle Ctrl-C and SIGTERM as stop requests from now on; the previous handlers, for :func:`uninstall`."""
-    global _requested
-    _requested = None
-    return {sig: signal.signal(sig, _on_signal) for sig in (signal.SIGINT, signal.SIGTERM)}
+    return {sig: signal.signal(sig, on_signal) for sig in (signal.SIGINT, signal.SIGTERM)}
 
 
 def uninstall(previous: dict) -> None:
-    global _requested
-    _requested = None
     for sig, handler in previous.items():
         signal.signal(sig, handler)
-
-
-def check() -> None:
-    """A check point: raise the stop that was asked for, if any."""
-    if _requested is not None:
-        raise _requested()

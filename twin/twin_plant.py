@@ -7,7 +7,7 @@ import time
 import mujoco
 import numpy as np
 
-from twin import config, control_loop, hydro, mujoco_c, stop
+from twin import config, control_loop, hydro, mujoco_c
 from twin.errors import ConfigError, SimulationDiverged, stop_status
 from twin.firmware import JointPD
 from twin.joint_motion import JointReference
@@ -15,6 +15,7 @@ from twin.mjcf import JOINTS, Addresses, compile_model
 from twin.params import Params
 from twin.plant import whole_periods
 from twin.sensors import Encoder, joint_zeros
+from twin.stop import StopToken
 from twin.trajectory import Trajectory
 
 INSTABILITY_WARNINGS = (
@@ -38,9 +39,10 @@ def check_regime(params: Params) -> None:
 class TwinPlant:
     """MuJoCo model of the prototype with its hydrodynamics, dcmotors, encoders and joint PD loops."""
 
-    def __init__(self, params: Params):
+    def __init__(self, params: Params, stop: StopToken | None = None):
+        """``stop``: the token whose request stops a run between control periods (a fresh one: never)."""
         check_regime(params)
-        self.params = params
+        self.params, self.stop = params, stop or StopToken()
         self.model = compile_model(params)
         self.data = mujoco.MjData(self.model)
         self._watched = np.array([int(w) for w in INSTABILITY_WARNINGS])  # indices into data.warning.number
@@ -107,11 +109,11 @@ class TwinPlant:
         try:
             if self.loop == "compiled" and self.voltage_override is None:
                 for k0 in range(0, n, COMPILED_BATCH):
-                    stop.check()
+                    self.stop.check()
                     filled = self._compiled_periods(k0, min(COMPILED_BATCH, n - k0), every, chunk, filled)
             else:
                 for k in range(n):
-                    stop.check()
+                    self.stop.check()
                     self._control_period()
                     if (k + 1) % every == 0:
                         self._record_into(chunk, filled)
