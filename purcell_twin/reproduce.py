@@ -78,8 +78,54 @@ class Setting:
         return cls(gait_cycles=2, repetitions=3, directions=8, path_length_m=0.3, time_limit_s=60.0)
 
 
+# -- the runs of the study, by name ------------------------------------------------------------------------
+@dataclass(frozen=True)
+class GaitRun:
+    """The open-loop square on a model: ``analytic``, ``kelasidi`` (the analytic model with the paper's ref.
+    [45] hydrodynamics) or ``twin``."""
+
+    model: str
+
+
+@dataclass(frozen=True)
+class FlowRun:
+    """The square on the analytic model in a current flowing toward ``angle_deg`` from world x (None: still)."""
+
+    angle_deg: float | None
+
+
+@dataclass(frozen=True)
+class PrimitivesRun:
+    """Each primitive repeated from rest on a plant."""
+
+    plant: str
+
+
+@dataclass(frozen=True)
+class FollowRun:
+    """A path followed on a plant: ``mode`` is ``case 1``, ``case 2`` or ``open loop``."""
+
+    plant: str
+    path: str
+    mode: str
+
+
+@dataclass(frozen=True)
+class PresetRun:
+    """A preset's own run for the side-by-side section: ``what`` is ``gait``, ``primitives``, ``case 1`` or
+    ``case 2``."""
+
+    preset: str
+    what: str
+
+
+RunKey = GaitRun | FlowRun | PrimitivesRun | FollowRun | PresetRun
+PATHS, MODES = ("straight", "inclined", "combined"), ("case 1", "case 2", "open loop")
+
+
 # -- jobs (top-level functions: they run in worker processes) ---------------------------------------------
 def job_gait(params: Params, plant: str) -> dict:
+    """Whole cycles of the gait on a plant: times, poses, per-cycle rows."""
 
     traj = simulate_gait(params, plant)
     return {"t": traj.t, "pose": traj.pose, "per_cycle": per_cycle(traj)}
@@ -166,8 +212,8 @@ def run_study(
     gait = config.apply(
         base, dotted={"gait.kind": "square", "gait.direction": "cw", "gait.cycles": setting.gait_cycles}
     )
-    jobs: dict[tuple, tuple] = {("gait", plant): (job_gait, gait, plant) for plant in ("analytic", "twin")}
-    jobs[("gait", "kelasidi")] = (job_gait, config.apply(gait, table=config.preset_table("kelasidi")), "analytic")
+    jobs: dict[RunKey, tuple] = {GaitRun(plant): (job_gait, gait, plant) for plant in ("analytic", "twin")}
+    jobs[GaitRun("kelasidi")] = (job_gait, config.apply(gait, table=config.preset_table("kelasidi")), "analytic")
     for angle in current_angles(setting):
         vx, vy = (
             (0.0, 0.0)
@@ -178,23 +224,23 @@ def run_study(
             )
         )
         flow = config.apply(gait, dotted={"fluid.current_x_mps": vx, "fluid.current_y_mps": vy})
-        jobs[("flow", angle)] = (job_gait, flow, "analytic")
+        jobs[FlowRun(angle)] = (job_gait, flow, "analytic")
     for plant, recorded in (("twin", True), ("analytic", False)):  # the twin's runs stand for the experiments
-        jobs[("primitives", plant)] = (job_primitives, base, plant, setting.repetitions)
-        for path in ("straight", "inclined", "combined"):
-            for mode in ("case 1", "case 2", "open loop"):
+        jobs[PrimitivesRun(plant)] = (job_primitives, base, plant, setting.repetitions)
+        for path in PATHS:
+            for mode in MODES:
                 rrd = str(out.file(f"recordings/follow_{path}_{mode.replace(' ', '')}.rrd")) if recorded else None
-                jobs[("follow", plant, path, mode)] = (
+                jobs[FollowRun(plant, path, mode)] = (
                     job_follow,
                     _follow_params(base, plant, path, mode, setting),
                     rrd,
                 )
     for name in presets:
         params = config.load(name)
-        jobs[("preset", name, "gait")] = (job_gait, params, "analytic")
-        jobs[("preset", name, "primitives")] = (job_primitives, params, "twin", setting.repetitions)
+        jobs[PresetRun(name, "gait")] = (job_gait, params, "analytic")
+        jobs[PresetRun(name, "primitives")] = (job_primitives, params, "twin", setting.repetitions)
         for mode in ("case 1", "case 2"):
-            jobs[("preset", name, mode)] = (job_follow, _follow_params(params, "twin", "straight", mode, setting), None)
+            jobs[PresetRun(name, mode)] = (job_follow, _follow_params(params, "twin", "straight", mode, setting), None)
     recordings = {key: Path(job[2]) for key, job in jobs.items() if job[0] is job_follow and job[2]}
 
     def record(key, result) -> None:
@@ -258,9 +304,9 @@ def gait_metrics(result: dict) -> dict:
 def gait_section(results: dict, out: outputs.RunFolder, setting: Setting, base: Params) -> list[str]:
     """Figure 8: the open-loop square gait on both plants and with the paper's ref. [45] hydrodynamics."""
     md: list[str] = []
-    g = {plant: gait_metrics(results[("gait", plant)]) for plant in ("analytic", "kelasidi", "twin")}
-    out.record(figures.xy_against_time({p: results[("gait", p)] for p in g}, out.file("figures/fig8a_xy_time.png")))
-    trajectories = {p: results[("gait", p)]["pose"] for p in g}
+    g = {model: gait_metrics(results[GaitRun(model)]) for model in ("analytic", "kelasidi", "twin")}
+    out.record(figures.xy_against_time({m: results[GaitRun(m)] for m in g}, out.file("figures/fig8a_xy_time.png")))
+    trajectories = {m: results[GaitRun(m)]["pose"] for m in g}
     title = "open-loop clockwise square gait"
     out.record(figures.trajectories(trajectories, out.file("figures/fig8b_trajectory.png"), title))
     experiment = {
@@ -326,29 +372,18 @@ def gait_section(results: dict, out: outputs.RunFolder, setting: Setting, base: 
 def flow_section(results: dict, out: outputs.RunFolder, setting: Setting, base: Params) -> list[str]:
     """Table 4 and Figure 9: the same gait in a uniform current from every direction."""
     md: list[str] = []
-    ref = gait_metrics(results[("flow", None)])
-    rows: list[list] = []
-    trajs: dict[str, np.ndarray] = {}
-    flowing: list[int] = []
-    for angle in current_angles(setting):
-        m = gait_metrics(results[("flow", angle)])
-        label = "none" if angle is None else f"{angle:.0f} deg"
-        trajs[label] = results[("flow", angle)]["pose"]
-        if angle is not None:
-            flowing.append(len(rows))
-        rows.append(
-            [
-                label,
-                m["total_dx_m"],
-                100 * (m["total_dx_m"] / ref["total_dx_m"] - 1),
-                m["final_y_drift_m"],
-                m["y_amplitude_m"],
-            ]
-        )
+    ref = gait_metrics(results[FlowRun(None)])
+    metrics = {angle: gait_metrics(results[FlowRun(angle)]) for angle in current_angles(setting)}
+    change_pct = {angle: 100 * (m["total_dx_m"] / ref["total_dx_m"] - 1) for angle, m in metrics.items()}
+    label = {angle: "none" if angle is None else f"{angle:.0f} deg" for angle in metrics}
+    rows = [
+        [label[a], m["total_dx_m"], change_pct[a], m["final_y_drift_m"], m["y_amplitude_m"]] for a, m in metrics.items()
+    ]
+    trajs = {label[angle]: results[FlowRun(angle)]["pose"] for angle in metrics}
     title = f"square gait in a {setting.current_mps:g} m/s current"
     out.record(figures.trajectories(trajs, out.file("figures/fig9_flow.png"), title))
-    changes = [rows[k][2] for k in flowing]
-    amps = [rows[k][4] for k in flowing]
+    changes = [change_pct[a] for a in metrics if a is not None]
+    amps = [metrics[a]["y_amplitude_m"] for a in metrics if a is not None]
     md += [
         "## Uniform current (Table 4, Figure 9)",
         "",
@@ -391,14 +426,14 @@ def primitives_section(results: dict, out: outputs.RunFolder, setting: Setting, 
     rows = []
     for plant in ("twin", "analytic"):
         for sense in ("translate+", "translate-", "rotate+", "rotate-"):
-            pose = results[("primitives", plant)][sense]["pose"]
+            pose = results[PrimitivesRun(plant)][sense]["pose"]
             d = pose[-1] - pose[0]
             rows.append([plant, sense, float(d[0]), float(d[1]), float(d[2])])
-    runs = {("twin", sense): run for sense, run in results[("primitives", "twin")].items()}
+    runs = {("twin", sense): run for sense, run in results[PrimitivesRun("twin")].items()}
     out.record(figures.primitives(runs, out.file("figures/fig12_primitives.png")))
-    twin = primitive_metrics(results[("primitives", "twin")], setting.repetitions)
+    twin = primitive_metrics(results[PrimitivesRun("twin")], setting.repetitions)
     ratio, rot, per_gait = twin["exp_translation_ratio"], twin["exp_rotation_30_rad"], twin["exp_dx_per_gait_m"]
-    rot_ideal = primitive_metrics(results[("primitives", "analytic")], setting.repetitions)["exp_rotation_30_rad"]
+    rot_ideal = primitive_metrics(results[PrimitivesRun("analytic")], setting.repetitions)["exp_rotation_30_rad"]
     md += [
         "## Primitives (Table 5, Figure 12)",
         "",
@@ -428,9 +463,9 @@ def follow_section(results: dict, out: outputs.RunFolder, setting: Setting, base
     md: list[str] = []
     rows = []
     for plant in ("twin", "analytic"):
-        for path in ("straight", "inclined", "combined"):
-            for mode in ("case 1", "case 2", "open loop"):
-                s = results[("follow", plant, path, mode)]["summary"]
+        for path in PATHS:
+            for mode in MODES:
+                s = results[FollowRun(plant, path, mode)]["summary"]
                 rows.append(
                     [
                         plant,
@@ -443,8 +478,8 @@ def follow_section(results: dict, out: outputs.RunFolder, setting: Setting, base
                         s["n_rotation_primitives"],
                     ]
                 )
-    for path in ("straight", "inclined", "combined"):
-        runs = {mode: results[("follow", "twin", path, mode)] for mode in ("case 1", "case 2", "open loop")}
+    for path in PATHS:
+        runs = {mode: results[FollowRun("twin", path, mode)] for mode in MODES}
         out.record(figures.follow_runs(runs, out.file(f"figures/fig13_{path}.png"), f"{path} path, twin"))
         bands = figures.error_bands(
             {m: r["series"] for m, r in runs.items()},
@@ -453,19 +488,14 @@ def follow_section(results: dict, out: outputs.RunFolder, setting: Setting, base
             f"{path} path, twin",
         )
         out.record(bands)
-    lookup = {(r[0], r[1], r[2]): r for r in rows}
-    lower = all(
-        lookup[(p, q, "case 1")][4] < lookup[(p, q, "case 2")][4]
-        for p in ("twin",)
-        for q in ("straight", "inclined", "combined")
-    )
-    diverges = all(
-        lookup[("twin", q, "open loop")][4] > lookup[("twin", q, "case 1")][4]
-        for q in ("straight", "inclined", "combined")
-    )
+
+    def twin(path: str, mode: str) -> dict:
+        return results[FollowRun("twin", path, mode)]["summary"]
+
+    lower = all(twin(q, "case 1")["mse_m2"] < twin(q, "case 2")["mse_m2"] for q in PATHS)
+    diverges = all(twin(q, "open loop")["mse_m2"] > twin(q, "case 1")["mse_m2"] for q in PATHS)
     more_rot = all(
-        lookup[("twin", q, "case 1")][7] >= lookup[("twin", q, "case 2")][7]
-        for q in ("straight", "inclined", "combined")
+        twin(q, "case 1")["n_rotation_primitives"] >= twin(q, "case 2")["n_rotation_primitives"] for q in PATHS
     )
     md += [
         "## Path following (Figures 13-15, Table 6)",
@@ -481,7 +511,7 @@ def follow_section(results: dict, out: outputs.RunFolder, setting: Setting, base
         ),
         "",
     ]
-    md += [f"![](figures/fig13_{p}.png) ![](figures/fig15_{p}.png)" for p in ("straight", "inclined", "combined")]
+    md += [f"![](figures/fig13_{p}.png) ![](figures/fig15_{p}.png)" for p in PATHS]
     md += [
         "",
         "- Open loop diverges (higher MSE than case 1 on every path, twin): "
@@ -508,19 +538,19 @@ def primitive_metrics(runs: dict, repetitions: int) -> dict:
 
 def presets_section(results: dict, out: outputs.RunFolder, setting: Setting, base: Params) -> list[str]:
     """The paper's numbers against each preset given with --presets, side by side."""
-    names = list(dict.fromkeys(key[1] for key in results if key[0] == "preset"))
+    names = list(dict.fromkeys(key.preset for key in results if isinstance(key, PresetRun)))
     if not names:
         return []
     values: dict[str, dict] = {}
     for name in names:
-        g = gait_metrics(results[("preset", name, "gait")])
+        g = gait_metrics(results[PresetRun(name, "gait")])
         values[name] = {
             "sim_dx_per_gait_m": abs(g["dx_per_gait_m"]),
             "sim_y_amplitude_m": g["y_amplitude_m"],
             "sim_final_y_drift_m": abs(g["final_y_drift_m"]),
-            **primitive_metrics(results[("preset", name, "primitives")], setting.repetitions),
-            "exp_straight_rotations_case_1": results[("preset", name, "case 1")]["summary"]["n_rotation_primitives"],
-            "exp_straight_rotations_case_2": results[("preset", name, "case 2")]["summary"]["n_rotation_primitives"],
+            **primitive_metrics(results[PresetRun(name, "primitives")], setting.repetitions),
+            "exp_straight_rotations_case_1": results[PresetRun(name, "case 1")]["summary"]["n_rotation_primitives"],
+            "exp_straight_rotations_case_2": results[PresetRun(name, "case 2")]["summary"]["n_rotation_primitives"],
         }
     rows = [
         [
