@@ -104,7 +104,7 @@ def excitations(params: Params, joint: int) -> list[tuple[str, np.ndarray, np.nd
     """The bench signals of one motor: (name, start shape, voltage per control period). A half-supply step
     then coasting, and a ramp to minus half supply; durations sized from the datasheet's no-load speed so
     the link sweeps most of its range without reaching the stops."""
-    m, h = params.motor, 1.0 / params.pd.rate_hz
+    m, h = params.motor, params.pd.period_s
     limit = commandable_limit(params)
     volts = 0.5 * m.voltage_v
     speed = m.no_load_speed_rad_s / m.voltage_v * volts  # rad/s at the step voltage, unloaded

@@ -139,7 +139,7 @@ def design(K: float, tau: float, pd: PD, v_max: float, step_rad: float) -> Desig
         )
     pole = brentq(lambda a: min(settle(a), horizon) - target, lo, hi, xtol=1e-3) if settle(lo) > target else lo
     kp, kd = gains_for_pole(K, tau, pole)
-    h = 1.0 / pd.rate_hz
+    h = pd.period_s
     locus = []
     for scale in np.geomspace(0.1, 10.0, 21):
         z = closed_loop_poles(K, tau, scale * kp, scale * kd, pd.derivative_filter_s, h)

@@ -202,7 +202,7 @@ def validate(params: Params) -> None:
 
 def steps_per_control(params: Params) -> int:
     """Physics steps per PD period; refused unless the timestep divides the period exactly."""
-    period = 1.0 / params.pd.rate_hz
+    period = params.pd.period_s
     ratio = period / params.sim.timestep_s
     if abs(ratio - round(ratio)) > 1e-9 * ratio or round(ratio) < 1:
         raise ConfigError(

@@ -306,6 +306,11 @@ class PD:
         0.5, "s", "paper", "design target: 2 % settling time of a full-range step, with no overshoot", 0.05, 10.0
     )
 
+    @property
+    def period_s(self) -> float:
+        """The control period, 1 / rate_hz, s."""
+        return 1.0 / self.rate_hz
+
 
 @dataclass(frozen=True)
 class Sim:

@@ -92,7 +92,7 @@ class AnalyticPlant:
         self.params = params
         self.model = AnalyticModel(params, stop or StopToken())
         self.zero = joint_zeros(params)
-        self.control_period_s = 1.0 / params.pd.rate_hz
+        self.control_period_s = params.pd.period_s
         self.reset()
 
     def reset(self, pose=(0.0, 0.0, 0.0), shape=(0.0, 0.0), velocity=(0.0, 0.0, 0.0)) -> None:

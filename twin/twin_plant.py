@@ -49,7 +49,7 @@ class TwinPlant:
         self.hook = hydro.configure(self.model, params)
         if self.hook is not None:
             self.hook.bind(self.data)
-        self.control_period_s = 1.0 / params.pd.rate_hz
+        self.control_period_s = params.pd.period_s
         self.steps_per_control = config.steps_per_control(params)
         where = Addresses(self.model)
         self.pose_qpos, self.pose_dof, self.qpos_adr, self.act = (
