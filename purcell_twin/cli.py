@@ -43,7 +43,7 @@ def _add_param_args(parser: argparse.ArgumentParser) -> None:
         default=[],
         metavar="FILE",
         help="TOML (or .json) file of parameter overrides, e.g. a run folder's params.toml "
-        "(repeatable, applied in order)",
+        "(repeatable, applied in order; - reads TOML from standard input)",
     )
     parser.add_argument(
         "--set",
@@ -102,8 +102,11 @@ def _prepare_outputs(args) -> _Outputs:
         check_spawn()
     json_file = None if args.json in (None, "-") else outputs.prepare_file(args.json, "--json", args.command_line)
     rrd = None if args.rrd is None else outputs.prepare_file(args.rrd, "--rrd", args.command_line)
-    folder = None if args.out is None else outputs.prepare(args.out, args.force, args.command_line)
-    return _Outputs(folder, json_file, rrd)
+    plan = None if args.out is None else outputs.plan_folder(args.out, args.force)
+    for loose in (json_file, rrd):  # every path checked: only now is anything made or removed
+        if loose is not None:
+            loose.create()
+    return _Outputs(None if plan is None else plan.apply(args.command_line), json_file, rrd)
 
 
 @contextlib.contextmanager
@@ -112,21 +115,23 @@ def _viewer(args, name: str, files: _Outputs):
     closed, its .rrd file entered in its folder's manifest, and the server stopped."""
     from purcell_twin.viewer import ViewerOptions, open_stream  # lazy
 
-    options = ViewerOptions(rrd=args.rrd, spawn=args.spawn, serve=args.serve, bind=args.bind)
+    rrd = None if files.rrd is None else str(files.rrd.partial)  # the recording grows there, then is moved
+    options = ViewerOptions(rrd=rrd, spawn=args.spawn, serve=args.serve, bind=args.bind)
     if not options.headless:
         import purcell_twin.recording  # noqa: F401  (mujoco and rerun load now, not in the middle of the run)
-    stream, server = open_stream(options, name)
-    if server is not None:
-        print(f"purcell-twin: web viewer at {server.url}", file=sys.stderr)
+    stream = server = None
     try:
+        stream, server = open_stream(options, name)
+        if server is not None:
+            print(f"purcell-twin: web viewer at {server.url}", file=sys.stderr)
         yield stream, server
     finally:
         try:
             if stream is not None:
                 stream.flush()
                 stream.disconnect()
-            if files.rrd is not None and files.rrd.path.is_file():
-                files.rrd.record()
+            if files.rrd is not None:
+                files.rrd.finish()
         finally:
             if server is not None:
                 server.stop()
@@ -449,8 +454,14 @@ def _steady_line(steady: dict | None) -> str:
     if steady is None:
         return "no whole cycle"
     first, last = steady["cycles"]
-    which = f"cycle {last}" if first == last else f"mean of cycles {first}-{last}"
-    return f"steady dx per cycle {steady['dx_per_cycle_m'] * 1000:.2f} mm ({which}, past the start from rest)"
+    which = (
+        "cycle 1, the only one: the start from rest included"
+        if last == 1
+        else f"cycle {last}, past the start from rest"
+        if first == last
+        else f"mean of cycles {first}-{last}, past the start from rest"
+    )
+    return f"steady dx per cycle {steady['dx_per_cycle_m'] * 1000:.2f} mm ({which})"
 
 
 class _Parser(argparse.ArgumentParser):
@@ -709,7 +720,10 @@ def main(argv: list[str] | None = None) -> int:
     args.stop = stop.StopToken()
     previous = stop.install(args.stop)  # Ctrl-C and SIGTERM: stop requests, raised at the run's check points
     try:
-        return args.func(args)
+        code = args.func(args)
+        if code == 0:
+            args.stop.check()  # a stop asked for after the run's last check point: its outputs are whole
+        return code
     except ConfigError as exc:
         print(f"purcell-twin: error: {exc}", file=sys.stderr)
         return 2

@@ -9,12 +9,16 @@ import matplotlib
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402  (the backend is chosen first)
 
+from purcell_twin.outputs import write_whole  # noqa: E402
+
 
 def _save(fig, path: Path) -> Path:
+    """The figure as a PNG at ``path``, written whole and never over a file already there."""
     fig.tight_layout()
-    fig.savefig(path, dpi=120, bbox_inches="tight")  # "tight" keeps the legends beside the axes in the image
-    plt.close(fig)
-    return path
+    try:  # "tight" keeps the legends beside the axes in the image
+        return write_whole(path, lambda fh: fig.savefig(fh, format="png", dpi=120, bbox_inches="tight"), False)
+    finally:
+        plt.close(fig)
 
 
 def _legend(ax, **kwargs) -> None:

@@ -4,6 +4,7 @@ before it starts. Every file is written whole (a temporary name, then a rename) 
 
 from __future__ import annotations
 
+import fcntl
 import hashlib
 import json
 import os
@@ -33,24 +34,47 @@ def _file_mode() -> int:
     return 0o666 & ~mask
 
 
-def write_whole(path: Path, write: Callable[[IO[bytes]], object]) -> Path:
-    """Call ``write(file object)`` on a temporary file beside ``path``, then rename it into place; the file
-    gets the user's umask (not mkstemp's 0600)."""
+class OutputAppeared(ConfigError):
+    """A file appeared, while the run was writing, where the run was about to put one of its own."""
+
+
+def promote(tmp: Path, path: Path, replace: bool) -> Path:
+    """Move a finished temporary file to ``path``: over the file there only if ``replace`` (the run's own),
+    else only if nothing is there (an atomic link, then the temporary name removed): a file that appeared
+    there meanwhile is kept, and the run stops."""
+    if replace:
+        os.replace(tmp, path)
+        return path
+    try:
+        os.link(tmp, path)
+    except FileExistsError:
+        Path(tmp).unlink(missing_ok=True)
+        raise OutputAppeared(
+            f"{path}: a file appeared there while the run was writing its outputs; it is kept, and the run's "
+            "file of that name is not written"
+        ) from None
+    Path(tmp).unlink()
+    return path
+
+
+def write_whole(path: Path, write: Callable[[IO[bytes]], object], replace: bool = True) -> Path:
+    """Call ``write(file object)`` on a temporary file beside ``path``, then move it into place (over an
+    existing file only if ``replace``: see :func:`promote`); the file gets the user's umask (not mkstemp's
+    0600)."""
     fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".partial")
     try:
         os.fchmod(fd, _file_mode())
         with os.fdopen(fd, "wb") as fh:
             write(fh)
-        os.replace(tmp, path)
+        return promote(Path(tmp), path, replace)
     except BaseException:
         Path(tmp).unlink(missing_ok=True)
         raise
-    return path
 
 
-def write_text(path: Path, text: str) -> Path:
+def write_text(path: Path, text: str, replace: bool = True) -> Path:
     """Write a text file whole."""
-    return write_whole(Path(path), lambda fh: fh.write(text.encode()))
+    return write_whole(Path(path), lambda fh: fh.write(text.encode()), replace)
 
 
 def strict_json(data: object) -> str:
@@ -59,9 +83,9 @@ def strict_json(data: object) -> str:
     return json.dumps(data, indent=2, allow_nan=False) + "\n"
 
 
-def write_json(path: str | Path, data: object) -> Path:
+def write_json(path: str | Path, data: object, replace: bool = True) -> Path:
     """Write ``data`` as strict, indented JSON, whole."""
-    return write_text(Path(path), strict_json(data))
+    return write_text(Path(path), strict_json(data), replace)
 
 
 def _sha256(path: Path) -> str:
@@ -251,12 +275,18 @@ class RunFolder:
         self.manifest = manifest or Manifest(path, MANIFEST, command)
 
     def file(self, relative: str) -> Path:
-        """The path of a file the run is about to write (its folders made and recorded as the run's)."""
+        """The path of a file the run is about to write (its folders made and recorded as the run's); refused
+        if a file it did not write appeared there."""
         path = self.path / relative
         for parent in reversed(Path(relative).parents[:-1]):
             if not (self.path / parent).is_dir():
                 (self.path / parent).mkdir()
                 self.manifest.folders.append(parent.as_posix())
+        if (path.exists() or path.is_symlink()) and relative not in self.manifest.files:
+            raise OutputAppeared(
+                f"{path}: a file appeared there while the run was writing its outputs; it is kept, and the "
+                "run's file of that name is not written"
+            )
         return path
 
     def record(self, path: Path) -> Path:
@@ -264,16 +294,17 @@ class RunFolder:
         return self.manifest.record(path)
 
     def write_whole(self, relative: str, write: Callable[[IO[bytes]], object]) -> Path:
-        return self.record(write_whole(self.file(relative), write))
+        """Write a file whole: over one of the run's own only (a file that appeared meanwhile is kept)."""
+        return self.record(write_whole(self.file(relative), write, replace=relative in self.manifest.files))
 
     def write_bytes(self, relative: str, data: bytes) -> Path:
         return self.write_whole(relative, lambda fh: fh.write(data))
 
     def write_text(self, relative: str, text: str) -> Path:
-        return self.record(write_text(self.file(relative), text))
+        return self.write_whole(relative, lambda fh: fh.write(text.encode()))
 
     def write_json(self, relative: str, data: object) -> Path:
-        return self.record(write_json(self.file(relative), data))
+        return self.write_text(relative, strict_json(data))
 
     def write_run(self, params: Params, summary: dict, series: dict[str, np.ndarray]) -> list[Path]:
         """params.toml, summary.json and series.npz (flat arrays keyed by name)."""
@@ -295,10 +326,37 @@ def _checked_folder(directory: str | Path, option: str) -> Path:
     return path
 
 
+@dataclass(frozen=True)
+class FolderPlan:
+    """A run folder checked and not yet touched: what :meth:`apply` removes (a previous run's own files)."""
+
+    path: Path
+    option: str
+    found: Survey | None = None
+    manifests: tuple[Manifest, ...] = ()
+
+    def apply(self, command: list[str]) -> RunFolder:
+        """Remove the previous run's files, make the folder and write the new run's manifest at once."""
+        if self.found is not None:
+            _remove_runs_files(self.path, self.found, list(self.manifests))
+        _make_folder(self.path, self.option)
+        folder = RunFolder(self.path, command)
+        try:
+            folder.manifest.save()
+        except OSError as exc:
+            raise ConfigError(f"{self.option} {self.path}: cannot write there ({exc.strerror or exc})") from None
+        return folder
+
+
 def prepare(directory: str | Path, force: bool, command: list[str], option: str = "--out") -> RunFolder:
-    """Check and create a run folder before the run. An existing folder must be empty; with ``force`` it may
-    hold a previous run's files as its manifest lists them, unchanged (nothing else), which are removed. The
-    new run's manifest is written at once."""
+    """Check and create a run folder before the run (:func:`plan_folder`, then its ``apply``)."""
+    return plan_folder(directory, force, option).apply(command)
+
+
+def plan_folder(directory: str | Path, force: bool, option: str = "--out") -> FolderPlan:
+    """Check a run folder before the run, changing nothing. An existing folder must be empty; with ``force``
+    it may hold a previous run's files as its manifest lists them, unchanged (nothing else), which ``apply``
+    removes."""
     path = _checked_folder(directory, option)
     if path.is_dir() and any(path.iterdir()):
         if not force:
@@ -322,14 +380,8 @@ def prepare(directory: str | Path, force: bool, command: list[str], option: str 
                 f"{option} {path}: holds {found.foreign}; --force replaces only a previous run's own unchanged "
                 "files: move it away or choose another folder"
             )
-        _remove_runs_files(path, found, manifests)
-    _make_folder(path, option)
-    folder = RunFolder(path, command)
-    try:
-        folder.manifest.save()
-    except OSError as exc:
-        raise ConfigError(f"{option} {path}: cannot write there ({exc.strerror or exc})") from None
-    return folder
+        return FolderPlan(path, option, found, tuple(manifests))
+    return FolderPlan(path, option)
 
 
 def prepare_resume(directory: str | Path, own: tuple[str, ...], command: list[str], option: str = "--out") -> RunFolder:
@@ -356,31 +408,59 @@ def prepare_resume(directory: str | Path, own: tuple[str, ...], command: list[st
 # -- a file written loose (--json, --rrd) ------------------------------------------------------------------
 @dataclass(frozen=True)
 class OutputFile:
-    """A file a run writes outside a run folder; recorded, once written, in its folder's loose manifest."""
+    """A file a run writes outside a run folder; recorded, once written, in its folder's loose manifest.
+    ``replaces``: a previous run's file is there (unchanged), which this one replaces; else nothing may be."""
 
     path: Path
     option: str
     command: list[str]
+    replaces: bool
+
+    @property
+    def partial(self) -> Path:
+        """Where a file written over the run (a recording) grows until it is whole."""
+        return self.path.with_name(f".{self.path.name}.partial")
+
+    def create(self) -> OutputFile:
+        """Make the file's folder (after every output was checked) and check it can be written."""
+        _make_folder(self.path.parent, self.option)
+        _probe_writable(self.path.parent, self.option, self.path)
+        return self
 
     def record(self) -> Path:
-        """Enter the file as it is now in its folder's manifest of loose files (after the run wrote it)."""
+        """Enter the file as it is now in its folder's manifest of loose files (after the run wrote it), the
+        folder locked meanwhile: runs writing into one folder at once each keep their entry."""
         folder = self.path.parent
-        manifest = Manifest.read(folder, LOOSE_MANIFEST, f"{self.option} {self.path}")
-        manifest = manifest or Manifest(folder, LOOSE_MANIFEST, self.command)
-        manifest.command = self.command
-        return manifest.record(self.path)
+        descriptor = os.open(folder, os.O_RDONLY)
+        try:
+            fcntl.flock(descriptor, fcntl.LOCK_EX)
+            manifest = Manifest.read(folder, LOOSE_MANIFEST, f"{self.option} {self.path}")
+            manifest = manifest or Manifest(folder, LOOSE_MANIFEST, self.command)
+            manifest.command = self.command
+            return manifest.record(self.path)
+        finally:
+            os.close(descriptor)  # and the lock with it
 
     def write_json(self, data: object) -> Path:
-        write_json(self.path, data)
+        write_json(self.path, data, replace=self.replaces)
+        return self.record()
+
+    def finish(self) -> Path | None:
+        """Move the grown file (:attr:`partial`) into place and record it; None if the run made none."""
+        if not self.partial.is_file():
+            return None
+        promote(self.partial, self.path, self.replaces)
         return self.record()
 
 
 def prepare_file(file: str, option: str, command: list[str]) -> OutputFile:
-    """Check an output file path before the run and create its folder: not empty, not a folder, and, if it
-    exists, a file a previous run wrote there, unchanged (its folder's manifest of loose files says so);
-    anything else is refused."""
+    """Check an output file path before the run, changing nothing (``create`` makes its folder): not empty,
+    not a folder, and, if it exists, a file a previous run wrote there, unchanged (its folder's manifest of
+    loose files says so); anything else is refused."""
     if file.strip() == "":
         raise ConfigError(f"{option} '': give a file name")
+    if file == "-":
+        raise ConfigError(f"{option} -: standard output takes the JSON summary (--json -); give a file name")
     path = Path(file).expanduser()
     if path.is_dir():
         raise ConfigError(f"{option} {path}: is a folder; give a file name")
@@ -399,9 +479,7 @@ def prepare_file(file: str, option: str, command: list[str]) -> OutputFile:
                 else ("it changed since the run that wrote it")
             )
             raise ConfigError(f"{option} {path}: exists and {why}; it is never replaced: choose another name")
-    _make_folder(path.parent, option)
-    _probe_writable(path.parent, option, path)
-    return OutputFile(path, option, command)
+    return OutputFile(path, option, command, replaces=path.exists())
 
 
 def refuse_collisions(out: str | None, files: dict[str, str | None]) -> None:

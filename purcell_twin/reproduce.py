@@ -170,8 +170,8 @@ def job_follow(params: Params, rrd: str | None) -> dict:
         stream = new_stream(Path(rrd).stem)
         stream.set_sinks(rr.FileSink(rrd + PARTIAL))
     summary, series = run_follow(params, stream=stream)
-    if rrd:
-        os.replace(rrd + PARTIAL, rrd)
+    if rrd:  # the recording was flushed and closed by the run
+        outputs.promote(Path(rrd + PARTIAL), Path(rrd), replace=False)
     keep = ("t", "pose", "error_m", "event_xy", "event_kind", "event_t", "path_points")
     return {"summary": summary, "series": {k: series[k] for k in keep}}
 
@@ -575,7 +575,7 @@ def presets_section(results: dict, out: outputs.RunFolder, setting: Setting, bas
     ]
 
 
-def report(results: dict, out: outputs.RunFolder, setting: Setting, base: Params) -> Path:
+def report(results: dict, out: outputs.RunFolder, setting: Setting, base: Params, stop: StopToken) -> Path:
     """report.md (written whole), the CSV tables and the figures, one section function after another: the
     same results give the same bytes (the run's timing is in timings.json)."""
     md = [
@@ -589,6 +589,7 @@ def report(results: dict, out: outputs.RunFolder, setting: Setting, base: Params
         "",
     ]
     for section in (gait_section, flow_section, primitives_section, follow_section, presets_section):
+        stop.check()  # a stop while the report is made: the figures and tables so far stay, no report
         md += section(results, out, setting, base)
     return out.write_text("report.md", "\n".join(md) + "\n")
 
@@ -604,6 +605,6 @@ def reproduce(
     """Run the study and write its report; the wall time and the cores it ran on go to timings.json."""
     start = time.perf_counter()
     results = run_study(base, out, setting, workers, presets, stop)
-    path = report(results, out, setting, base)
+    path = report(results, out, setting, base, stop or StopToken())
     out.write_json("timings.json", {"wall_time_s": time.perf_counter() - start, "cores": os.cpu_count()})
     return path

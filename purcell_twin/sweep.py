@@ -5,6 +5,7 @@ so that Ctrl-C leaves a valid table and a rerun skips the finished runs."""
 from __future__ import annotations
 
 import contextlib
+import threading
 import time
 from collections.abc import Iterator
 from pathlib import Path
@@ -22,7 +23,7 @@ from twin.errors import ConfigError, SimulationDiverged, stop_status
 from twin.stop import StopToken
 
 TABLE, SPEC = "sweep.parquet", "sweep.toml"
-CONNECT_S = 5.0  # how long a dask scheduler may take to answer before the sweep is refused
+CONNECT_S = 4.0  # how long a dask scheduler may take to connect (and 2 s more to answer) before a sweep is refused
 SAVE_EVERY_S = 1.0  # the table is rewritten at most this often while runs finish (and at the end)
 
 
@@ -87,7 +88,7 @@ def prepare_out(spec: SweepSpec, out: str, force: bool, command: list[str]) -> o
     folder = Path(out)
     kept = folder / SPEC
     if kept.is_file() and not kept.is_symlink() and not force:
-        if kept.read_text() != spec.source:
+        if kept.read_bytes() != spec.source.encode():
             raise ConfigError(f"--out {out}: holds another sweep ({SPEC} differs); give a new folder, or --force")
         return outputs.prepare_resume(folder, (SPEC, TABLE), command)
     return outputs.prepare(folder, force, command)
@@ -103,18 +104,31 @@ def connect(scheduler: str) -> Iterator:
         raise ConfigError(
             "--executor dask: dask.distributed is not installed (pip install 'purcell-twin[cluster]')"
         ) from None
-    try:
-        client = Client(scheduler, timeout=f"{CONNECT_S}s")
-    except (ValueError, TypeError) as exc:
+    attempt: dict = {}
+
+    def connect_client() -> None:
+        try:
+            attempt["client"] = Client(scheduler, timeout=f"{CONNECT_S}s")
+        except BaseException as exc:  # whatever answered there, and however it failed, is reported below
+            attempt["error"] = exc
+
+    # the client's own timeout covers the connection, not the handshake: a server that accepts and never
+    # answers as a scheduler would hold it for ever, so the attempt has a deadline of its own
+    thread = threading.Thread(target=connect_client, daemon=True, name="purcell-twin dask connect")
+    thread.start()
+    thread.join(CONNECT_S + 2.0)
+    error = attempt.get("error")
+    if isinstance(error, ValueError | TypeError):
         raise ConfigError(
-            f"--scheduler {scheduler}: not a scheduler address ({exc}); give one such as tcp://host:8786"
+            f"--scheduler {scheduler}: not a scheduler address ({error}); give one such as tcp://host:8786"
         ) from None
-    except (OSError, TimeoutError) as exc:
+    if "client" not in attempt:
+        why = "no reply" if error is None else f"{type(error).__name__}: {(str(error) or 'no reply').splitlines()[0]}"
         raise ConfigError(
-            f"--scheduler {scheduler}: no dask scheduler answered there within {CONNECT_S:g} s "
-            f"({type(exc).__name__}: {str(exc).splitlines()[0] if str(exc) else 'no reply'}); give an address "
-            "such as tcp://host:8786"
+            f"--scheduler {scheduler}: no dask scheduler answered there within {CONNECT_S + 2.0:g} s ({why}); "
+            "give the address of a running scheduler, such as tcp://host:8786"
         ) from None
+    client = attempt["client"]
     with client:
         yield client
 

@@ -117,7 +117,7 @@ def test_cli_reports_one_line_without_traceback():
         [sys.executable, "-m", "purcell_twin.cli", "gait", "--set", "hydro.C_D=-1"], capture_output=True, text=True
     )
     assert out.returncode == 2
-    assert out.stderr.strip().splitlines() == ["purcell-twin: error: hydro.C_D = -1.0 is out of range: valid [0, 5] -"]
+    assert out.stderr.strip().splitlines() == ["purcell-twin: error: hydro.C_D = -1.0 is out of range: valid [0, 5]"]
     assert "Traceback" not in out.stderr
 
 

@@ -82,7 +82,7 @@ BAD_INPUT = [  # (arguments, what the one line must say)
     (["gait", "--params", "other"], "--params other: is a folder"),
     (["gait", "--params", "nowhere.toml"], "--params nowhere.toml: no such file"),
     (["gait", "--params", "notes.json"], "unknown key 'mine'"),
-    (["follow", "--path", "dir.csv"], "path file dir.csv: is a folder"),
+    (["follow", "--path", "dir.csv"], "follow.path = 'dir.csv': is a folder"),
     (["follow", "--path", "empty.csv"], "path file empty.csv: holds no waypoints"),
     (["follow", "--path", "nowhere.csv"], "path file nowhere.csv: no such file"),
     (["gait", "--cycles", "100000", "--set", "sim.sample_rate_hz=1000"], "gait.cycles = 100000: the run's record"),

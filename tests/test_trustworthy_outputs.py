@@ -343,3 +343,131 @@ def test_an_interrupted_follow_scores_its_samples_on_the_segment_then_active(tmp
     series = dict(__import__("numpy").load(tmp_path / "run" / "series.npz"))
     assert series["segment"][-1] == 1 and abs(series["error_m"][-1]) < 0.5
     assert series["t"][-1] > summary["events"][-1]["t_s"]  # the run went on into the unfinished primitive
+
+
+# -- what a careless user found -------------------------------------------------------------------------------
+def test_a_file_that_appears_in_the_folder_during_the_run_is_kept_and_the_run_stops(tmp_path, monkeypatch, capsys):
+    """The user saves joints.png into the run's folder while it runs: the run does not write over it."""
+    from purcell_twin import figures
+
+    monkeypatch.chdir(tmp_path)
+    joints = figures.joints
+
+    def the_user_saves_first(series, path, period_s):
+        path.write_bytes(b"the user's own picture")
+        return joints(series, path, period_s)
+
+    monkeypatch.setattr(figures, "joints", the_user_saves_first)
+    assert cli.main([*GAIT, "--out", "run"]) == 2
+    assert "run/joints.png: a file appeared there while the run was writing its outputs; it is kept" in (
+        one_line_error(capsys)
+    )
+    assert (tmp_path / "run" / "joints.png").read_bytes() == b"the user's own picture"
+    assert "joints.png" not in json.loads((tmp_path / "run" / "manifest.json").read_text())["files"]
+
+
+def test_a_stop_asked_for_after_the_last_check_point_still_says_so(tmp_path, monkeypatch, capsys):
+    """Ctrl-C while the figures are drawn: the outputs are finished (they are whole) and the exit code is
+    130, not 0."""
+    import signal
+
+    from purcell_twin import figures
+
+    monkeypatch.chdir(tmp_path)
+    trajectory = figures.trajectory
+
+    def interrupted_while_drawing(*args, **kwargs):
+        os.kill(os.getpid(), signal.SIGINT)  # the handler only asks for a stop
+        return trajectory(*args, **kwargs)
+
+    monkeypatch.setattr(figures, "trajectory", interrupted_while_drawing)
+    assert cli.main([*GAIT, "--out", "run"]) == 130
+    assert json.loads((tmp_path / "run" / "summary.json").read_text())["status"] == "completed"
+
+
+def test_runs_writing_loose_files_into_one_folder_at_once_keep_every_entry(tmp_path):
+    """Eight writers record their files in the folder's manifest at once: the lock keeps every entry."""
+    import threading
+
+    files = [outputs.prepare_file(str(tmp_path / f"j{k}.json"), "--json", ["test"]).create() for k in range(8)]
+    barrier = threading.Barrier(len(files))
+
+    def write(f):
+        barrier.wait()
+        f.write_json({"status": "completed", "k": f.path.name})
+
+    threads = [threading.Thread(target=write, args=(f,)) for f in files]
+    for t in threads:
+        t.start()
+    for t in threads:
+        t.join()
+    manifest = json.loads((tmp_path / ".purcell-twin-manifest.json").read_text())
+    assert sorted(manifest["files"]) == sorted(f.path.name for f in files)
+
+
+def test_a_recording_grows_under_a_hidden_name_and_is_moved_into_place_whole(tmp_path, monkeypatch):
+    monkeypatch.chdir(tmp_path)
+    assert cli.main([*GAIT, "--rrd", "g.rrd"]) == 0
+    assert sorted(p.name for p in tmp_path.iterdir()) == [".purcell-twin-manifest.json", "g.rrd"]
+    manifest = json.loads((tmp_path / ".purcell-twin-manifest.json").read_text())
+    assert manifest["files"]["g.rrd"]["sha256"] == hashlib.sha256((tmp_path / "g.rrd").read_bytes()).hexdigest()
+
+
+REFUSED_BEFORE_ANYTHING_IS_MADE = [
+    (["--json", "new/x.json", "--rrd", "new2/y.rrd", "--out", "full"], "--out full: the folder exists and is not"),
+    (["--json", "-", "--rrd", "-"], "--rrd -: standard output takes the JSON summary (--json -)"),
+]
+
+
+@pytest.mark.parametrize("extra, message", REFUSED_BEFORE_ANYTHING_IS_MADE, ids=["full out", "rrd to stdout"])
+def test_a_refused_run_makes_no_folder_and_no_file(tmp_path, monkeypatch, capsys, extra, message):
+    monkeypatch.chdir(tmp_path)
+    (tmp_path / "full").mkdir()
+    (tmp_path / "full" / "mine.txt").write_text("mine")
+    before = snapshot(tmp_path)
+    assert cli.main([*GAIT, *extra]) == 2
+    assert message in one_line_error(capsys)
+    assert snapshot(tmp_path) == before
+
+
+def test_params_from_standard_input():
+    done = subprocess.run(
+        [sys.executable, "-m", "purcell_twin.cli", "params", "--params", "-"],
+        input="[hydro]\nC_D = 1.7\n",
+        capture_output=True,
+        text=True,
+    )
+    assert done.returncode == 0, done.stderr
+    assert "C_D = 1.7" in done.stdout.splitlines()
+
+
+def test_a_sweep_folder_whose_sweep_toml_is_not_text_is_another_sweep(tmp_path, capsys):
+    spec = _sweep(tmp_path, 'command = "gait"\n[base]\n"gait.cycles" = 1\n[axes]\n"hydro.C_D" = [1.0, 2.0]\n')
+    assert cli.main(["sweep", spec, "--out", str(tmp_path / "o")]) == 0
+    with open(tmp_path / "o" / "sweep.toml", "ab") as fh:
+        fh.write(b"\xff\xfe")
+    capsys.readouterr()
+    assert cli.main(["sweep", spec, "--out", str(tmp_path / "o")]) == 2
+    assert "holds another sweep (sweep.toml differs)" in one_line_error(capsys)
+
+
+def test_a_server_that_accepts_and_never_answers_is_refused_within_10_s(tmp_path, capsys):
+    import socket
+    import threading
+
+    listener = socket.socket()
+    listener.bind(("127.0.0.1", 0))
+    listener.listen()
+    accepted: list = []
+    threading.Thread(target=lambda: accepted.append(listener.accept()), daemon=True).start()
+    address = f"tcp://127.0.0.1:{listener.getsockname()[1]}"
+    spec = _sweep(tmp_path, 'command = "gait"\n[axes]\n"hydro.C_D" = [1.0, 2.0]\n')
+    start = time.monotonic()
+    try:
+        argv = ["sweep", spec, "--executor", "dask", "--scheduler", address, "--out", str(tmp_path / "o")]
+        assert cli.main(argv) == 2
+    finally:
+        listener.close()
+    assert time.monotonic() - start < 10.0
+    assert "no dask scheduler answered there within 6 s" in one_line_error(capsys)
+    assert not (tmp_path / "o").exists()

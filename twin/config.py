@@ -39,9 +39,9 @@ def _read_toml(text: str, origin: str) -> dict:
 
 def read_params_file(file: str | Path) -> dict:
     """The overrides in a parameter file: TOML, or JSON (``.json``, as ``purcell-twin params --format json``
-    prints them)."""
+    prints them); ``-`` reads TOML from standard input."""
     path = Path(file)
-    text = read_input(path, f"--params {path}", "a .toml or .json file")
+    text = read_input(Path("/dev/stdin") if str(file) == "-" else path, f"--params {path}", "a .toml or .json file")
     if path.suffix.lower() != ".json":
         return _read_toml(text, f"--params {path}")
     try:
@@ -64,7 +64,9 @@ def _check_value(path: str, meta: Mapping[str, Any], value: Any) -> Any:
     kind = meta["kind"]
     if kind in ("num", "optnum"):
         if isinstance(value, bool) or not isinstance(value, (int, float)):
-            raise ConfigError(f"{path} = {value!r}: expected a number in {meta['unit']}")
+            raise ConfigError(
+                f"{path} = {value!r}: expected a number" + ("" if meta["unit"] == "-" else f" in {meta['unit']}")
+            )
         value = float(value)
         lo, hi = meta["lo"], meta["hi"]
         bad = (
@@ -75,7 +77,8 @@ def _check_value(path: str, meta: Mapping[str, Any], value: Any) -> Any:
         if bad:
             left = "(" if meta["lo_open"] else "["
             rng = f"{left}{'-inf' if lo is None else f'{lo:g}'}, {'inf' if hi is None else f'{hi:g}'}]"
-            raise ConfigError(f"{path} = {value!r} is out of range: valid {rng} {meta['unit']}")
+            unit = "" if meta["unit"] == "-" else f" {meta['unit']}"
+            raise ConfigError(f"{path} = {value!r} is out of range: valid {rng}{unit}")
         return value
     if kind == "int":
         if isinstance(value, bool) or not isinstance(value, int):
@@ -102,6 +105,8 @@ def _check_value(path: str, meta: Mapping[str, Any], value: Any) -> Any:
             raise ConfigError(f"{path}: every value must be a finite number in {meta['unit']}")
         return pairs
     if kind == "pathspec":
+        if isinstance(value, str) and Path(value).is_dir():
+            raise ConfigError(f"{path} = {value!r}: is a folder; give a .csv/.toml file of waypoints, or a scenario")
         if not isinstance(value, str) or not (value in (*SCENARIOS, "waypoints") or is_waypoint_file(value)):
             raise ConfigError(
                 f"{path} = {value!r}: valid are {', '.join(SCENARIOS)}, waypoints (follow.waypoints), "
