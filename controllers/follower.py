@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field
+from typing import TypedDict
 
 import numpy as np
 
@@ -23,15 +24,61 @@ def deviation_event(error_m: float, error_rate_m_s: float, threshold_m: float) -
     return abs(error_m) >= threshold_m and error_m * error_rate_m_s > 0
 
 
+class PrimitiveRecord(TypedDict):
+    """A primitive run whole: its role, its start and end (s) and the segment active while it ran."""
+
+    name: str
+    t_start_s: float
+    t_end_s: float
+    segment: int
+
+
+class RunningRecord(TypedDict):
+    """The primitive under way, not ended yet."""
+
+    name: str
+    t_start_s: float
+    segment: int
+
+
+class EventRecord(TypedDict):
+    """An event: when (s), which kind (EVENT_KINDS), the estimated e (m) and cycle-mean position (m) then."""
+
+    t_s: float
+    kind: str
+    error_m: float
+    segment: int
+    x_m: float
+    y_m: float
+
+
+class EvaluationRecord(TypedDict):
+    """A deviation evaluation: the estimated e (m) and de/dt (m/s) it judged."""
+
+    t_s: float
+    error_m: float
+    error_rate_m_s: float
+    segment: int
+
+
+class EstimateRecord(TypedDict):
+    """The belief at a primitive's end: the cycle-mean pose (x m, y m, yaw rad) and e (m)."""
+
+    t_s: float
+    pose: np.ndarray
+    error_m: float
+    segment: int
+
+
 @dataclass
 class FollowLog:
     """What happened in a run, in the controller's view."""
 
-    primitives: list[dict] = field(default_factory=list)  # {name, t_start_s, t_end_s, segment}
-    events: list[dict] = field(default_factory=list)  # {t_s, kind, error_m, segment}
-    evaluations: list[dict] = field(default_factory=list)  # {t_s, error_m, error_rate_m_s, segment}
-    estimates: list[dict] = field(default_factory=list)  # belief at each primitive end {t_s, pose, error_m, segment}
-    running: dict | None = None  # the primitive under way, not yet ended {name, t_start_s, segment}
+    primitives: list[PrimitiveRecord] = field(default_factory=list)
+    events: list[EventRecord] = field(default_factory=list)
+    evaluations: list[EvaluationRecord] = field(default_factory=list)
+    estimates: list[EstimateRecord] = field(default_factory=list)
+    running: RunningRecord | None = None
     reached_end: bool = False
     stalled: bool = False  # no progress along the path over follow.stall_primitives primitives
 

@@ -7,7 +7,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from controllers.follower import EVENT_KINDS, FollowLog
+from controllers.follower import EVENT_KINDS, FollowLog, PrimitiveRecord
 from controllers.path import Path
 
 # An evaluation is judged only where the truth is clear of the trigger's edges by more than the estimator's
@@ -51,7 +51,9 @@ def true_errors(path: Path, log: FollowLog, t: np.ndarray, pose: np.ndarray) -> 
     return error, segment
 
 
-def primitive_means(log: FollowLog, t: np.ndarray, pose: np.ndarray) -> tuple[list[dict], np.ndarray, np.ndarray]:
+def primitive_means(
+    log: FollowLog, t: np.ndarray, pose: np.ndarray
+) -> tuple[list[PrimitiveRecord], np.ndarray, np.ndarray]:
     """The true cycle mean of every primitive run whole: the time-average of the position over it (which
     cancels its wobble), placed at its middle; those primitives, their mid-times (s) and means (x, y) in m."""
     whole, mids, means = [], [], []
@@ -82,7 +84,7 @@ class Truth:
     error: np.ndarray
     segment: np.ndarray
     mean_error: np.ndarray
-    whole: list[dict]
+    whole: list[PrimitiveRecord]
     mids: np.ndarray
     means: np.ndarray
 
