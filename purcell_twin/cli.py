@@ -13,13 +13,18 @@ import functools
 import sys
 import time
 import tomllib
+from collections.abc import Mapping
 from importlib.metadata import PackageNotFoundError, version
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
 from purcell_twin import commands, outputs
 from twin import config, stop
 from twin.errors import ConfigError, SimulationDiverged, stop_status
+
+if TYPE_CHECKING:
+    from twin.trajectory import Steady
 
 
 def _parse_setting(text: str) -> tuple[str, object]:
@@ -277,14 +282,19 @@ def cmd_follow(args) -> int:
                 if summary["status"] == "stalled"
                 else f"did NOT reach the end ({summary['distance_to_end_m']:.2f} m from it)"
             )
+
+            def scaled(value: float | None, scale: float, digits: int = 1) -> str:
+                """A figure of the score (a number here: the run reached the path)."""
+                return f"{float(value or 0.0) * scale:.{digits}f}"
+
             _say(
                 args,
                 f"{f.plant}: path {f.path}, {mode}: {outcome} in {summary['sim_time_s']:.0f} s; MSE "
-                f"{summary['mse_m2'] * 1e4:.1f} cm^2 (cycle mean {summary['mse_cycle_mean_m2'] * 1e4:.1f}), "
-                f"max |e| {summary['max_abs_error_m'] * 100:.1f} cm (cycle mean "
-                f"{summary['max_abs_cycle_mean_error_m'] * 100:.1f}), in the band "
-                f"{summary['in_band_fraction'] * 100:.0f} % of the time; events "
-                + ", ".join(f"{n} {kind}" for kind, n in summary["events_by_kind"].items())
+                f"{scaled(summary['mse_m2'], 1e4)} cm^2 (cycle mean {scaled(summary['mse_cycle_mean_m2'], 1e4)}), "
+                f"max |e| {scaled(summary['max_abs_error_m'], 100)} cm (cycle mean "
+                f"{scaled(summary['max_abs_cycle_mean_error_m'], 100)}), in the band "
+                f"{scaled(summary['in_band_fraction'], 100, 0)} % of the time; events "
+                + ", ".join(f"{n} {kind}" for kind, n in (summary["events_by_kind"] or {}).items())
                 + f"; {summary['n_translation_primitives']} translation and "
                 f"{summary['n_rotation_primitives']} rotation primitives; wall {summary['wall_time_s']:.1f} s",
             )
@@ -441,7 +451,7 @@ def _serve_until_interrupted(server, token: stop.StopToken) -> int:
     return 0
 
 
-def _emit(summary: dict, path: str | None, files: _Outputs) -> None:
+def _emit(summary: Mapping[str, Any], path: str | None, files: _Outputs) -> None:
     """The JSON summary to stdout (``--json -``) or to the --json file."""
     if path == "-":
         print(outputs.strict_json(summary), end="")
@@ -449,7 +459,7 @@ def _emit(summary: dict, path: str | None, files: _Outputs) -> None:
         files.json.write_json(summary)
 
 
-def _steady_line(steady: dict | None) -> str:
+def _steady_line(steady: Steady | None) -> str:
     """The steady gait's figure for the result line, saying which cycles it is the mean of."""
     if steady is None:
         return "no whole cycle"

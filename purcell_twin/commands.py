@@ -6,32 +6,39 @@ from __future__ import annotations
 
 from collections.abc import Callable
 from dataclasses import dataclass
-from typing import Any
+from typing import TYPE_CHECKING, Any, Literal, overload
 
 from twin.errors import ConfigError
 from twin.params import Params
 
+if TYPE_CHECKING:  # each command's module loads only when it runs
+    from purcell_twin.compare import CompareSummary
+    from purcell_twin.follow_run import FollowSummary
+    from purcell_twin.motor_tuning import MotorSummary
+    from purcell_twin.runs import GaitSummary
+    from twin.trajectory import Trajectory
 
-def _gait(params: Params, **options) -> tuple[dict, Any]:
+
+def _gait(params: Params, **options) -> tuple[GaitSummary, Trajectory]:
     from purcell_twin.runs import run_gait  # lazy: each command loads only what it runs
 
     return run_gait(params, **options)
 
 
-def _follow(params: Params, **options) -> tuple[dict, Any]:
+def _follow(params: Params, **options) -> tuple[FollowSummary, dict]:
     from purcell_twin.follow_run import run_follow  # lazy
 
     return run_follow(params, **options)
 
 
-def _compare(params: Params, **options) -> tuple[dict, Any]:
+def _compare(params: Params, **options) -> tuple[CompareSummary, tuple[Trajectory, Trajectory]]:
     from purcell_twin.compare import compare  # lazy
 
     summary, twin, analytic = compare(params, **options)
     return summary, (twin, analytic)
 
 
-def _motor(params: Params, **options) -> tuple[dict, Any]:
+def _motor(params: Params, **options) -> tuple[MotorSummary, tuple[dict, Params]]:
     from purcell_twin.motor_tuning import run_motor  # lazy
 
     summary, series, tuned = run_motor(params, **options)
@@ -45,7 +52,7 @@ class Command:
     never reads (a sweep over one would repeat one run)."""
 
     name: str
-    run: Callable[..., tuple[dict, Any]]
+    run: Callable[..., tuple[Any, Any]]
     plant_path: str | None
     unread: tuple[str, ...]
 
@@ -65,11 +72,24 @@ def command(name: str) -> Command:
         raise ConfigError(f"command {name!r}: expected one of {', '.join(COMMANDS)}") from None
 
 
-def run(name: str, params: Params, **options) -> tuple[dict, Any]:
-    """Run the command ``name`` on ``params``: its JSON summary and what it recorded."""
+@overload
+def run(name: Literal["gait"], params: Params, **options) -> tuple[GaitSummary, Trajectory]: ...
+@overload
+def run(name: Literal["follow"], params: Params, **options) -> tuple[FollowSummary, dict]: ...
+@overload
+def run(
+    name: Literal["compare"], params: Params, **options
+) -> tuple[CompareSummary, tuple[Trajectory, Trajectory]]: ...
+@overload
+def run(name: Literal["motor"], params: Params, **options) -> tuple[MotorSummary, tuple[dict, Params]]: ...
+@overload
+def run(name: str, params: Params, **options) -> tuple[Any, Any]: ...
+def run(name: str, params: Params, **options) -> tuple[Any, Any]:
+    """Run the command ``name`` on ``params``: its typed JSON summary (a dict of the keys its type names)
+    and what it recorded."""
     return command(name).run(params, **options)
 
 
 def evaluate(name: str, params: Params) -> dict:
     """The JSON summary of the command ``name`` run on ``params``: a pure function of them."""
-    return run(name, params)[0]
+    return dict(run(name, params)[0])

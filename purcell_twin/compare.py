@@ -5,6 +5,7 @@ motors and the PD change). Metrics per cycle and overall."""
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+from typing import TypedDict
 
 import numpy as np
 from scipy.interpolate import CubicSpline
@@ -17,8 +18,8 @@ from twin.params import Params
 from twin.plant import Shifted
 from twin.sensors import joint_zeros
 from twin.stop import StopToken
-from twin.trajectory import Trajectory, gait_summary, per_cycle
-from twin.twin_plant import TwinPlant
+from twin.trajectory import CycleRow, GaitMetrics, Trajectory, gait_summary, per_cycle
+from twin.twin_plant import RunStatistics, TwinPlant
 
 MODES = ("replay", "reference")
 
@@ -55,7 +56,7 @@ def distances(a: Trajectory, b: Trajectory) -> np.ndarray:
     return np.linalg.norm(a.pose[:n, :2] - b.pose[:n, :2], axis=1)
 
 
-def rel_diff_displacement(twin: list[dict], analytic: list[dict]) -> float:
+def rel_diff_displacement(twin: list[CycleRow], analytic: list[CycleRow]) -> float:
     """Mean over cycles of | |d_twin| - |d_analytic| | / |d_analytic|, d the net displacement per cycle."""
     diffs = [
         abs(np.hypot(t["dx_m"], t["dy_m"]) - np.hypot(a["dx_m"], a["dy_m"])) / np.hypot(a["dx_m"], a["dy_m"])
@@ -64,7 +65,27 @@ def rel_diff_displacement(twin: list[dict], analytic: list[dict]) -> float:
     return float(np.mean(diffs))
 
 
-def compare(params: Params, mode: str = "replay", stop: StopToken | None = None) -> tuple[dict, Trajectory, Trajectory]:
+class TwinGait(GaitMetrics, RunStatistics):
+    """The twin's side of a comparison: its gait metrics, joint tracking and motors."""
+
+
+class CompareSummary(TypedDict):
+    """The JSON summary of ``compare``: both plants' gait metrics and how far apart they are (m, rad)."""
+
+    mode: str
+    hydro_model: str
+    added_mass_form: str
+    twin: TwinGait
+    analytic: GaitMetrics
+    rms_distance_m: float
+    max_distance_m: float
+    rel_diff_displacement: float
+    heading_diff_rad: float
+
+
+def compare(
+    params: Params, mode: str = "replay", stop: StopToken | None = None
+) -> tuple[CompareSummary, Trajectory, Trajectory]:
     """Both plants on ``params.gait``; the JSON summary and both trajectories."""
     gait = gait_from_params(params)
     cycles, period = params.gait.cycles, gait.period_s
@@ -79,15 +100,16 @@ def compare(params: Params, mode: str = "replay", stop: StopToken | None = None)
     analytic = AnalyticModel(params, stop).simulate(reference, cycles, samples_per_cycle=samples)
     length = swimmer_length(params)
     d = distances(twin, analytic)
-    summary = {
+    statistics: RunStatistics = twin.extra["statistics"]
+    summary: CompareSummary = {
         "mode": mode,
         "hydro_model": params.hydro.model,
         "added_mass_form": params.hydro.added_mass_form,
-        "twin": {**gait_summary(twin, length), **twin.extra["statistics"]},
+        "twin": {**gait_summary(twin, length), **statistics},
         "analytic": gait_summary(analytic, length),
         "rms_distance_m": float(np.sqrt(np.mean(d**2))),
         "max_distance_m": float(np.max(d)),
         "rel_diff_displacement": rel_diff_displacement(per_cycle(twin), per_cycle(analytic)),
+        "heading_diff_rad": float(twin.pose[-1, 2] - analytic.pose[min(len(twin.t), len(analytic.t)) - 1, 2]),
     }
-    summary["heading_diff_rad"] = float(twin.pose[-1, 2] - analytic.pose[min(len(twin.t), len(analytic.t)) - 1, 2])
     return summary, twin, analytic

@@ -10,6 +10,7 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402  (the backend is chosen first)
 
 from purcell_twin.outputs import write_whole  # noqa: E402
+from twin.trajectory import CycleRow  # noqa: E402
 
 
 def _save(fig, path: Path) -> Path:
@@ -135,20 +136,24 @@ def joints(series: dict, path: Path, period_s: float) -> Path:
     return _save(fig, path)
 
 
-def comparison(twin, analytic, twin_cycles: list[dict], analytic_cycles: list[dict], path: Path, title: str) -> Path:
+def comparison(
+    twin, analytic, twin_cycles: list[CycleRow], analytic_cycles: list[CycleRow], path: Path, title: str
+) -> Path:
     """Both central-link trajectories overlaid, and the per-cycle displacement and rotation as bars."""
     fig, (ax, bars, turns) = plt.subplots(1, 3, figsize=(13, 4), gridspec_kw={"width_ratios": [2, 1, 1]})
     ax.plot(twin.pose[:, 0], twin.pose[:, 1], color="tab:orange", label="twin")
     ax.plot(analytic.pose[:, 0], analytic.pose[:, 1], color="tab:blue", linestyle="--", label="analytic")
     _planar(ax, title)
     k = range(1, len(twin_cycles) + 1)
-    for axis, key, label in ((bars, "dx_m", "dx per cycle (mm)"), (turns, "dtheta_rad", "dtheta per cycle (mrad)")):
-        axis.bar(
-            [i - 0.2 for i in k], [1000 * c[key] for c in twin_cycles], width=0.4, color="tab:orange", label="twin"
-        )
+    per_cycle = {
+        "dx per cycle (mm)": ([c["dx_m"] for c in twin_cycles], [c["dx_m"] for c in analytic_cycles]),
+        "dtheta per cycle (mrad)": ([c["dtheta_rad"] for c in twin_cycles], [c["dtheta_rad"] for c in analytic_cycles]),
+    }
+    for axis, (label, (of_twin, of_analytic)) in zip((bars, turns), per_cycle.items()):
+        axis.bar([i - 0.2 for i in k], [1000 * v for v in of_twin], width=0.4, color="tab:orange", label="twin")
         axis.bar(
             [i + 0.2 for i in k],
-            [1000 * c[key] for c in analytic_cycles],
+            [1000 * v for v in of_analytic],
             width=0.4,
             color="tab:blue",
             label="analytic",

@@ -5,15 +5,16 @@ A recording stream and a progress bar may watch it; neither changes the result."
 from __future__ import annotations
 
 import time
+from typing import TypedDict
 
 import numpy as np
 from tqdm import tqdm
 
-from controllers.follower import EventTriggeredFollower, FollowLog
+from controllers.follower import EvaluationRecord, EventRecord, EventTriggeredFollower, FollowLog
 from controllers.path import Path, load_path
 from controllers.primitives import characterisation_time_s
 from purcell_twin.characterisation import library
-from purcell_twin.follow_score import SCORE_KEYS, measure_truth, score, true_errors
+from purcell_twin.follow_score import NO_SCORE, Score, measure_truth, score, true_errors
 from purcell_twin.plants import plant_kind
 from purcell_twin.runs import make_plant
 from twin import config
@@ -87,7 +88,42 @@ class _Watcher:
         self.bar.close()
 
 
-def run_follow(params: Params, stream=None, progress: bool = False, stop: StopToken | None = None) -> tuple[dict, dict]:
+class HydroModel(TypedDict, total=False):
+    """The twin's hydro model (the analytic plant has none to name)."""
+
+    hydro_model: str
+
+
+class FollowSummary(Score, HydroModel):
+    """The JSON summary of ``follow``: its status (and the stage a stop came in), the settings, the figures on
+    the truth (:class:`Score`), what the controller did and believed, and the resolved parameters."""
+
+    status: str
+    stopped_in: str | None
+    plant: str
+    path: dict
+    threshold_m: float
+    eval_every: int
+    open_loop: bool
+    seed: int
+    events: list[EventRecord]
+    evaluations: list[EvaluationRecord]
+    n_translation_primitives: int
+    n_rotation_primitives: int
+    reached_end: bool
+    final_pose: list[float]
+    distance_to_end_m: float | None
+    primitives: dict[str, dict]
+    mocap: dict
+    sim_time_s: float
+    characterisation_sim_time_s: float
+    wall_time_s: float
+    params: dict
+
+
+def run_follow(
+    params: Params, stream=None, progress: bool = False, stop: StopToken | None = None
+) -> tuple[FollowSummary, dict]:
     """Characterise the primitives on the plant (``follow.plant``) in still water, follow ``follow.path`` from its start
     (heading along world x, as the swimmer is put in the pool), and score the run on the true trajectory.
     A run stopped by Ctrl-C, SIGTERM or a divergence, in the characterisation or on the path, is summarised
@@ -132,13 +168,14 @@ def run_follow(params: Params, stream=None, progress: bool = False, stop: StopTo
         figures = score(path, log, traj.t, truth, f.threshold_m, follower.window_s())
     else:  # the samples are of a characterisation run, not on the path
         error, segment = np.full(len(traj.t), np.nan), np.zeros(len(traj.t), dtype=int)
-        mean_error, figures = error, dict.fromkeys(SCORE_KEYS)
+        mean_error, figures = error, NO_SCORE
     names = [p["name"] for p in log.primitives]
-    summary = {
+    model: HydroModel = {"hydro_model": params.hydro.model} if plant_kind(f.plant).hydro else {}
+    summary: FollowSummary = {
         "status": status,
         "stopped_in": stage,
         "plant": f.plant,
-        **({"hydro_model": params.hydro.model} if plant_kind(f.plant).hydro else {}),
+        **model,
         "path": {"spec": f.path, **path.as_dict()},
         "threshold_m": f.threshold_m,
         "eval_every": f.eval_every,

@@ -4,6 +4,7 @@ cycle mean, time in the band, events by kind, and an audit of the trigger agains
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import TypedDict
 
 import numpy as np
 
@@ -15,18 +16,6 @@ from controllers.path import Path
 # with 3 s delay (prediction over one and a half primitives), de/dt within 0.5 mm/s.
 AUDIT_MARGIN_M = 0.02
 AUDIT_MARGIN_M_S = 0.001
-SCORE_KEYS = (
-    "mse_m2",
-    "mse_cycle_mean_m2",
-    "max_abs_error_m",
-    "max_abs_cycle_mean_error_m",
-    "in_band_fraction",
-    "window_drift_m",
-    "in_band_and_drift_fraction",
-    "events_by_kind",
-    "trigger_audit",
-    "time_to_end_s",
-)
 
 
 def active_segments(log: FollowLog, t: np.ndarray) -> np.ndarray:
@@ -97,13 +86,15 @@ def measure_truth(path: Path, log: FollowLog, t: np.ndarray, pose: np.ndarray) -
     return Truth(error, segment, true_errors(path, log, t, track)[0], whole, mids, means)
 
 
-def audit_trigger(path: Path, log: FollowLog, truth: Truth, threshold_m: float) -> dict:
+def audit_trigger(path: Path, log: FollowLog, truth: Truth, threshold_m: float) -> TriggerAudit:
     """At every evaluation, whether the truth said an event was due (the true cycle-mean |e| >= e_th and
     moving away, e and de/dt from the last two primitives' true means, e extrapolated to the evaluation)
     against whether one fired; evaluations within the audit margins of the trigger's edges are not judged."""
     mids, means = truth.mids, truth.means
     fired = {round(e["t_s"], 6) for e in log.events if e["kind"] == "deviation"}
-    missed, spurious, judged = [], [], 0
+    missed: list[float] = []
+    spurious: list[float] = []
+    judged = 0
     for ev in log.evaluations:
         before = np.flatnonzero(mids < ev["t_s"])[-2:]
         if len(before) < 2:
@@ -136,7 +127,46 @@ def window_drift_m(path: Path, truth: Truth, window_s: float) -> float:
     return max(rates, default=0.0) * window_s
 
 
-def score(path: Path, log: FollowLog, t: np.ndarray, truth: Truth, threshold_m: float, window_s: float) -> dict:
+class TriggerAudit(TypedDict):
+    """Evaluations judged against the truth, and the times (s) of the events missed and fired for nothing."""
+
+    judged: int
+    missed_t_s: list[float]
+    spurious_t_s: list[float]
+
+
+class Score(TypedDict):
+    """A run's figures on the true trajectory (m, m², s, fractions of the time after the first alignment);
+    every one None when the run stopped before the path."""
+
+    mse_m2: float | None
+    mse_cycle_mean_m2: float | None
+    max_abs_error_m: float | None
+    max_abs_cycle_mean_error_m: float | None
+    in_band_fraction: float | None
+    window_drift_m: float | None
+    in_band_and_drift_fraction: float | None
+    events_by_kind: dict[str, int] | None
+    trigger_audit: TriggerAudit | None
+    time_to_end_s: float | None
+
+
+SCORE_KEYS = tuple(Score.__annotations__)  # the figures' names, in the summary's order
+NO_SCORE: Score = {
+    "mse_m2": None,
+    "mse_cycle_mean_m2": None,
+    "max_abs_error_m": None,
+    "max_abs_cycle_mean_error_m": None,
+    "in_band_fraction": None,
+    "window_drift_m": None,
+    "in_band_and_drift_fraction": None,
+    "events_by_kind": None,
+    "trigger_audit": None,
+    "time_to_end_s": None,
+}
+
+
+def score(path: Path, log: FollowLog, t: np.ndarray, truth: Truth, threshold_m: float, window_s: float) -> Score:
     """The run's figures on the truth (samples at ``t``); time in the band counts from the end of the first
     alignment."""
     error, mean_error = truth.error, truth.mean_error

@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import time
 from dataclasses import dataclass, field
+from typing import TypedDict
 
 import numpy as np
 
@@ -125,7 +126,18 @@ def tune(params: Params, stop: StopToken | None = None) -> tuple[dict, Design]:
     return fits, design(K, tau, params.pd, params.motor.voltage_v, step)
 
 
-def run_motor(params: Params, stop: StopToken | None = None) -> tuple[dict, dict, Params]:
+class MotorSummary(TypedDict):
+    """The JSON summary of ``motor``: both motors identified, the PD designed, and its step and ramp on the
+    twin, per joint."""
+
+    identification: dict
+    design: dict
+    twin: dict[str, dict]
+    sim_time_s: float
+    wall_time_s: float
+
+
+def run_motor(params: Params, stop: StopToken | None = None) -> tuple[MotorSummary, dict, Params]:
     """Identify, design, verify. Returns the JSON summary, the response series and the parameters with
     the designed gains."""
     start = time.perf_counter()
@@ -137,7 +149,7 @@ def run_motor(params: Params, stop: StopToken | None = None) -> tuple[dict, dict
     speed = metrics[JOINTS[0]]["ramp"]["speed_rad_s"]
     design_out = result.as_dict()
     design_out["predicted"]["ramp_lag_rad"] = speed / result.pole_rad_s
-    summary = {
+    summary: MotorSummary = {
         "identification": {name: f.as_dict() for name, f in fits.items()}
         | {"K_ratio_rear_over_front": fits["rear"].K_rad_s_per_v / fits["front"].K_rad_s_per_v},
         "design": design_out,

@@ -9,11 +9,11 @@ import hashlib
 import json
 import os
 import tempfile
-from collections.abc import Callable
+from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field
 from importlib.metadata import PackageNotFoundError, version
 from pathlib import Path
-from typing import IO
+from typing import IO, Any
 
 import numpy as np
 
@@ -306,7 +306,7 @@ class RunFolder:
     def write_json(self, relative: str, data: object) -> Path:
         return self.write_text(relative, strict_json(data))
 
-    def write_run(self, params: Params, summary: dict, series: dict[str, np.ndarray]) -> list[Path]:
+    def write_run(self, params: Params, summary: Mapping[str, Any], series: dict[str, np.ndarray]) -> list[Path]:
         """params.toml, summary.json and series.npz (flat arrays keyed by name)."""
         return [
             self.write_text("params.toml", config.dumps(params, "toml")),

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import os
+from typing import TypedDict
 
 from tqdm import tqdm
 
@@ -12,8 +13,8 @@ from twin import config
 from twin.errors import ConfigError
 from twin.params import Params
 from twin.stop import StopToken
-from twin.trajectory import Trajectory, gait_summary
-from twin.twin_plant import RECORD_WIDTHS
+from twin.trajectory import GaitMetrics, Trajectory, gait_summary
+from twin.twin_plant import RECORD_WIDTHS, JointTracking, MotorStatistics
 
 
 def swimmer_length(params: Params) -> float:
@@ -35,19 +36,44 @@ def simulate_gait(params: Params, plant: str, keep_partial: bool = False, stop: 
         return plant_kind(plant).run_gait(params, gait, cycles, on_cycle, keep_partial, stop or StopToken())
 
 
-def run_gait(params: Params, stop: StopToken | None = None) -> tuple[dict, Trajectory]:
+class PlantModel(TypedDict, total=False):
+    """Which model the plant ran: the analytic model's regime, or the twin's hydro model."""
+
+    regime: str
+    hydro_model: str
+
+
+class PlantStatistics(TypedDict, total=False):
+    """The twin's joint tracking and motors (the analytic plant has neither)."""
+
+    joint_tracking: JointTracking
+    motors: MotorStatistics
+
+
+class GaitSummary(GaitMetrics, PlantModel, PlantStatistics):
+    """The JSON summary of ``gait``: the run's status and plant, its metrics and the resolved parameters."""
+
+    status: str
+    plant: str
+    params: dict
+
+
+def run_gait(params: Params, stop: StopToken | None = None) -> tuple[GaitSummary, Trajectory]:
     """The gait JSON of one run on ``gait.plant`` (per-cycle metrics, totals, plant statistics, the resolved
     parameters) and its trajectory; a stopped or diverged run is summarised up to its last whole cycle."""
     plant = params.gait.plant
+    kind = plant_kind(plant)
     traj = simulate_gait(params, plant, keep_partial=True, stop=stop)
-    summary = {"status": traj.extra.get("status", "completed"), "plant": plant}
-    if plant_kind(plant).regime:
-        summary["regime"] = params.sim.regime
-    if plant_kind(plant).hydro:
-        summary["hydro_model"] = params.hydro.model
-    summary.update(gait_summary(traj, swimmer_length(params)))
-    summary.update(traj.extra.get("statistics", {}))
-    summary["params"] = config.to_dict(params)
+    model: PlantModel = {"regime": params.sim.regime} if kind.regime else {"hydro_model": params.hydro.model}
+    statistics: PlantStatistics = traj.extra.get("statistics", {})
+    summary: GaitSummary = {
+        "status": traj.extra.get("status", "completed"),
+        "plant": plant,
+        **model,
+        **gait_summary(traj, swimmer_length(params)),
+        **statistics,
+        "params": config.to_dict(params),
+    }
     return summary, traj
 
 

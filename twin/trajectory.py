@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 from dataclasses import dataclass, field, replace
+from typing import TypedDict
 
 import numpy as np
 
@@ -40,10 +41,49 @@ class Trajectory:
         )
 
 
-def per_cycle(traj: Trajectory) -> list[dict]:
+class CycleRow(TypedDict):
+    """One gait cycle in the central link's frame at its start: displacement (m), rotation (rad), lateral
+    peak-to-peak (m)."""
+
+    dx_m: float
+    dy_m: float
+    dtheta_rad: float
+    y_peak_to_peak_m: float
+
+
+class Steady(TypedDict):
+    """The per-cycle means past the start from rest, and the cycles (1-based, inclusive) they are taken over."""
+
+    dx_per_cycle_m: float
+    dy_per_cycle_m: float
+    dtheta_per_cycle_rad: float
+    y_peak_to_peak_m: float
+    cycles: list[int]
+
+
+class Totals(TypedDict):
+    """The whole run's displacement (m) and rotation (rad), world frame."""
+
+    dx_m: float
+    dy_m: float
+    dtheta_rad: float
+
+
+class GaitMetrics(TypedDict):
+    """The gait JSON both plants share."""
+
+    per_cycle: list[CycleRow]
+    steady: Steady | None
+    total: Totals
+    swimmer_length_m: float
+    sim_time_s: float
+    wall_time_s: float
+
+
+def per_cycle(traj: Trajectory) -> list[CycleRow]:
     """Displacement and rotation of each cycle in the central-link frame at the cycle's start, and the
     peak-to-peak of the lateral coordinate within the cycle in that frame."""
-    rows = []
+    rows: list[CycleRow] = []
     for k in range(traj.cycles):
         t0, t1 = k * traj.cycle_period_s, (k + 1) * traj.cycle_period_s
         i0 = int(np.argmin(np.abs(traj.t - t0)))
@@ -62,7 +102,7 @@ def per_cycle(traj: Trajectory) -> list[dict]:
     return rows
 
 
-def steady(rows: list[dict]) -> dict | None:
+def steady(rows: list[CycleRow]) -> Steady | None:
     """The means over the second half of the cycles (past the start-up from rest) of the per-cycle rows:
     displacement (m) and rotation (rad) per cycle in the cycle's start frame, lateral peak-to-peak (m), and
     the cycles they are taken over (1-based, inclusive); None without a whole cycle."""
@@ -79,7 +119,7 @@ def steady(rows: list[dict]) -> dict | None:
     }
 
 
-def gait_summary(traj: Trajectory, swimmer_length_m: float) -> dict:
+def gait_summary(traj: Trajectory, swimmer_length_m: float) -> GaitMetrics:
     """The common gait JSON of both plants (per_cycle, steady, total, swimmer length, times)."""
     start, end = traj.pose[0], traj.pose[-1]
     rows = per_cycle(traj)

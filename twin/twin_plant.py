@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import time
+from typing import TypedDict
 
 import mujoco
 import numpy as np
@@ -294,7 +295,30 @@ class TwinPlant:
         chunk["current"][row] = d.actuator_force[self.act] / self.motorconst  # motor-side torque / K
 
 
-def run_statistics(traj: Trajectory, v_max: float) -> dict:
+class JointTracking(TypedDict):
+    """RMS and largest joint error (rad), rear then front."""
+
+    rms_error_rad: list[float]
+    max_abs_error_rad: list[float]
+
+
+class MotorStatistics(TypedDict):
+    """Each motor's RMS and largest voltage (V) and current (A), and the fraction of time at its supply."""
+
+    joints: list[str]
+    rms_voltage_v: list[float]
+    max_abs_voltage_v: list[float]
+    rms_current_a: list[float]
+    max_abs_current_a: list[float]
+    saturated_fraction: list[float]
+
+
+class RunStatistics(TypedDict):
+    joint_tracking: JointTracking
+    motors: MotorStatistics
+
+
+def run_statistics(traj: Trajectory, v_max: float) -> RunStatistics:
     """Joint tracking error and motor voltage and current statistics of a run."""
     err = traj.alpha - traj.alpha_ref
     v, i = traj.extra["voltage"], traj.extra["current"]
