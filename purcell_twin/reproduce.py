@@ -15,16 +15,15 @@ from pathlib import Path
 import numpy as np
 
 from controllers.primitives import candidate_gaits
-from purcell_twin import figures, outputs
+from purcell_twin import commands, figures, outputs
 from purcell_twin.characterisation import library
-from purcell_twin.follow_run import run_follow
 from purcell_twin.pool import run_pool
-from purcell_twin.runs import make_plant, simulate_gait
+from purcell_twin.runs import make_plant
 from purcell_twin.viewer import new_stream
 from twin import config
 from twin.params import Params
 from twin.stop import StopToken
-from twin.trajectory import per_cycle, steady
+from twin.trajectory import steady
 
 
 @dataclass(frozen=True)
@@ -125,10 +124,9 @@ PATHS, MODES = ("straight", "inclined", "combined"), ("case 1", "case 2", "open 
 
 # -- jobs (top-level functions: they run in worker processes) ---------------------------------------------
 def job_gait(params: Params, plant: str) -> dict:
-    """Whole cycles of the gait on a plant: times, poses, per-cycle rows."""
-
-    traj = simulate_gait(params, plant)
-    return {"t": traj.t, "pose": traj.pose, "per_cycle": per_cycle(traj)}
+    """Whole cycles of the gait on a plant (the command ``gait``): times, poses, per-cycle rows."""
+    summary, traj = commands.run("gait", config.apply(params, dotted={"gait.plant": plant}))
+    return {"t": traj.t, "pose": traj.pose, "per_cycle": summary["per_cycle"]}
 
 
 def job_primitives(params: Params, plant_name: str, repetitions: int) -> dict:
@@ -169,7 +167,7 @@ def job_follow(params: Params, rrd: str | None) -> dict:
     if rrd:
         stream = new_stream(Path(rrd).stem)
         stream.set_sinks(rr.FileSink(rrd + PARTIAL))
-    summary, series = run_follow(params, stream=stream)
+    summary, series = commands.run("follow", params, stream=stream)
     if rrd:  # the recording was flushed and closed by the run
         outputs.promote(Path(rrd + PARTIAL), Path(rrd), replace=False)
     keep = ("t", "pose", "error_m", "event_xy", "event_kind", "event_t", "path_points")
