@@ -4,15 +4,15 @@ from __future__ import annotations
 
 import csv
 import json
+import math
 
+import numpy as np
 import pytest
 
 from purcell_twin import cli
 from purcell_twin.compare import compare
 from purcell_twin.reproduce import PAPER, verdict
-from purcell_twin.runs import run_gait
 from twin import config
-from twin.trajectory import per_cycle, steady
 
 pytestmark = pytest.mark.slow  # every test here runs the twin for seconds
 
@@ -71,9 +71,50 @@ def test_native_models_differ_and_the_cli_writes_the_comparison(tmp_path, capsys
     assert {"/world/trajectory", "/world/analytic/trajectory"} <= entities
 
 
-def test_reproduce_writes_every_table_and_figure(tmp_path):
-    out = tmp_path / "report"
-    assert cli.main(["reproduce", "--quick", "--out", str(out)]) == 0
+def expected_verdict(ours: float, lo: float, hi: float | None = None) -> str:
+    """The README's rule, written out here: within 25 % of the paper's value (or of its range) "matches",
+    within a factor of 3 "same order of magnitude", else "does not match"."""
+    hi = lo if hi is None else hi
+    if 0.75 * lo <= ours <= 1.25 * hi:
+        return "matches"
+    return "same order of magnitude" if lo / 3 <= ours <= 3 * hi else "does not match"
+
+
+def steady_dx_per_cycle(params) -> float:
+    """The displacement per cycle of ``params``' gait on the analytic model, computed here: the gait run
+    cycle by cycle on the analytic plant (not the gait command's one continuous run), each cycle's
+    displacement taken in the central link's frame at its start, averaged over the second half of the cycles
+    (the last alone for two)."""
+    from controllers.gaits import gait_from_params
+    from twin.plant import AnalyticPlant
+
+    gait, plant = gait_from_params(params), AnalyticPlant(params)
+    plant.reset(shape=gait.start)
+    starts = [plant.pose()]
+    for _ in range(params.gait.cycles):
+        plant.set_reference(gait)
+        plant.advance(gait.period_s)
+        starts.append(plant.pose())
+    dx = [math.cos(a[2]) * (b[0] - a[0]) + math.sin(a[2]) * (b[1] - a[1]) for a, b in zip(starts, starts[1:])]
+    return float(np.mean(dx[len(dx) // 2 :]))
+
+
+@pytest.fixture(scope="module")
+def quick_report(tmp_path_factory):
+    """One reduced study with two presets side by side, for the report's tests (xdist group ``reproduce``)."""
+    out = tmp_path_factory.mktemp("reproduce") / "report"
+    assert cli.main(["reproduce", "--quick", "--presets", "prototype,kelasidi", "--out", str(out)]) == 0
+    return out
+
+
+@pytest.mark.xdist_group("reproduce")
+def test_reproduce_writes_every_table_and_figure(quick_report):
+    """Every table, figure and recording; the figure-8 table's displacement per gait is the analytic
+    model's on the clockwise square (2 cycles, --quick), recomputed here (measured 0.0437 m, 1e-7 apart), and
+    the report's verdicts on it and on the twin's are the README's rule applied to the table's numbers:
+    0.0437 m is less than a third of the paper's 0.19 m ("does not match"), the twin's 0.0434 m within 25 % of
+    the experiments' 0.036 m ("matches")."""
+    out = quick_report
     report = (out / "report.md").read_text()
     for table in ("table_fig8_gait", "table4_flow", "table5_primitives", "table6_follow"):
         assert (out / f"{table}.csv").read_text().count("\n") >= 3
@@ -90,27 +131,37 @@ def test_reproduce_writes_every_table_and_figure(tmp_path):
     for name in figures:
         assert f"figures/{name}" in report and (out / "figures" / name).stat().st_size > 10_000
     assert len(list((out / "recordings").glob("*.rrd"))) == 9
-    # the verdicts are computed from the tables' numbers
     with open(out / "table_fig8_gait.csv") as fh:
         rows = {row["metric"]: row for row in csv.DictReader(fh)}
-    ours = float(rows["dx_per_gait_m"]["analytic"])
+    ours, twin = float(rows["dx_per_gait_m"]["analytic"]), float(rows["dx_per_gait_m"]["twin"])
+    square = config.load(dotted={"gait.kind": "square", "gait.direction": "cw", "gait.cycles": 2})
+    assert ours == pytest.approx(steady_dx_per_cycle(square), abs=1e-6)
     assert f"{ours:.3f} m (kelasidi" in report
-    assert f"in simulation: {verdict(ours, 0.19)} " in report
+    assert f"in simulation: {expected_verdict(ours, 0.19)} " in report
+    assert f"against its experiments' 0.036 m: {expected_verdict(twin, 0.036)} (twin)" in report
     assert "calibrated" in report  # the follower's amplitude was chosen to give the rotation: no match claimed
 
 
-def test_reproduce_puts_presets_side_by_side(tmp_path):
-    """--presets: a column per preset, each value its own run's (the preset's gait on the analytic model)."""
-    out = tmp_path / "report"
-    assert cli.main(["reproduce", "--quick", "--presets", "prototype,kelasidi", "--out", str(out)]) == 0
+@pytest.mark.xdist_group("reproduce")
+def test_reproduce_puts_presets_side_by_side(quick_report):
+    """--presets: a column per preset, each value its own run's: the simulated displacement per gait is the
+    preset's own gait (kelasidi: 10 cycles of the ccw square) on the analytic model, recomputed here
+    (measured 0.129 m, as printed to 3 figures), with the README's verdict on it (within a factor of 3 of
+    0.19 m, not within 25 %: "same order of magnitude"); each preset's count of matches is its column's."""
+    out = quick_report
     with open(out / "table_presets.csv") as fh:
         rows = list(csv.reader(fh))
     assert rows[0] == ["the paper's", "value", "prototype", "kelasidi"] and len(rows) == 9
     report = (out / "report.md").read_text()
-    assert "## The presets side by side" in report and "- `kelasidi` matches " in report
-    _, traj = run_gait(config.load("kelasidi"))
+    assert "## The presets side by side" in report
     first = next(r for r in rows if r[0] == PAPER["sim_dx_per_gait_m"].where)
-    assert first[3].startswith(f"{abs(steady(per_cycle(traj))['dx_per_cycle_m']):.3g} (")
+    for column, preset in ((2, "prototype"), (3, "kelasidi")):
+        printed, said = first[column].split(" (")
+        ours = abs(steady_dx_per_cycle(config.load(preset)))
+        assert float(printed) == pytest.approx(ours, abs=0.5 * 10 ** (math.floor(math.log10(ours)) - 2))
+        assert said == f"{expected_verdict(ours, 0.19)})"
+        matches = sum(row[column].endswith("(matches)") for row in rows[1:])
+        assert f"- `{preset}` matches {matches} of the 8 numbers." in report
 
 
 @pytest.mark.parametrize(

@@ -1,15 +1,16 @@
 """The event-triggered follower: trigger table, cadence, primitives run whole, the cycle-mean estimator (with
-delay, noise and loss), and on both plants the band, the paper's qualitative results and a slow mocap.
+delay, noise and loss), the crab angle against a cross current, and on both plants the band, the paper's
+qualitative results and a slow mocap.
 
-The tests on the plants take their mocap seed at random from ``SEEDS``, one per test process, so that the
-tests of one plant and path share their runs (every seed of the set passes here); a failure names the
-seed."""
+The tests on the plants run each plant and path on its own mocap seed from ``SEEDS`` (``GROUP_SEEDS``, fixed,
+in the test's id), so that the tests of one plant and path share their runs; the seed a documented exception
+was measured on (4) is added where it is one. Every seed of the set was measured on every test; the numbers
+in the docstrings are over all eight."""
 
 from __future__ import annotations
 
 import json
 import math
-import random
 
 import numpy as np
 import pytest
@@ -52,10 +53,10 @@ class KinematicPlant:
 
     def advance(self, duration_s):
         start, n = self.poses[-1], round(duration_s * 100)
-        for k in range(1, n + 1):
-            carried = np.append(self.current * duration_s * k / n, 0.0)
-            self.poses.append(compose(start, self.delta * k / n) + carried)
-            self.times.append(self.t + duration_s * k / n)
+        k = np.arange(1, n + 1)[:, None]
+        carried = np.c_[self.current * duration_s * k / n, np.zeros(n)]
+        self.poses.extend(compose(start, self.delta * k / n) + carried)
+        self.times.extend(self.t + duration_s * k[:, 0] / n)
         self.t += duration_s
 
     def time_s(self):
@@ -70,7 +71,9 @@ class KinematicPlant:
         return Trajectory(np.array(self.times), pose, np.zeros_like(pose), zeros, zeros, 0.0, 0, 0.0)
 
 
-def kinematic_run(prototype, path="straight", drift=0.0, **follow):
+def kinematic_follower(prototype, path="straight", drift=0.0, current=(0.0, 0.0), **follow):
+    """A follower on a :class:`KinematicPlant` (characterised in still water, then put in ``current``, m/s)
+    with a noiseless motion capture; the follower, the plant and the settings."""
     params = config.apply(
         prototype,
         dotted={**{f"follow.{k}": v for k, v in follow.items()}, "mocap.noise_m": 0.0, "mocap.noise_rad": 0.0},
@@ -78,9 +81,15 @@ def kinematic_run(prototype, path="straight", drift=0.0, **follow):
     f = params.follow
     plant = KinematicPlant(f.amplitude_rad, f.period_s, drift=drift)
     prims = library(plant, f.amplitude_rad, f.period_s)
+    plant.current = np.array(current, dtype=float)
     follower = EventTriggeredFollower(
         f, scenario(path, f.path_length_m), prims, MotionCapture(params.mocap, plant.trajectory)
     )
+    return follower, plant, f
+
+
+def kinematic_run(prototype, path="straight", drift=0.0, **follow):
+    follower, plant, f = kinematic_follower(prototype, path, drift, **follow)
     return follower.run(plant, (0.0, 0.0, 0.0)), f
 
 
@@ -101,22 +110,26 @@ def test_deviation_trigger_table(error, rate, expected):
     assert deviation_event(error, rate, 0.10) is expected
 
 
-def test_primitives_run_whole_and_the_trigger_is_evaluated_every_n_translations(prototype):
-    for n in (2, 3, 4):
-        log, f = kinematic_run(prototype, drift=0.03, eval_every=n, anticipate=False)  # the paper's trigger
-        starts = np.array([p["t_start_s"] for p in log.primitives])
-        ends = np.array([p["t_end_s"] for p in log.primitives])
-        np.testing.assert_allclose(ends - starts, f.period_s)  # every primitive ran to its end
-        np.testing.assert_allclose(starts[1:], ends[:-1])  # none started before the previous one ended
-        eval_times = [e["t_s"] for e in log.evaluations]
-        assert len(eval_times) >= 3
-        count = 0
-        for p in log.primitives:
-            count = count + 1 if p["name"] == "translate" else 0
-            if any(abs(p["t_end_s"] - t) < 1e-9 for t in eval_times):
-                assert count == n
-                count = 0
-        assert any(e["kind"] == "deviation" for e in log.events)  # the drift was caught
+@pytest.mark.parametrize("n", [2, 3, 4])
+def test_primitives_run_whole_and_the_trigger_is_evaluated_every_n_translations(prototype, n):
+    """The paper's trigger (no anticipation) on a swimmer that drifts: every primitive runs its whole period
+    after the previous one; the evaluations come exactly at the end of every n-th translation in a row
+    (counted here from the primitives, afresh after each evaluation and each correction's rotations), and
+    the drift is caught by a deviation event."""
+    log, f = kinematic_run(prototype, drift=0.03, eval_every=n, anticipate=False)
+    starts = np.array([p["t_start_s"] for p in log.primitives])
+    ends = np.array([p["t_end_s"] for p in log.primitives])
+    np.testing.assert_allclose(ends - starts, f.period_s)  # every primitive ran to its end
+    np.testing.assert_allclose(starts[1:], ends[:-1])  # none started before the previous one ended
+    due, in_a_row = [], 0
+    for p in log.primitives:
+        in_a_row = in_a_row + 1 if p["name"] == "translate" else 0
+        if in_a_row == n:
+            due.append(p["t_end_s"])
+            in_a_row = 0
+    assert len(due) >= 3
+    np.testing.assert_allclose([e["t_s"] for e in log.evaluations], due, rtol=0, atol=1e-9)
+    assert "deviation" in [e["kind"] for e in log.events]  # the drift was caught
 
 
 def test_an_evaluation_waits_until_two_translations_after_a_correction_are_observed(prototype):
@@ -251,21 +264,91 @@ def test_the_drift_is_measured_from_any_two_observed_primitives():
         np.testing.assert_allclose(drift, plant.current, atol=1e-9)
 
 
+@pytest.fixture(scope="module")
+def still_water_follower(prototype):
+    return kinematic_follower(prototype)[0]
+
+
+@pytest.mark.parametrize("ground_deg", [0.0, 45.0, 120.0, -100.0])
+@pytest.mark.parametrize("drift", [(0.004, -0.007), (-0.01, 0.003), (0.0, 0.012)])
+def test_the_course_through_the_water_makes_good_the_ground_course(still_water_follower, ground_deg, drift):
+    """The crab angle: swum at the translation's speed (2.5 cm/s) along the course the follower computes
+    against a measured drift, the swimmer's velocity over the ground, the vector sum of the two, points along
+    the ground course asked (to round-off) and forward; with no drift it swims the ground course itself."""
+    follower = still_water_follower
+    speed, ground = follower.swim_speed_mps(), math.radians(ground_deg)
+    along, left = np.array([math.cos(ground), math.sin(ground)]), np.array([-math.sin(ground), math.cos(ground)])
+    follower.estimator.drift_mps = np.array(drift)
+    course = follower._course_for(ground)
+    over_ground = speed * np.array([math.cos(course), math.sin(course)]) + drift
+    assert abs(over_ground @ left) < 1e-15 and over_ground @ along > 0
+    assert math.sin(course - ground) * (drift @ left) < 0  # turned into the drift (every case here has some across)
+    follower.estimator.drift_mps = np.zeros(2)
+    assert follower._course_for(ground) == pytest.approx(ground, abs=1e-15)
+
+
+def test_a_cross_drift_faster_than_the_swimmer_is_met_square_on(still_water_follower):
+    """No course makes good the ground course against a cross drift faster than the swimmer (3 against
+    2.5 cm/s): it swims square to its ground course, straight into the drift, and loses the least ground."""
+    follower, ground = still_water_follower, math.radians(30.0)
+    follower.estimator.drift_mps = 0.03 * np.array([-math.sin(ground), math.cos(ground)])  # to the left
+    assert follower._course_for(ground) == pytest.approx(ground - math.pi / 2, abs=1e-12)
+    follower.estimator.drift_mps = -follower.estimator.drift_mps
+    assert follower._course_for(ground) == pytest.approx(ground + math.pi / 2, abs=1e-12)
+
+
+def test_a_kinematic_swimmer_crabs_into_a_cross_current_and_keeps_its_band(prototype):
+    """The inclined path (45 deg) with a 1 cm/s current square to it, to its left, on a swimmer characterised
+    in still water (2.5 cm/s): the follower measures the current and heads into it by the crab angle
+    asin(1 / 2.5) = 23.6 deg, so its ground track runs along the path: the true |e| stays inside the band
+    (measured: at most 7.3 cm, with no deviation event; with the crab angle's sign flipped the swimmer heads
+    23.6 deg to the other side of the path, and |e| reaches 92 cm over 7 deviation events). Its course at
+    the end is the crab course within the corrector's stopping rule, half a rotation (0.075 rad; measured
+    0.074)."""
+    heading = math.pi / 4
+    current = 0.01 * np.array([-math.sin(heading), math.cos(heading)])
+    follower, plant, f = kinematic_follower(prototype, "inclined", current=current)
+    log = follower.run(plant, (0.0, 0.0, 0.0))
+    assert log.reached_end
+    np.testing.assert_allclose(follower.estimator.drift_mps, current, atol=1e-9)
+    traj = plant.trajectory()
+    first = next(p["t_start_s"] for p in log.primitives if p["name"] == "translate")
+    error = (-math.sin(heading) * traj.pose[:, 0] + math.cos(heading) * traj.pose[:, 1])[traj.t >= first]
+    assert np.max(np.abs(error)) <= f.threshold_m
+    crab = heading - math.asin(0.01 / follower.swim_speed_mps())
+    half_rotation = abs(follower.primitives["rotate_left"].net[2]) / 2
+    assert abs(follower.course_rad() - crab) <= half_rotation + 1e-9
+
+
 # -- both plants ---------------------------------------------------------------------------------------
 SEEDS = (0, 1, 2, 3, 4, 5, 6, 7)
-SEED = random.choice(SEEDS)  # one per test process, so that the tests of a plant and path share their runs
 CASES = {"case 1": 0.10, "case 2": 0.20}
-PLANT_PATHS = [
-    pytest.param(plant, path, marks=pytest.mark.xdist_group(f"{plant}-{path}"), id=f"{path}-{plant}")
-    for plant in ("analytic", "twin")
-    for path in ("straight", "inclined", "combined")
-]
+GROUP_SEEDS = {  # the mocap seed of each plant and path: fixed, one of its own each, shared by its tests' runs
+    ("analytic", "straight"): 0,
+    ("analytic", "inclined"): 1,
+    ("analytic", "combined"): 2,
+    ("twin", "straight"): 3,
+    ("twin", "inclined"): 5,
+    ("twin", "combined"): 6,
+}
 RUNS: dict = {}
 
 
-def follow(plant: str, path: str, open_loop: bool = False, series: bool = False, **dotted):
-    """A path-following run on the mocap seed of this process (unless given), cached."""
-    dotted = {"mocap.seed": SEED, "follow.threshold_m": CASES["case 1"], **dotted}
+def on(plant: str, path: str, seed: int | None = None):
+    """A test case: ``plant`` and ``path`` on the mocap seed of their group (or ``seed``), in the xdist
+    group that keeps their runs on one worker."""
+    seed = GROUP_SEEDS[(plant, path)] if seed is None else seed
+    return pytest.param(
+        plant, path, seed, marks=pytest.mark.xdist_group(f"{plant}-{path}"), id=f"{path}-{plant}-seed{seed}"
+    )
+
+
+PLANT_PATHS = [on(plant, path) for plant, path in GROUP_SEEDS]
+
+
+def follow(plant: str, path: str, seed: int, open_loop: bool = False, series: bool = False, **dotted):
+    """A path-following run on mocap seed ``seed``, cached."""
+    dotted = {"mocap.seed": seed, "follow.threshold_m": CASES["case 1"], **dotted}
     key = (plant, path, open_loop, tuple(sorted(dotted.items())))
     if key not in RUNS:
         params = config.load(
@@ -275,47 +358,69 @@ def follow(plant: str, path: str, open_loop: bool = False, series: bool = False,
     return RUNS[key] if series else RUNS[key][0]
 
 
+def corrections(s: dict) -> int:
+    """Events that turn the swimmer toward its path."""
+    return s["events_by_kind"]["deviation"] + s["events_by_kind"]["anticipated"]
+
+
 @pytest.mark.slow
-@pytest.mark.parametrize("plant, path", PLANT_PATHS)
+@pytest.mark.parametrize(
+    "plant, path, seed", [*PLANT_PATHS, on("analytic", "inclined", 4), on("analytic", "combined", 4)]
+)
 @pytest.mark.parametrize("case", CASES)
-def test_the_follower_keeps_its_band(plant, path, case):
+def test_the_follower_keeps_its_band(plant, path, seed, case):
     """After the first alignment the true cycle-mean |e| stays within e_th plus one evaluation window's drift
     for 90 % of the run and never beyond 1.5 e_th, and no event the truth called for was missed. Measured on
-    every seed of the set: 100 % of the time within e_th plus the drift, the largest |e| 1.11 e_th (case 1)
-    and 1.16 e_th (case 2)."""
+    every seed of the set: 100 % of the time within e_th plus the drift, the largest |e| 1.21 e_th (case 1,
+    the analytic straight path) and 1.16 e_th (case 2, the analytic inclined path on seed 2), at least one
+    evaluation judged, none missed."""
     threshold = CASES[case]
-    s = follow(plant, path, **{"follow.threshold_m": threshold})
-    assert s["reached_end"], SEED
-    assert s["in_band_and_drift_fraction"] >= 0.9, SEED
-    assert s["max_abs_cycle_mean_error_m"] <= 1.5 * threshold, SEED
+    s = follow(plant, path, seed, **{"follow.threshold_m": threshold})
+    assert s["reached_end"]
+    assert s["in_band_and_drift_fraction"] >= 0.9
+    assert s["max_abs_cycle_mean_error_m"] <= 1.5 * threshold
     audit = s["trigger_audit"]
-    assert audit["judged"] >= 1 and audit["missed_t_s"] == [], (SEED, audit)
+    assert audit["judged"] >= 1 and audit["missed_t_s"] == [], audit
 
 
 @pytest.mark.slow
-@pytest.mark.parametrize("plant, path", PLANT_PATHS)
-def test_the_lower_threshold_gives_the_lower_mse_and_at_least_as_many_corrections(plant, path):
-    """The paper's qualitative result, on the true trajectory and on its cycle mean. Corrections are counted
-    as events that turn the swimmer (deviation and anticipated): the rotation primitives they take also grow
-    with how late a correction comes (the twin's straight path: case 1 corrects once with 2 rotations, case
-    2 once, later, with 3)."""
-    one, two = (follow(plant, path, **{"follow.threshold_m": th}) for th in CASES.values())
-    if one["events"] == two["events"] and one["final_pose"] == two["final_pose"]:
-        # the same run: neither came near case 1's band, so no threshold made a difference (the analytic
-        # combined path on some seeds); a tie is not "lower", and is allowed only then
-        assert one["max_abs_cycle_mean_error_m"] < CASES["case 1"], SEED
-    elif two["max_abs_cycle_mean_error_m"] < CASES["case 1"] + AUDIT_MARGIN_M:
-        # case 2's run skims case 1's band (within the margin the audit does not judge): whether case 1
-        # corrects is the noise's call, and a correction that was not needed costs MSE (the analytic
-        # inclined path on seed 4: case 2 peaks at 9.5 cm; case 1 corrects once, 32.8 against 29.0 cm^2)
-        assert one["reached_end"] and one["max_abs_cycle_mean_error_m"] < CASES["case 1"] + AUDIT_MARGIN_M, SEED
-    else:
-        assert one["mse_m2"] < two["mse_m2"] and one["mse_cycle_mean_m2"] < two["mse_cycle_mean_m2"], SEED
+@pytest.mark.parametrize("plant, path, seed", [c for c in PLANT_PATHS if c.values[:2] != ("analytic", "combined")])
+def test_the_lower_threshold_gives_the_lower_mse_and_at_least_as_many_corrections(plant, path, seed):
+    """The paper's qualitative result, on the true trajectory and on its cycle mean, where case 2 leaves case
+    1's band by more than the audit's margin (measured: 15.5 to 21.0 cm here), so that case 1 has something
+    to correct. Corrections are counted as events that turn the swimmer (deviation and anticipated): the
+    rotation primitives they take also grow with how late a correction comes (the twin's straight path:
+    case 1 corrects once with 2 rotations, case 2 once, later, with 3). Measured on every seed where case 2
+    leaves the band so: case 2's MSE 1.76 to 3.7 times case 1's."""
+    one, two = (follow(plant, path, seed, **{"follow.threshold_m": th}) for th in CASES.values())
+    assert two["max_abs_cycle_mean_error_m"] >= CASES["case 1"] + AUDIT_MARGIN_M
+    assert one["mse_m2"] < two["mse_m2"] and one["mse_cycle_mean_m2"] < two["mse_cycle_mean_m2"]
+    assert corrections(one) >= corrections(two)
 
-    def corrections(s):
-        return s["events_by_kind"]["deviation"] + s["events_by_kind"]["anticipated"]
 
-    assert corrections(one) >= corrections(two), SEED
+@pytest.mark.slow
+@pytest.mark.parametrize("plant, path, seed", [on("analytic", "combined"), on("analytic", "inclined", 4)])
+def test_where_case_2_only_skims_case_1s_band_case_1_keeps_as_close(plant, path, seed):
+    """Case 2's run peaks within the audit's margin of case 1's band (measured: 10.4 cm on the analytic
+    combined path, 9.5 cm on the inclined one on seed 4), where whether case 1 corrects is the noise's call
+    and a correction that was not needed costs MSE (inclined, seed 4: 32.8 against 29.0 cm^2): case 1 reaches
+    the end within that margin of its band too (measured: 8.8 and 11.8 cm), with at least as many
+    corrections."""
+    one, two = (follow(plant, path, seed, **{"follow.threshold_m": th}) for th in CASES.values())
+    assert two["max_abs_cycle_mean_error_m"] < CASES["case 1"] + AUDIT_MARGIN_M
+    assert one["reached_end"] and one["max_abs_cycle_mean_error_m"] < CASES["case 1"] + AUDIT_MARGIN_M
+    assert corrections(one) >= corrections(two)
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("plant, path, seed", [on("analytic", "combined", 4)])
+def test_a_run_that_never_nears_either_band_is_the_same_at_both_thresholds(plant, path, seed):
+    """The analytic combined path on seed 4 keeps within 6.0 cm of the path (measured) at either threshold:
+    no threshold makes a difference, so both runs are the same, event for event, to the last pose."""
+    one, two = (follow(plant, path, seed, **{"follow.threshold_m": th}) for th in CASES.values())
+    assert one["max_abs_cycle_mean_error_m"] < CASES["case 1"]
+    assert one["events"] == two["events"] and one["final_pose"] == two["final_pose"]
+    assert corrections(one) == corrections(two) == 0
 
 
 def cross_current(path: str, speed: float = 0.01) -> dict:
@@ -325,59 +430,59 @@ def cross_current(path: str, speed: float = 0.01) -> dict:
 
 
 @pytest.mark.slow
-@pytest.mark.parametrize("plant, path", PLANT_PATHS)
+@pytest.mark.parametrize("plant, path, seed", [*PLANT_PATHS, on("twin", "inclined", 4)])
 @pytest.mark.parametrize("current", [False, True], ids=["still", "cross_current"])
-def test_closed_loop_beats_open_loop(plant, path, current):
+def test_closed_loop_beats_open_loop(plant, path, seed, current):
     """The prototype's imperfections (motor spread, off-centre contents, a rear link 2 degrees off) make
-    the open loop veer off; a 1 cm/s current square to the path pushes it further. Where the open loop
-    leaves case 1's band by more than the audit's margin, the closed loop keeps the cycle mean closer to
-    the path; in still water its MSE is also at most 2/3 of the open loop's. Under the current the MSE is
-    not always lower: on the twin's inclined path, seed 4, case 1 peaks at 14.2 cm against the open loop's
-    16.0 but its corrections cost 56.5 against 52.1 cm^2. An open loop that stays inside the band (the
-    analytic inclined path, seed 4: 9.5 cm) leaves nothing to beat."""
+    the open loop veer off, by more than the audit's margin beyond case 1's band (measured: at least 18.2 cm
+    in still water, 15.6 cm under the current); a 1 cm/s current square to the path pushes it further. The
+    closed loop keeps the cycle mean closer to the path; in still water its MSE is also at most 2/3 of the
+    open loop's (measured: at most 1/1.76). Under the current the MSE is not always lower: on the twin's
+    inclined path, seed 4, case 1 peaks at 14.0 cm against the open loop's 15.6 but its corrections cost
+    54.8 against 50.4 cm^2. The one seed where an open loop stays inside the band (the analytic inclined
+    path in still water on seed 4: 9.5 cm) leaves nothing to beat and is not a case here."""
     extra = cross_current(path) if current else {}
-    closed, opened = follow(plant, path, **extra), follow(plant, path, open_loop=True, **extra)
+    closed, opened = follow(plant, path, seed, **extra), follow(plant, path, seed, open_loop=True, **extra)
     assert closed["reached_end"]
     assert opened["n_rotation_primitives"] > 0 or path == "straight"  # the same initial alignment
     assert [e["kind"] for e in opened["events"]] == ["segment"]
-    if opened["max_abs_cycle_mean_error_m"] > CASES["case 1"] + AUDIT_MARGIN_M:
-        assert closed["max_abs_cycle_mean_error_m"] < opened["max_abs_cycle_mean_error_m"], SEED
-        if not current:
-            assert opened["mse_m2"] >= 1.5 * closed["mse_m2"], SEED
+    assert opened["max_abs_cycle_mean_error_m"] > CASES["case 1"] + AUDIT_MARGIN_M
+    assert closed["max_abs_cycle_mean_error_m"] < opened["max_abs_cycle_mean_error_m"]
+    if not current:  # chosen by the parameter: the claim on the MSE is the still water's
+        assert opened["mse_m2"] >= 1.5 * closed["mse_m2"]
 
 
 @pytest.mark.slow
-@pytest.mark.parametrize(
-    "path", [pytest.param(p, marks=pytest.mark.xdist_group(f"twin-{p}")) for p in ("straight", "inclined", "combined")]
-)
+@pytest.mark.parametrize("plant, path, seed", [c for c in PLANT_PATHS if c.values[0] == "twin"])
 @pytest.mark.parametrize("delay", [2.0, 3.0])
-def test_a_late_lossy_mocap_reaches_the_end_without_a_limit_cycle(path, delay):
+def test_a_late_lossy_mocap_reaches_the_end_without_a_limit_cycle(plant, path, seed, delay):
     """Samples 2-3 s late (one to one and a half primitives) and 30 % of them lost: the follower predicts
-    through the primitives not observed yet, and every correction turns one way."""
-    s, series = follow("twin", path, series=True, **{"mocap.delay_s": delay, "mocap.loss": 0.3})
-    assert s["reached_end"], SEED
+    through the primitives not observed yet, and every correction turns one way. Measured on every seed:
+    -4 to +2 rotation primitives against the prompt mocap's, 27.6 to 32.2 % of the samples lost."""
+    s, series = follow(plant, path, seed, series=True, **{"mocap.delay_s": delay, "mocap.loss": 0.3})
+    assert s["reached_end"]
     assert_no_alternating_rotations([{"name": str(n)} for n in series["primitive_name"]])
-    prompt = follow("twin", path)
-    assert s["n_rotation_primitives"] <= prompt["n_rotation_primitives"] + 4, SEED  # measured: -4 to +2
+    prompt = follow(plant, path, seed)
+    assert s["n_rotation_primitives"] <= prompt["n_rotation_primitives"] + 4
     assert 0.25 < s["mocap"]["lost"] / s["mocap"]["captured"] < 0.35
 
 
 @pytest.mark.slow
-def test_the_estimate_follows_the_truth_through_noise_delay_and_loss():
-    """1 cm of noise, a 2 s delay and 30 % loss: at every evaluation the follower's e is within 1.5 cm of the
-    true cycle mean's (measured on every seed of the set: at most 0.80 cm), and two seeds give different
-    beliefs (the samples are used)."""
+@pytest.mark.xdist_group("twin-straight-noisy")
+@pytest.mark.parametrize("seed", SEEDS)
+def test_the_estimate_follows_the_truth_through_noise_delay_and_loss(seed):
+    """1 cm of noise, a 2 s delay and 30 % loss: at every evaluation the follower's e is within the audit's
+    margin (2 cm, the estimator error the audit allows for) of the true cycle mean's (measured on every seed
+    of the set: 0.41 to 1.17 cm), and the next seed gives a different belief (the samples are used)."""
     mocap = {"mocap.noise_m": 0.01, "mocap.delay_s": 2.0, "mocap.loss": 0.3}
-    beliefs = []
-    for seed in (SEED, (SEED + 1) % len(SEEDS)):
-        s, series = follow("twin", "straight", series=True, **mocap, **{"mocap.seed": seed})
-        evaluations = np.array([e["t_s"] for e in s["evaluations"]])
-        believed = np.array([e["error_m"] for e in s["evaluations"]])
-        truth = np.interp(evaluations, series["t"], series["error_cycle_mean_m"])
-        assert len(evaluations) >= 4 and np.max(np.abs(believed - truth)) < 0.015, seed
-        beliefs.append(series["estimate_error_m"])
-    n = min(map(len, beliefs))
-    assert not np.array_equal(beliefs[0][:n], beliefs[1][:n])
+    s, series = follow("twin", "straight", seed, series=True, **mocap)
+    evaluations = np.array([e["t_s"] for e in s["evaluations"]])
+    believed = np.array([e["error_m"] for e in s["evaluations"]])
+    truth = np.interp(evaluations, series["t"], series["error_cycle_mean_m"])
+    assert len(evaluations) >= 4 and np.max(np.abs(believed - truth)) < AUDIT_MARGIN_M
+    other = follow("twin", "straight", SEEDS[(SEEDS.index(seed) + 1) % len(SEEDS)], series=True, **mocap)[1]
+    n = min(len(series["estimate_error_m"]), len(other["estimate_error_m"]))
+    assert not np.array_equal(series["estimate_error_m"][:n], other["estimate_error_m"][:n])
 
 
 @pytest.mark.slow

@@ -101,6 +101,10 @@ def test_replayed_joints_are_scipys_cubic_spline_beyond_the_samples_too():
 
 
 def test_a_reference_started_later_is_shifted_in_time_and_angle():
+    """The smooth square started at t0 = 1.3 s on joints mounted 0.03 and -0.02 rad off: its values are the
+    gait's 1.3 s earlier plus the offsets, and its corners (the square's at 0, 1, 2, 3 s) fall at 0.3, 1.3,
+    2.3 and 3.3 s of each period, where the shifted joints stand still on a corner (+-A, +-A) + the offsets
+    and nowhere between them."""
     from twin.plant import Shifted
 
     gait, zero = make_gait("square", A, 4.0, profile="smooth"), np.array([0.03, -0.02])
@@ -109,7 +113,16 @@ def test_a_reference_started_later_is_shifted_in_time_and_angle():
     (a, ad, add), (b, bd, bdd) = later(t), gait(t - 1.3)
     np.testing.assert_allclose(a, b + zero, atol=1e-14)
     np.testing.assert_allclose(np.c_[ad, add], np.c_[bd, bdd], atol=1e-12)
-    np.testing.assert_allclose(later.breakpoints, np.sort((gait.breakpoints + 1.3) % 4.0))
+    np.testing.assert_allclose(later.breakpoints, [0.3, 1.3, 2.3, 3.3], atol=1e-12)
+    np.testing.assert_allclose(later.start, gait.start + zero, atol=1e-15)
+    corners = (later.breakpoints[None] + 4.0 * np.arange(-1, 3)[:, None]).ravel()
+    at, at_dot, _ = later(corners)
+    np.testing.assert_allclose(np.abs(at - zero), A, atol=1e-12)  # on a corner of the square
+    np.testing.assert_allclose(at_dot, 0.0, atol=1e-12)  # the smooth profile stops there
+    between, between_dot, _ = later(corners + 0.5)  # mid-edge: one joint at 0 (+ offset), moving
+    assert np.all(np.min(np.abs(between - zero), axis=1) < 1e-12)
+    assert np.all(np.max(np.abs(between_dot), axis=1) > 0.5)
+    np.testing.assert_allclose(later.corners_between(0.0, 4.0), [0.0, 0.3, 1.3, 2.3, 3.3, 4.0], atol=1e-12)
 
 
 def test_the_motor_bench_profile_is_linear_between_its_knots_and_held_outside():

@@ -32,12 +32,21 @@ def test_analytic_plant_matches_the_analytic_model(prototype):
 
 
 def test_both_plants_swim_the_same_way(prototype):
-    """Twin (motors + PD, morison) and analytic (ideal joints): same direction, within 15 % after two
-    cycles (the motors' tracking lag makes the difference)."""
+    """Twin (motors + PD, morison) and analytic (ideal joints): the same direction and, after two cycles,
+    the same distance within 6 % (measured 2.2 %, the twin short); the motors' tracking lag makes the
+    difference: with the PD's gains 4 times stiffer the twin tracks closer and comes within a quarter of
+    that (measured 0.12 %; 7.0 % at half the gains, 0.67 % at twice). A twin without its added mass is 7 %
+    off the other way, one with 10 % less normal drag 10 %."""
     gait = make_gait("square", np.pi / 4, 4.0)
     twin, analytic = drive(TwinPlant(prototype), gait, 2), drive(AnalyticPlant(prototype), gait, 2)
     assert twin[0] < -0.03 and analytic[0] < -0.03
-    assert twin[0] == pytest.approx(analytic[0], rel=0.15)
+    assert twin[0] == pytest.approx(analytic[0], rel=0.06)
+    pd = prototype.pd
+    stiff = config.apply(
+        prototype, dotted={"pd.kp_v_per_rad": 4 * pd.kp_v_per_rad, "pd.kd_v_s_per_rad": 4 * pd.kd_v_s_per_rad}
+    )
+    closer = drive(TwinPlant(stiff), gait, 2)
+    assert abs(closer[0] - analytic[0]) < 0.25 * abs(twin[0] - analytic[0])
 
 
 def test_every_joint_reference_implements_the_protocol(prototype):

@@ -68,18 +68,47 @@ def test_recording_has_the_entity_layout_and_counts(recorded_run):
 
 @pytest.mark.slow
 def test_run_outputs_are_written_and_round_trip(recorded_run):
+    """The figures are PNGs; the parameter file reloads to the parameters of the run (the defaults with the
+    options given); the series are the run's, checked here against each other and against the summary: the
+    cross-track error of every true pose to the straight 0.3 m path (its end included), recomputed here, and
+    its MSE; the events and the belief at every primitive's end; the motion capture at 10 Hz, the true pose
+    plus the configured noise (2 mm, 0.01 rad): its mean within 3 standard errors of zero, its standard
+    deviation within 20 % of the configured one (141 samples: 3.4 standard errors of a standard deviation;
+    measured -2.4 %, -1.2 % and -2.0 %)."""
+    from twin import config
+
     out = recorded_run / "out"
     for name in ("trajectory.png", "error.png", "joints.png"):
         data = (out / name).read_bytes()
         assert data[:8] == b"\x89PNG\r\n\x1a\n" and len(data) > 10_000
     series = np.load(out / "series.npz")
+    summary = json.loads((out / "summary.json").read_text())
     assert {
         *("t", "pose", "alpha", "alpha_ref", "voltage", "mocap_t", "mocap_pose", "event_t", "error_m"),
         *("error_cycle_mean_m", "estimate_t", "estimate_pose", "estimate_error_m"),
     } <= set(series)
-    assert np.all(np.diff(series["t"]) > 0)
-    params = (out / "params.toml").read_text()
-    assert "threshold_m = 0.1" in params
+    given = config.load(dotted={"follow.path": "straight", "follow.path_length_m": 0.3})
+    assert config.load(files=[out / "params.toml"]) == given
+    assert summary["params"] == config.to_dict(given)
+
+    t, pose = series["t"], series["pose"]
+    assert np.all(np.diff(t) > 0) and t[-1] == pytest.approx(summary["sim_time_s"])
+    x, y = pose[:, 0], pose[:, 1]
+    error = np.sign(y) * np.hypot(y, np.clip(x - 0.3, 0.0, None) + np.clip(-x, 0.0, None))
+    np.testing.assert_allclose(series["error_m"], error, rtol=0, atol=1e-12)
+    assert summary["mse_m2"] == pytest.approx(np.mean(error**2), rel=1e-12)
+    np.testing.assert_array_equal(series["event_t"], [e["t_s"] for e in summary["events"]])
+    assert list(series["event_kind"]) == [e["kind"] for e in summary["events"]]
+    period = summary["params"]["follow"]["period_s"]
+    np.testing.assert_allclose(series["estimate_t"], series["primitive_start_t"] + period, atol=1e-9)
+    assert len(series["estimate_t"]) == summary["n_translation_primitives"] + summary["n_rotation_primitives"]
+
+    captured = series["mocap_t"]
+    np.testing.assert_allclose(np.diff(captured), 0.1, atol=1e-9)
+    truth = np.c_[[np.interp(captured, t, pose[:, k]) for k in range(3)]].T
+    noise, sigma = series["mocap_pose"] - truth, np.array([0.002, 0.002, 0.01])
+    assert np.all(np.abs(noise.mean(axis=0)) < 3 * sigma / np.sqrt(len(captured)))
+    np.testing.assert_allclose(noise.std(axis=0), sigma, rtol=0.2)
 
 
 def test_npz_round_trip(tmp_path):

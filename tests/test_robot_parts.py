@@ -55,20 +55,35 @@ def test_the_encoder_counts_from_its_zero_in_steps_of_one_count(prototype):
     assert zero[0] != 0.0  # the prototype's rear link is mounted off its encoder zero
 
 
-def test_the_compiled_dcmotors_hold_the_datasheet_arithmetic(prototype):
-    """K = V / (G w_nl) and R = K V G / tau_stall per motor (scaled by its spread), gear G, +-V."""
+def test_the_compiled_dcmotors_give_the_datasheets_stall_torque_and_no_load_speed(prototype):
+    """MuJoCo's own dcmotor (mj_forward, not the constants' arithmetic) at the rated voltage: the output torque
+    is the datasheet's stall torque at rest, zero at the no-load speed and linear between and beyond them (the
+    motor constant's spread s scales both: torque s tau_stall, no-load speed w_nl / s), opposite for -V,
+    proportional to the voltage, and a command beyond the supply is clipped to it. Exact to round-off
+    (measured: 1e-17 N m at no load); a resistance without the gear ratio is off by a factor 100, a motor
+    without its spread by 3 %."""
     m = prototype.motor
     model = compile_model(prototype)
-    k_nominal = m.voltage_v / (m.gear_ratio * m.no_load_speed_rad_s)
-    resistance = k_nominal * m.voltage_v * m.gear_ratio / m.stall_torque_nm
+    data = mujoco.MjData(model)
     for joint, act in zip(JOINTS, Addresses(model).actuators):
-        scale = getattr(m, f"{joint}_motorconst_scale")
-        assert model.actuator_gainprm[act, 0] == pytest.approx(resistance, rel=1e-12)
-        assert model.actuator_gainprm[act, 1] == pytest.approx(k_nominal * scale, rel=1e-12)
-        assert model.actuator_gear[act, 0] == m.gear_ratio
-        np.testing.assert_allclose(model.actuator_ctrlrange[act], [-m.voltage_v, m.voltage_v])
-    # at the rated voltage the output stall torque is the datasheet's (for the nominal constant)
-    assert k_nominal * (m.voltage_v / resistance) * m.gear_ratio == pytest.approx(m.stall_torque_nm, rel=1e-12)
+        s = getattr(m, f"{joint}_motorconst_scale")
+        dof = model.joint(f"{joint}_joint").dofadr[0]
+
+        def output_torque(volts, speed_rad_s, act=act, dof=dof):
+            mujoco.mj_resetData(model, data)
+            data.ctrl[act] = volts
+            data.qvel[dof] = speed_rad_s
+            mujoco.mj_forward(model, data)
+            return float(data.qfrc_actuator[dof])
+
+        stall, no_load = s * m.stall_torque_nm, m.no_load_speed_rad_s / s
+        for fraction in (0.0, 0.25, 0.5, 1.0, 1.5):
+            expected = stall * (1 - fraction)
+            assert output_torque(m.voltage_v, fraction * no_load) == pytest.approx(expected, rel=1e-9, abs=1e-12)
+            assert output_torque(-m.voltage_v, -fraction * no_load) == pytest.approx(-expected, rel=1e-9, abs=1e-12)
+        assert output_torque(0.5 * m.voltage_v, 0.0) == pytest.approx(0.5 * stall, rel=1e-12)
+        assert output_torque(3 * m.voltage_v, 0.0) == pytest.approx(stall, rel=1e-12)
+        assert output_torque(-3 * m.voltage_v, 0.0) == pytest.approx(-stall, rel=1e-12)
 
 
 @pytest.mark.parametrize("form", ["inertial", "kirchhoff", "kelasidi"])
@@ -88,7 +103,7 @@ def test_pure_axial_motion_gives_a_purely_axial_force(prototype, form):
 
 
 def test_link_coefficients_follow_their_formulas(prototype):
-    """DESIGN section 2 for the rear link: a = h/2, b = t/2, c_t = rho pi C_f (a+b)/2 L / 2, c_n = rho C_D a L,
+    """docs/design.md §2.5 for the rear link: a = h/2, b = t/2, c_t = rho pi C_f (a+b)/2 L / 2, c_n = rho C_D a L,
     mu_n = rho pi C_A a^2 L, lambda1 = mu_n L^2 / 12 (strip), lambda3 = rho C_D 2a L^4 / 64 (pressure)."""
     p, g = prototype, prototype.geometry
     rho, L, a, b = p.fluid.density_kg_m3, g.rear_length_m, g.link_height_m / 2, g.link_thickness_m / 2
@@ -158,8 +173,34 @@ def test_per_link_overrides_and_switches_reach_the_coefficients(prototype):
                 assert not np.any(getattr(off, name)), (switch, name)
             else:
                 np.testing.assert_array_equal(getattr(off, name), getattr(element_coefficients(prototype), name))
-    skin = element_coefficients(config.apply(prototype, dotted={"hydro.rotational_drag": "skin"}))
-    kelasidi = element_coefficients(config.apply(prototype, dotted={"hydro.added_inertia": "kelasidi"}))
-    base = element_coefficients(prototype)
-    assert not np.allclose(skin.lambda3[:3], base.lambda3[:3])
-    assert not np.allclose(kelasidi.lambda1[:3], base.lambda1[:3])
+
+
+def test_the_rotational_switches_give_their_formulas(prototype):
+    """Per link (central, rear, front; a = half the height, b = half the thickness, l = L/2): the default
+    pressure drag is the moment of 1/2 rho C_D h (w s)|w s| over the link (integrated here by quadrature),
+    ``skin`` ref. [45]'s rho pi C_f (a + b) l^4 / 8, far smaller for a flat paddle; ``kelasidi``'s added
+    inertia rho pi C_M (a^2 - b^2)^2 l^3 / 12, orders of magnitude below the strip value (docs/design.md)."""
+    from scipy.integrate import quad
+
+    p, g, h = prototype, prototype.geometry, prototype.hydro
+    rho = p.fluid.density_kg_m3
+    links = [
+        (g.central_length_m, g.central_height_m, g.central_width_m),
+        (g.rear_length_m, g.link_height_m, g.link_thickness_m),
+        (g.front_length_m, g.link_height_m, g.link_thickness_m),
+    ]
+    base = element_coefficients(p)
+    skin = element_coefficients(config.apply(p, dotted={"hydro.rotational_drag": "skin"}))
+    kelasidi = element_coefficients(config.apply(p, dotted={"hydro.added_inertia": "kelasidi"}))
+    for k, (length, height, thickness) in enumerate(links):
+        a, b, l = height / 2, thickness / 2, length / 2
+        pressure = quad(lambda s, hh=height: 0.5 * rho * h.C_D * hh * abs(s) ** 3, -l, l)[0]  # w = 1 rad/s
+        assert base.lambda3[k] == pytest.approx(pressure, rel=1e-10)
+        assert skin.lambda3[k] == pytest.approx(rho * math.pi * h.C_f * (a + b) * l**4 / 8, rel=1e-12)
+        assert skin.lambda3[k] < 0.1 * base.lambda3[k]
+        assert kelasidi.lambda1[k] == pytest.approx(rho * math.pi * h.C_M * (a**2 - b**2) ** 2 * l**3 / 12, rel=1e-12)
+        assert kelasidi.lambda1[k] < 1e-2 * base.lambda1[k]
+    for name in COEFFICIENTS:  # the float's column and the other coefficients are the default's
+        for switched, changed in ((skin, "lambda3"), (kelasidi, "lambda1")):
+            columns = slice(3, 4) if name == changed else slice(None)
+            np.testing.assert_array_equal(getattr(switched, name)[columns], getattr(base, name)[columns])

@@ -37,17 +37,41 @@ def rows(folder: Path) -> list[dict]:
     return pq.read_table(folder / sweep.TABLE).to_pylist()
 
 
+def one_cycle_dx(amplitude_rad: float, c_d: float) -> float:
+    """World-x displacement of one cycle of the default gait at this amplitude and normal drag coefficient,
+    run here on the analytic plant (not through the sweep or the gait command)."""
+    from controllers.gaits import gait_from_params
+    from twin import config
+    from twin.plant import AnalyticPlant
+
+    params = config.load(dotted={"gait.amplitude_rad": amplitude_rad, "hydro.C_D": c_d})
+    gait, plant = gait_from_params(params), AnalyticPlant(params)
+    plant.reset(shape=gait.start)
+    start = plant.pose()
+    plant.set_reference(gait)
+    plant.advance(gait.period_s)
+    return float(plant.pose()[0] - start[0])
+
+
 def test_a_grid_sweep_writes_a_row_per_run_and_a_rerun_skips_them(tmp_path, capsys):
+    """A row per point of the grid, each with its own run's metrics: its displacement is that of its
+    amplitude and C_D, run here on its own (to 1e-6 m; the four differ by 0.45 mm and more). More normal drag,
+    more distance per gait at either amplitude (measured 7.8 against 13.1 mm at 0.6 rad, 13.5 against 23.4 mm
+    at 0.8 rad): the swimmer's thrust is its links' drag across them, which C_D scales, while the tangential
+    skin friction that resists it is C_f's. A rerun skips every finished run and leaves the table as it was."""
     spec = write(tmp_path, GRID)
     assert cli.main(["sweep", str(spec), "--out", str(tmp_path / "out"), "--workers", "2"]) == 0
     table = rows(tmp_path / "out")
     assert len(table) == 4 and {r["status"] for r in table} == {"completed"}
     points = {(r["param.gait.amplitude_rad"], r["param.hydro.C_D"]) for r in table}
     assert points == {(0.6, 1.0), (0.6, 2.0), (0.8, 1.0), (0.8, 2.0)}
-    assert all(np.isfinite(r["total.dx_m"]) and r["wall_time_s"] > 0 for r in table)
-    # more drag, less distance per gait, at either amplitude: the metrics are the runs' own
+    assert all(r["wall_time_s"] > 0 for r in table)
     by = {(r["param.gait.amplitude_rad"], r["param.hydro.C_D"]): abs(r["total.dx_m"]) for r in table}
-    assert by[(0.6, 1.0)] != by[(0.6, 2.0)]
+    for r in table:
+        point = (r["param.gait.amplitude_rad"], r["param.hydro.C_D"])
+        assert r["total.dx_m"] == pytest.approx(one_cycle_dx(*point), abs=1e-6), point
+    for amplitude in (0.6, 0.8):
+        assert by[(amplitude, 2.0)] > by[(amplitude, 1.0)]
     before = (tmp_path / "out" / sweep.TABLE).read_bytes()
     capsys.readouterr()
     assert cli.main(["sweep", str(spec), "--out", str(tmp_path / "out")]) == 0

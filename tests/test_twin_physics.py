@@ -194,17 +194,55 @@ def test_advance_needs_whole_control_periods(prototype):
 
 
 def test_twin_gait_json_has_the_common_schema_and_motor_statistics(tmp_path):
+    """The twin's gait JSON has the analytic model's entries (the same per-cycle, steady and total keys) and
+    the motors' statistics on top, and its numbers are those of the series the run writes, recomputed here:
+    per cycle the displacement in the central link's frame at the cycle's start and the rotation, the totals
+    of 2 cycles of 2 s; each joint's tracking error and each motor's voltage and current, RMS and largest;
+    the voltage inside the 6 V supply."""
     import json
 
     from purcell_twin import cli
 
-    path = tmp_path / "twin.json"
-    assert cli.main(["gait", "--plant", "twin", "--cycles", "1", "--period", "2", "--json", str(path)]) == 0
-    out = json.loads(path.read_text())
-    assert set(out["per_cycle"][0]) == {"dx_m", "dy_m", "dtheta_rad", "y_peak_to_peak_m"}
-    assert {"total", "swimmer_length_m", "sim_time_s", "wall_time_s", "params", "joint_tracking", "motors"} <= set(out)
-    assert out["sim_time_s"] == pytest.approx(2.0)
-    assert 0 < out["motors"]["max_abs_voltage_v"][0] <= 6.0
+    gait = ["gait", "--cycles", "2", "--period", "2"]
+    assert (
+        cli.main([*gait, "--plant", "twin", "--json", str(tmp_path / "twin.json"), "--out", str(tmp_path / "t")]) == 0
+    )
+    assert cli.main([*gait, "--plant", "analytic", "--json", str(tmp_path / "analytic.json")]) == 0
+    twin, analytic = (json.loads((tmp_path / f"{p}.json").read_text()) for p in ("twin", "analytic"))
+    assert set(analytic) - {"regime"} <= set(twin) and set(twin) - set(analytic) == {
+        "hydro_model",
+        "joint_tracking",
+        "motors",
+    }
+    for key in ("steady", "total"):
+        assert set(twin[key]) == set(analytic[key])
+    assert (
+        [set(row) for row in twin["per_cycle"]]
+        == [set(row) for row in analytic["per_cycle"]]
+        == [{"dx_m", "dy_m", "dtheta_rad", "y_peak_to_peak_m"}] * 2
+    )
+
+    series = np.load(tmp_path / "t" / "series.npz")
+    t, pose = series["t"], series["pose"]
+    assert twin["sim_time_s"] == pytest.approx(4.0) and t[-1] == pytest.approx(4.0)
+    for k, row in enumerate(twin["per_cycle"]):
+        i0, i1 = np.argmin(np.abs(t - 2.0 * k)), np.argmin(np.abs(t - 2.0 * (k + 1)))
+        c, s = np.cos(pose[i0, 2]), np.sin(pose[i0, 2])
+        dx, dy = pose[i1, :2] - pose[i0, :2]
+        assert (row["dx_m"], row["dy_m"]) == pytest.approx((c * dx + s * dy, -s * dx + c * dy), abs=1e-12)
+        assert row["dtheta_rad"] == pytest.approx(pose[i1, 2] - pose[i0, 2], abs=1e-12)
+    total = pose[-1] - pose[0]
+    assert [twin["total"][k] for k in ("dx_m", "dy_m", "dtheta_rad")] == pytest.approx(total, abs=1e-12)
+    error = series["alpha"] - series["alpha_ref"]
+    np.testing.assert_allclose(twin["joint_tracking"]["rms_error_rad"], np.sqrt(np.mean(error**2, axis=0)))
+    np.testing.assert_allclose(twin["joint_tracking"]["max_abs_error_rad"], np.max(np.abs(error), axis=0))
+    motors = twin["motors"]
+    assert motors["joints"] == ["rear", "front"]
+    for name, unit in (("voltage", "v"), ("current", "a")):
+        values = series[name]
+        np.testing.assert_allclose(motors[f"rms_{name}_{unit}"], np.sqrt(np.mean(values**2, axis=0)))
+        np.testing.assert_allclose(motors[f"max_abs_{name}_{unit}"], np.max(np.abs(values), axis=0))
+    assert np.all(np.abs(series["voltage"]) <= 6.0) and min(motors["max_abs_voltage_v"]) > 0.5
 
 
 def test_the_compiled_scene_states_the_fluid_of_its_hydro_model(prototype):
