@@ -7,9 +7,9 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from controllers.shape_space import check_gait_shape, commandable_limit
 from twin.errors import ConfigError
 from twin.joint_motion import JointMotion
-from twin.shape_space import check_gait_shape, commandable_limit
 
 
 @dataclass(frozen=True)

@@ -11,10 +11,10 @@ import numpy as np
 from scipy.optimize import least_squares
 from scipy.signal import cont2discrete, dlsim
 
+from controllers.shape_space import commandable_limit
 from twin.mjcf import JOINTS
 from twin.params import Params
 from twin.sensors import joint_zeros
-from twin.shape_space import commandable_limit
 
 
 class MotorBench(Protocol):

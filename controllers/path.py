@@ -10,7 +10,7 @@ import numpy as np
 
 from twin.errors import ConfigError
 from twin.params import Follow
-from twin.waypoints import SCENARIOS, check_points, is_waypoint_file, read_waypoints
+from twin.waypoints import SCENARIOS, check_points, is_waypoint_file
 
 
 @dataclass(frozen=True)
@@ -131,7 +131,10 @@ def load_path(f: Follow) -> Path:
     if f.path == "waypoints":
         pts = check_points(np.asarray(f.waypoints, dtype=float).reshape(-1, 2), "follow.waypoints")
     elif is_waypoint_file(f.path):
-        pts = read_waypoints(f.path)
+        raise ConfigError(
+            f"follow.path = {f.path!r}: a waypoint file is read into follow.waypoints when the parameters are "
+            "resolved (purcell_twin.settings.config.load); give the resolved parameters"
+        )
     else:
         raise ConfigError(
             f"follow.path = {f.path!r}: valid are {', '.join(SCENARIOS)}, waypoints, or a .csv/.toml file"

@@ -16,8 +16,8 @@ from pathlib import Path
 from readme_block import replace_block
 
 from controllers.gaits import gait_from_params
-from purcell_twin.pool import run_pool
-from twin import config
+from purcell_twin.runs.pool import run_pool
+from purcell_twin.settings import config
 from twin.analytic import AnalyticModel
 
 
@@ -120,7 +120,7 @@ def follow_rows(repeats: int) -> list[tuple]:
     recorded to an .rrd file (the cost of rerun logging)."""
     import rerun as rr
 
-    from purcell_twin.follow_run import run_follow
+    from purcell_twin.runs.follow_run import run_follow
 
     params = config.load()
     headless = [run_follow(params)[0] for _ in range(repeats)]

@@ -8,8 +8,8 @@ import argparse
 
 from readme_block import add_write_option, publish
 
-from purcell_twin.compare import compare
-from twin import config
+from purcell_twin.runs.compare import compare
+from purcell_twin.settings import config
 
 # (twin hydro model, added-mass form, mode); the analytic model always uses the form given
 ROWS = (

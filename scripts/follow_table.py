@@ -10,8 +10,8 @@ from multiprocessing import Pool
 
 from readme_block import add_write_option, publish
 
-from purcell_twin.follow_run import run_follow
-from twin import config
+from purcell_twin.runs.follow_run import run_follow
+from purcell_twin.settings import config
 
 PATHS = ("straight", "inclined", "combined")
 PLANTS = ("twin", "analytic")

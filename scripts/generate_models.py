@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import argparse
 
-from twin import config
+from purcell_twin.settings import config
 from twin.mjcf import MODELS_DIR, write_models
 
 

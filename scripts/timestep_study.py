@@ -12,8 +12,8 @@ from multiprocessing import Pool
 import numpy as np
 from readme_block import add_write_option, publish
 
-from purcell_twin.runs import simulate_gait
-from twin import config
+from purcell_twin.runs.gait_runs import simulate_gait
+from purcell_twin.settings import config
 
 STEPS_S = (0.00025, 0.0005, 0.001, 0.0025, 0.005)  # each divides the PD period, 5 ms
 HYDRO = ("native", "native_complete", "morison")

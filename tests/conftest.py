@@ -12,7 +12,7 @@ import pytest
 from hypothesis import settings
 from hypothesis.configuration import set_hypothesis_home_dir
 
-from twin import config
+from purcell_twin.settings import config
 from twin.joint_motion import JointMotion
 
 # the tests write nothing into the working tree: no example database, Hypothesis' caches in a temporary folder

@@ -8,8 +8,8 @@ import numpy as np
 import pytest
 
 from controllers.gaits import make_gait
+from purcell_twin.settings import config
 from tests.conftest import HoldShape
-from twin import config
 from twin.analytic import AnalyticModel
 from twin.planar import point_kinematics
 from twin.trajectory import per_cycle

@@ -11,14 +11,16 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from purcell_twin import calibration, cli, commands
-from purcell_twin.calibration_report import markdown
-from purcell_twin.calibration_residuals import evaluate, residuals
-from purcell_twin.calibration_spec import METRICS, PLANT_PATHS, load_targets
-from purcell_twin.follow_run import run_follow
-from purcell_twin.runs import run_gait
-from purcell_twin.sweep import metrics
-from twin import config
+from purcell_twin import cli
+from purcell_twin.calibration import fit as calibration
+from purcell_twin.calibration.report import markdown
+from purcell_twin.calibration.residuals import evaluate, residuals
+from purcell_twin.calibration.spec import METRICS, PLANT_PATHS, load_targets
+from purcell_twin.runs import commands
+from purcell_twin.runs.commands import metrics
+from purcell_twin.runs.follow_run import run_follow
+from purcell_twin.runs.gait_runs import run_gait
+from purcell_twin.settings import config
 from twin.errors import ConfigError, SimulationDiverged
 from twin.sensors import joint_zeros
 

@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 
 from purcell_twin import cli
-from purcell_twin.follow_score import SCORE_KEYS
+from purcell_twin.runs.follow_score import SCORE_KEYS
 
 FOLLOW_KEYS = {
     *SCORE_KEYS,
@@ -108,7 +108,7 @@ def test_motor_writes_its_summary_and_figures(tmp_path, capsys):
     type-1 loop's speed / (K kp) within 20 % (measured 8.9 % and 3.8 % under it, the rear and the front
     motor: the fluid's load, which the linear model leaves out); the full-range step saturates the driver
     at exactly the 6 V supply (measured: 7 % of the record), never beyond."""
-    from twin import config
+    from purcell_twin.settings import config
 
     out = tmp_path / "motor"
     assert cli.main(["motor", "--out", str(out)]) == 0

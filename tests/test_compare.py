@@ -10,9 +10,9 @@ import numpy as np
 import pytest
 
 from purcell_twin import cli
-from purcell_twin.compare import compare
-from purcell_twin.reproduce import PAPER, verdict
-from twin import config
+from purcell_twin.paper.reproduce import PAPER, verdict
+from purcell_twin.runs.compare import compare
+from purcell_twin.settings import config
 
 pytestmark = pytest.mark.slow  # every test here runs the twin for seconds
 

@@ -9,7 +9,7 @@ import sys
 import pytest
 
 from purcell_twin import cli
-from twin import config
+from purcell_twin.settings import config
 from twin.errors import ConfigError
 from twin.params import Params
 

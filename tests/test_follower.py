@@ -19,10 +19,10 @@ from controllers.estimator import CycleMeanEstimator, cycle_mean_from_samples
 from controllers.follower import EventTriggeredFollower, FollowLog, deviation_event
 from controllers.path import scenario
 from controllers.primitives import Primitive, candidate_gaits
-from purcell_twin.characterisation import library
-from purcell_twin.follow_run import run_follow
-from purcell_twin.follow_score import AUDIT_MARGIN_M, SCORE_KEYS, audit_trigger, measure_truth, score, true_errors
-from twin import config
+from purcell_twin.runs.characterisation import library
+from purcell_twin.runs.follow_run import run_follow
+from purcell_twin.runs.follow_score import AUDIT_MARGIN_M, SCORE_KEYS, audit_trigger, measure_truth, score, true_errors
+from purcell_twin.settings import config
 from twin.mocap import MotionCapture
 from twin.se2 import compose
 from twin.trajectory import Trajectory

@@ -89,7 +89,7 @@ def test_replayed_joints_are_scipys_cubic_spline_beyond_the_samples_too():
     derivatives, inside the samples and where its end cubics extend them."""
     from scipy.interpolate import CubicSpline
 
-    from purcell_twin.compare import ReplayedJoints
+    from purcell_twin.runs.compare import ReplayedJoints
 
     rng = np.random.default_rng(3)
     t = np.sort(rng.uniform(0.2, 3.0, 25))
@@ -126,7 +126,7 @@ def test_a_reference_started_later_is_shifted_in_time_and_angle():
 
 
 def test_the_motor_bench_profile_is_linear_between_its_knots_and_held_outside():
-    from purcell_twin.motor_tuning import JointProfile
+    from purcell_twin.runs.motor_tuning import JointProfile
 
     knots, angles = np.array([0.0, 0.2, 0.2 + 1e-9, 10.0]), np.array([-1.0, -1.0, 1.0, 1.0])
     profile = JointProfile(1, knots, angles)

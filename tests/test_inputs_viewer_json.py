@@ -14,8 +14,10 @@ from pathlib import Path
 import psutil
 import pytest
 
-from purcell_twin import cli, viewer
-from twin import input_files, waypoints
+from purcell_twin import cli
+from purcell_twin.output import viewer
+from purcell_twin.settings import input_files
+from twin import waypoints
 from twin.errors import ConfigError
 
 LINUX_ONLY = pytest.mark.skipif(not sys.platform.startswith("linux"), reason="PR_SET_PDEATHSIG, DISPLAY: Linux")
@@ -93,7 +95,7 @@ def test_the_rerun_binary_is_looked_up_beside_the_interpreter_then_on_path(setup
 
 SERVER_CHILD = """
 import time
-from purcell_twin.viewer import WebViewerServer
+from purcell_twin.output.viewer import WebViewerServer
 server = WebViewerServer()
 print(server.process.pid, flush=True)
 time.sleep(60)

@@ -10,8 +10,8 @@ import pytest
 from controllers.follower import EventTriggeredFollower
 from controllers.motor_id import identify
 from controllers.path import scenario
-from purcell_twin.characterisation import library
-from twin import config
+from purcell_twin.runs.characterisation import library
+from purcell_twin.settings import config
 from twin.mocap import MotionCapture
 from twin.plant import AnalyticPlant
 from twin.twin_plant import TwinPlant

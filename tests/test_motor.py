@@ -7,8 +7,8 @@ import pytest
 
 from controllers.motor_id import Experiment, fit, identify, response
 from controllers.pd_design import closed_loop_poles, design
-from purcell_twin.motor_tuning import run_motor
-from twin import config
+from purcell_twin.runs.motor_tuning import run_motor
+from purcell_twin.settings import config
 from twin.sensors import Encoder
 from twin.twin_plant import TwinPlant
 

@@ -14,7 +14,8 @@ import numpy as np
 import pytest
 
 from purcell_twin import cli
-from twin import config, mujoco_c
+from purcell_twin.settings import config
+from twin import mujoco_c
 
 SERIES = ("t", "pose", "velocity", "alpha", "alpha_ref")
 EXTRA = ("voltage", "current")

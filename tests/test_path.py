@@ -10,7 +10,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from controllers.path import Path, arc, load_path, point_segment_distance, scenario, simplify
-from twin import config
+from purcell_twin.settings import config
 from twin.errors import ConfigError
 
 finite = st.floats(-10, 10, allow_nan=False)

@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from controllers.gaits import make_gait
-from twin import config
+from purcell_twin.settings import config
 from twin.analytic import AnalyticModel
 from twin.plant import AnalyticPlant, Plant, Shifted
 from twin.sensors import joint_zeros
@@ -53,7 +53,7 @@ def test_every_joint_reference_implements_the_protocol(prototype):
     """Gaits, the primitives' gaits, replayed joints, shifted references and the tests' held shape."""
     from controllers.gaits import gait_from_params, make_gait
     from controllers.primitives import candidate_gaits
-    from purcell_twin.compare import ReplayedJoints
+    from purcell_twin.runs.compare import ReplayedJoints
     from tests.conftest import HoldShape
     from twin.joint_motion import JointReference
     from twin.plant import Shifted

@@ -9,8 +9,9 @@ import psutil
 import pytest
 from rerun.chunk import RrdReader
 
-from purcell_twin import cli, outputs
-from purcell_twin.viewer import ViewerOptions, WebViewerServer, open_stream
+from purcell_twin import cli
+from purcell_twin.output import outputs
+from purcell_twin.output.viewer import ViewerOptions, WebViewerServer, open_stream
 from twin.twin_plant import TwinPlant
 
 SHORT = ["--path", "straight", "--set", "follow.path_length_m=0.3"]
@@ -75,7 +76,7 @@ def test_run_outputs_are_written_and_round_trip(recorded_run):
     plus the configured noise (2 mm, 0.01 rad): its mean within 3 standard errors of zero, its standard
     deviation within 20 % of the configured one (141 samples: 3.4 standard errors of a standard deviation;
     measured -2.4 %, -1.2 % and -2.0 %)."""
-    from twin import config
+    from purcell_twin.settings import config
 
     out = recorded_run / "out"
     for name in ("trajectory.png", "error.png", "joints.png"):
@@ -112,7 +113,7 @@ def test_run_outputs_are_written_and_round_trip(recorded_run):
 
 
 def test_npz_round_trip(tmp_path):
-    from twin import config
+    from purcell_twin.settings import config
 
     arrays = {"t": np.linspace(0, 1, 5), "pose": np.arange(15.0).reshape(5, 3), "kind": np.array(["a", "bb"])}
     outputs.prepare(tmp_path / "run", False, ["test"]).write_run(config.load(), {"x": 1}, arrays)
@@ -220,7 +221,7 @@ exec "{rerun}" --serve-grpc --port "$port" > /dev/null 2>&1
 
 @pytest.mark.slow
 def test_spawn_starts_the_native_viewer_and_streams_to_it(tmp_path, monkeypatch):
-    from purcell_twin import viewer
+    from purcell_twin.output import viewer
 
     log = tmp_path / "viewer.log"
     fake = tmp_path / "bin" / "rerun"

@@ -9,7 +9,7 @@ import mujoco
 import numpy as np
 import pytest
 
-from twin import config
+from purcell_twin.settings import config
 from twin.coefficients import element_coefficients, lamb_ellipsoid
 from twin.firmware import JointPD
 from twin.mjcf import JOINTS, Addresses, compile_model

@@ -9,7 +9,7 @@ import pytest
 from scipy.integrate import solve_ivp
 
 from controllers.gaits import make_gait
-from twin import config
+from purcell_twin.settings import config
 from twin.analytic import AnalyticModel
 from twin.coefficients import xi_parallel
 from twin.trajectory import per_cycle

@@ -8,7 +8,7 @@ import threading
 import pytest
 
 from controllers.gaits import gait_from_params
-from twin import config
+from purcell_twin.settings import config
 from twin.analytic import AnalyticModel
 from twin.errors import Terminated
 from twin.plant import AnalyticPlant

@@ -14,8 +14,9 @@ import pyarrow as pa
 import pyarrow.parquet as pq
 import pytest
 
-from purcell_twin import cli, sweep
-from purcell_twin.sweep_spec import load_sweep
+from purcell_twin import cli
+from purcell_twin.sweep import execution as sweep
+from purcell_twin.sweep.spec import load_sweep
 
 GRID = """command = "gait"
 [base]
@@ -41,7 +42,7 @@ def one_cycle_dx(amplitude_rad: float, c_d: float) -> float:
     """World-x displacement of one cycle of the default gait at this amplitude and normal drag coefficient,
     run here on the analytic plant (not through the sweep or the gait command)."""
     from controllers.gaits import gait_from_params
-    from twin import config
+    from purcell_twin.settings import config
     from twin.plant import AnalyticPlant
 
     params = config.load(dotted={"gait.amplitude_rad": amplitude_rad, "hydro.C_D": c_d})

@@ -15,8 +15,9 @@ from pathlib import Path
 
 import pytest
 
-from purcell_twin import cli, outputs
-from purcell_twin.pool import run_pool
+from purcell_twin import cli
+from purcell_twin.output import outputs
+from purcell_twin.runs.pool import run_pool
 
 GAIT = ["gait", "--cycles", "1"]  # the analytic plant: a fraction of a second
 
@@ -275,7 +276,7 @@ def test_a_pools_results_come_in_the_order_of_its_jobs_not_of_their_finishing():
 
 
 def test_report_tables_escape_a_bar_in_a_cell(tmp_path):
-    from purcell_twin.reproduce import write_table
+    from purcell_twin.paper.reproduce import write_table
 
     folder = outputs.prepare(tmp_path / "r", False, ["test"])
     md = write_table(folder, "t", ["plant", "max |e| (m)"], [["twin", 0.5]])
@@ -348,7 +349,7 @@ def test_an_interrupted_follow_scores_its_samples_on_the_segment_then_active(tmp
 # -- what a careless user found -------------------------------------------------------------------------------
 def test_a_file_that_appears_in_the_folder_during_the_run_is_kept_and_the_run_stops(tmp_path, monkeypatch, capsys):
     """The user saves joints.png into the run's folder while it runs: the run does not write over it."""
-    from purcell_twin import figures
+    from purcell_twin.output import figures
 
     monkeypatch.chdir(tmp_path)
     joints = figures.joints
@@ -371,7 +372,7 @@ def test_a_stop_asked_for_after_the_last_check_point_still_says_so(tmp_path, mon
     130, not 0."""
     import signal
 
-    from purcell_twin import figures
+    from purcell_twin.output import figures
 
     monkeypatch.chdir(tmp_path)
     trajectory = figures.trajectory

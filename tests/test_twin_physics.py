@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 
 from controllers.gaits import make_gait
-from twin import config
+from purcell_twin.settings import config
 from twin.errors import ConfigError, SimulationDiverged
 from twin.mass_properties import planar_bodies
 from twin.mjcf import Addresses

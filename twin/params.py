@@ -11,6 +11,8 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass, field
 
+from twin.errors import ConfigError
+
 PI_2 = math.pi / 2
 
 
@@ -453,3 +455,15 @@ class Params:
     sim: Sim = section(Sim)
     follow: Follow = section(Follow)
     mocap: Mocap = section(Mocap)
+
+
+def steps_per_control(params: Params) -> int:
+    """Physics steps per PD period; refused unless the timestep divides the period exactly."""
+    period = params.pd.period_s
+    ratio = period / params.sim.timestep_s
+    if abs(ratio - round(ratio)) > 1e-9 * ratio or round(ratio) < 1:
+        raise ConfigError(
+            f"sim.timestep_s = {params.sim.timestep_s:g} s must divide the PD period "
+            f"1/pd.rate_hz = {period:g} s into a whole number of steps"
+        )
+    return round(ratio)

@@ -8,12 +8,12 @@ from typing import TypedDict
 import mujoco
 import numpy as np
 
-from twin import config, control_loop, hydro, mujoco_c
+from twin import control_loop, hydro, mujoco_c
 from twin.errors import ConfigError, SimulationDiverged, stop_status
 from twin.firmware import JointPD
 from twin.joint_motion import JointReference
 from twin.mjcf import JOINTS, Addresses, compile_model
-from twin.params import Params
+from twin.params import Params, steps_per_control
 from twin.plant import whole_periods
 from twin.sensors import Encoder, joint_zeros
 from twin.stop import StopToken
@@ -51,7 +51,7 @@ class TwinPlant:
         if self.hook is not None:
             self.hook.bind(self.data)
         self.control_period_s = params.pd.period_s
-        self.steps_per_control = config.steps_per_control(params)
+        self.steps_per_control = steps_per_control(params)
         where = Addresses(self.model)
         self.pose_qpos, self.pose_dof, self.qpos_adr, self.act = (
             where.pose_qpos,

@@ -12,34 +12,34 @@ from twin.errors import ConfigError
 from twin.params import Params
 
 if TYPE_CHECKING:  # each command's module loads only when it runs
-    from purcell_twin.compare import CompareSummary
-    from purcell_twin.follow_run import FollowSummary
-    from purcell_twin.motor_tuning import MotorSummary
-    from purcell_twin.runs import GaitSummary
+    from purcell_twin.runs.compare import CompareSummary
+    from purcell_twin.runs.follow_run import FollowSummary
+    from purcell_twin.runs.gait_runs import GaitSummary
+    from purcell_twin.runs.motor_tuning import MotorSummary
     from twin.trajectory import Trajectory
 
 
 def _gait(params: Params, **options) -> tuple[GaitSummary, Trajectory]:
-    from purcell_twin.runs import run_gait  # lazy: each command loads only what it runs
+    from purcell_twin.runs.gait_runs import run_gait  # lazy: each command loads only what it runs
 
     return run_gait(params, **options)
 
 
 def _follow(params: Params, **options) -> tuple[FollowSummary, dict]:
-    from purcell_twin.follow_run import run_follow  # lazy
+    from purcell_twin.runs.follow_run import run_follow  # lazy
 
     return run_follow(params, **options)
 
 
 def _compare(params: Params, **options) -> tuple[CompareSummary, tuple[Trajectory, Trajectory]]:
-    from purcell_twin.compare import compare  # lazy
+    from purcell_twin.runs.compare import compare  # lazy
 
     summary, twin, analytic = compare(params, **options)
     return summary, (twin, analytic)
 
 
 def _motor(params: Params, **options) -> tuple[MotorSummary, tuple[dict, Params]]:
-    from purcell_twin.motor_tuning import run_motor  # lazy
+    from purcell_twin.runs.motor_tuning import run_motor  # lazy
 
     summary, series, tuned = run_motor(params, **options)
     return summary, (series, tuned)
@@ -93,3 +93,17 @@ def run(name: str, params: Params, **options) -> tuple[Any, Any]:
 def evaluate(name: str, params: Params) -> dict:
     """The JSON summary of the command ``name`` run on ``params``: a pure function of them."""
     return dict(run(name, params)[0])
+
+
+def metrics(summary: dict, prefix: str = "") -> dict:
+    """The summary's scalars (numbers, flags, strings), nested tables flattened to dotted names; lists (per
+    cycle, events) and the resolved parameters are left out."""
+    out: dict = {}
+    for key, value in summary.items():
+        if key == "params" or isinstance(value, list):
+            continue
+        if isinstance(value, dict):
+            out.update(metrics(value, f"{prefix}{key}."))
+        elif value is None or isinstance(value, bool | int | float | str):
+            out[f"{prefix}{key}"] = value
+    return out

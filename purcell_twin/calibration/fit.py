@@ -14,9 +14,9 @@ from scipy.optimize import least_squares
 from scipy.stats import qmc
 from tqdm import tqdm
 
-from purcell_twin.calibration_residuals import evaluate, model_values, series_residuals, stacked
-from purcell_twin.calibration_spec import Experiment, TargetsSpec
-from purcell_twin.pool import WorkerPool
+from purcell_twin.calibration.residuals import evaluate, model_values, series_residuals, stacked
+from purcell_twin.calibration.spec import Experiment, TargetsSpec
+from purcell_twin.runs.pool import WorkerPool
 from twin.errors import stop_status
 from twin.stop import StopToken
 

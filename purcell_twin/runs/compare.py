@@ -11,7 +11,7 @@ import numpy as np
 from scipy.interpolate import CubicSpline
 
 from controllers.gaits import gait_from_params
-from purcell_twin.runs import swimmer_length
+from purcell_twin.runs.gait_runs import swimmer_length
 from twin.analytic import AnalyticModel
 from twin.joint_motion import JointMotion, JointReference
 from twin.params import Params

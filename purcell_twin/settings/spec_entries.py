@@ -3,7 +3,7 @@ entry, dotted parameter paths, unknown entries and whole numbers in a range."""
 
 from __future__ import annotations
 
-from twin import config
+from purcell_twin.settings import config
 from twin.errors import ConfigError
 
 

@@ -15,11 +15,11 @@ from typing import Any
 import numpy as np
 from scipy.stats import qmc
 
-from purcell_twin import commands
-from purcell_twin.spec_entries import entry_error, one_of, parameter_meta, refuse_unknown, whole_number
-from twin import config
+from purcell_twin.runs import commands
+from purcell_twin.settings import config
+from purcell_twin.settings.input_files import read_toml_input
+from purcell_twin.settings.spec_entries import entry_error, one_of, parameter_meta, refuse_unknown, whole_number
 from twin.errors import ConfigError
-from twin.input_files import read_toml_input
 
 COMMANDS = ("gait", "follow", "compare")  # the commands a sweep runs: those with a table row of scalars
 DESIGNS = ("grid", "random", "lhs")

@@ -19,8 +19,10 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from purcell_twin import commands, outputs
-from twin import config, stop
+from purcell_twin.output import outputs
+from purcell_twin.runs import commands
+from purcell_twin.settings import config
+from twin import stop
 from twin.errors import ConfigError, SimulationDiverged, stop_status
 
 if TYPE_CHECKING:
@@ -98,11 +100,11 @@ def _prepare_outputs(args) -> _Outputs:
     if args.force and args.out is None:
         raise ConfigError("--force does not apply here: it replaces a previous run's outputs in --out DIR")
     if args.serve:
-        from purcell_twin.viewer import check_bind  # lazy: rerun
+        from purcell_twin.output.viewer import check_bind  # lazy: rerun
 
         check_bind(args.bind)
     if args.spawn:
-        from purcell_twin.viewer import check_spawn  # lazy
+        from purcell_twin.output.viewer import check_spawn  # lazy
 
         check_spawn()
     json_file = None if args.json in (None, "-") else outputs.prepare_file(args.json, "--json", args.command_line)
@@ -118,12 +120,12 @@ def _prepare_outputs(args) -> _Outputs:
 def _viewer(args, name: str, files: _Outputs):
     """The recording stream and web server a run asked for; however the run ends, the stream is flushed and
     closed, its .rrd file entered in its folder's manifest, and the server stopped."""
-    from purcell_twin.viewer import ViewerOptions, open_stream  # lazy
+    from purcell_twin.output.viewer import ViewerOptions, open_stream  # lazy
 
     rrd = None if files.rrd is None else str(files.rrd.partial)  # the recording grows there, then is moved
     options = ViewerOptions(rrd=rrd, spawn=args.spawn, serve=args.serve, bind=args.bind)
     if not options.headless:
-        import purcell_twin.recording  # noqa: F401  (mujoco and rerun load now, not in the middle of the run)
+        import purcell_twin.output.recording  # noqa: F401  (mujoco and rerun load now, not in the middle of the run)
     stream = server = None
     try:
         stream, server = open_stream(options, name)
@@ -149,8 +151,8 @@ def _say(args, line: str) -> None:
 
 def cmd_gait(args) -> int:
     from controllers.gaits import gait_from_params  # lazy
-    from purcell_twin.plants import plant_kind  # lazy: mujoco
-    from purcell_twin.runs import check_record_fits  # lazy
+    from purcell_twin.runs.gait_runs import check_record_fits  # lazy
+    from purcell_twin.runs.plants import plant_kind  # lazy: mujoco
 
     extra = {}
     if args.current is not None:
@@ -182,14 +184,14 @@ def cmd_gait(args) -> int:
         }
         _emit(summary, args.json, files)
         if out:
-            from purcell_twin import figures  # lazy: matplotlib, for --out only
+            from purcell_twin.output import figures  # lazy: matplotlib, for --out only
 
             out.write_run(params, summary, series)
             title = f"{params.gait.kind} gait on the {plant} plant"
             out.record(figures.trajectory(series, out.file("trajectory.png"), title))
             out.record(figures.joints(series, out.file("joints.png"), params.gait.period_s))
         if stream is not None:
-            from purcell_twin.recording import RunRecording  # lazy
+            from purcell_twin.output.recording import RunRecording  # lazy
 
             rec = RunRecording(stream, params, frame_xy=traj.pose[:, :2])
             rec.samples(traj)
@@ -213,14 +215,14 @@ def cmd_motor(args) -> int:
         summary, (series, tuned) = commands.run("motor", params, stop=args.stop)
         _emit(summary, args.json, files)
         if out:
-            from purcell_twin import figures  # lazy: matplotlib, for --out only
+            from purcell_twin.output import figures  # lazy: matplotlib, for --out only
 
             flat = {f"{name}_{key}": values for name, s in series.items() for key, values in s.items()}
             out.write_run(tuned, summary, flat)
             for kind in ("step", "ramp"):
                 out.record(figures.motor_responses(series, kind, out.file(f"motor_{kind}.png")))
         if stream is not None:
-            from purcell_twin.recording import log_motor_tests  # lazy
+            from purcell_twin.output.recording import log_motor_tests  # lazy
 
             log_motor_tests(stream, series)
         ident, d = summary["identification"], summary["design"]
@@ -241,8 +243,8 @@ def cmd_motor(args) -> int:
 
 def cmd_follow(args) -> int:
     from controllers.primitives import characterisation_time_s  # lazy
-    from purcell_twin.plants import plant_kind  # lazy: mujoco
-    from purcell_twin.runs import check_record_fits  # lazy
+    from purcell_twin.runs.gait_runs import check_record_fits  # lazy
+    from purcell_twin.runs.plants import plant_kind  # lazy: mujoco
 
     params = _resolve(args)
     f = params.follow
@@ -262,7 +264,7 @@ def cmd_follow(args) -> int:
         summary, series = commands.run("follow", params, stream=stream, progress=True, stop=args.stop)
         _emit(summary, args.json, files)
         if out:
-            from purcell_twin import figures  # lazy: matplotlib, for --out only
+            from purcell_twin.output import figures  # lazy: matplotlib, for --out only
 
             out.write_run(params, summary, series)
             label = f"{f.path} on the {f.plant} plant"
@@ -317,7 +319,7 @@ def _finish(status: str, server, token: stop.StopToken) -> int:
 
 
 def cmd_compare(args) -> int:
-    from purcell_twin.runs import check_record_fits  # lazy
+    from purcell_twin.runs.gait_runs import check_record_fits  # lazy
     from twin.trajectory import per_cycle  # lazy
     from twin.twin_plant import check_regime  # lazy: mujoco
 
@@ -330,7 +332,7 @@ def cmd_compare(args) -> int:
         summary, (twin, analytic) = commands.run("compare", params, mode=args.mode, stop=args.stop)
         _emit(summary, args.json, files)
         if out:
-            from purcell_twin import figures  # lazy: matplotlib, for --out only
+            from purcell_twin.output import figures  # lazy: matplotlib, for --out only
 
             n = min(len(twin.t), len(analytic.t))
             series = {
@@ -352,7 +354,7 @@ def cmd_compare(args) -> int:
             )
             out.record(figure)
         if stream is not None:
-            from purcell_twin.recording import RunRecording  # lazy
+            from purcell_twin.output.recording import RunRecording  # lazy
 
             both = np.concatenate([twin.pose[:, :2], analytic.pose[:, :2]])
             RunRecording(stream, params, both).samples(twin)
@@ -387,7 +389,7 @@ def _check_workers(workers: int | None) -> None:
 
 
 def cmd_reproduce(args) -> int:
-    from purcell_twin.reproduce import Setting, reproduce  # lazy
+    from purcell_twin.paper.reproduce import Setting, reproduce  # lazy
 
     params = _resolve(args)
     _check_workers(args.workers)
@@ -403,8 +405,8 @@ def cmd_reproduce(args) -> int:
 
 
 def cmd_sweep(args) -> int:
-    from purcell_twin import sweep  # lazy: pyarrow, and dask for --executor dask
-    from purcell_twin.sweep_spec import load_sweep
+    from purcell_twin.sweep import execution as sweep  # lazy: pyarrow, and dask for --executor dask
+    from purcell_twin.sweep.spec import load_sweep
 
     _check_workers(args.workers)
     _refuse_unless(args.executor == "dask" or args.scheduler is None, "--scheduler", "it is the dask scheduler")
@@ -423,9 +425,9 @@ def cmd_sweep(args) -> int:
 def cmd_calibrate(args) -> int:
     import os  # lazy
 
-    from purcell_twin.calibration import calibrate  # lazy: scipy
-    from purcell_twin.calibration_report import describe, write_report  # lazy
-    from purcell_twin.calibration_spec import load_targets  # lazy
+    from purcell_twin.calibration.fit import calibrate  # lazy: scipy
+    from purcell_twin.calibration.report import describe, write_report  # lazy
+    from purcell_twin.calibration.spec import load_targets  # lazy
 
     _check_workers(args.workers)
     workers = args.workers if args.workers is not None else os.cpu_count() or 1

@@ -9,10 +9,10 @@ from pathlib import Path
 
 import tomli_w
 
-from purcell_twin import figures, outputs
-from purcell_twin.calibration_residuals import PENALTY_SIGMA
-from purcell_twin.calibration_spec import PLANT_PATHS, TargetsSpec
-from twin import config
+from purcell_twin.calibration.residuals import PENALTY_SIGMA
+from purcell_twin.calibration.spec import PLANT_PATHS, TargetsSpec
+from purcell_twin.output import figures, outputs
+from purcell_twin.settings import config
 
 FITTED, REPORT, SUMMARY, TARGETS = "fitted.toml", "calibration.md", "calibration.json", "targets.toml"
 WITHIN_SIGMA = 2.0  # a prediction "agrees" with its measurement within this many uncertainties

@@ -14,31 +14,17 @@ import pyarrow as pa
 import pyarrow.parquet as pq
 from tqdm import tqdm
 
-from purcell_twin import outputs
-from purcell_twin.commands import evaluate
-from purcell_twin.pool import run_pool
-from purcell_twin.sweep_spec import Run, SweepSpec
-from twin import config
+from purcell_twin.output import outputs
+from purcell_twin.runs.commands import evaluate, metrics
+from purcell_twin.runs.pool import run_pool
+from purcell_twin.settings import config
+from purcell_twin.sweep.spec import Run, SweepSpec
 from twin.errors import ConfigError, SimulationDiverged, stop_status
 from twin.stop import StopToken
 
 TABLE, SPEC = "sweep.parquet", "sweep.toml"
 CONNECT_S = 4.0  # how long a dask scheduler may take to connect (and 2 s more to answer) before a sweep is refused
 SAVE_EVERY_S = 1.0  # the table is rewritten at most this often while runs finish (and at the end)
-
-
-def metrics(summary: dict, prefix: str = "") -> dict:
-    """The summary's scalars (numbers, flags, strings), nested tables flattened to dotted names; lists (per
-    cycle, events) and the resolved parameters are left out."""
-    out: dict = {}
-    for key, value in summary.items():
-        if key == "params" or isinstance(value, list):
-            continue
-        if isinstance(value, dict):
-            out.update(metrics(value, f"{prefix}{key}."))
-        elif value is None or isinstance(value, bool | int | float | str):
-            out[f"{prefix}{key}"] = value
-    return out
 
 
 def execute(command: str, preset: str, dotted: dict) -> dict:

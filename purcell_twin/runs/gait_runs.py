@@ -8,8 +8,8 @@ from typing import TypedDict
 from tqdm import tqdm
 
 from controllers.gaits import gait_from_params
-from purcell_twin.plants import plant_kind
-from twin import config
+from purcell_twin.runs.plants import plant_kind
+from purcell_twin.settings import config
 from twin.errors import ConfigError
 from twin.params import Params
 from twin.stop import StopToken

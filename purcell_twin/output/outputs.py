@@ -17,7 +17,7 @@ from typing import IO, Any
 
 import numpy as np
 
-from twin import config
+from purcell_twin.settings import config
 from twin.errors import ConfigError
 from twin.params import Params
 

@@ -15,13 +15,13 @@ from pathlib import Path
 import numpy as np
 
 from controllers.follower import EVENT_KINDS
-from purcell_twin.commands import command
-from purcell_twin.follow_score import SCORE_KEYS
-from purcell_twin.plants import PLANTS, plant_kind
-from purcell_twin.spec_entries import entry_error, one_of, parameter_meta, refuse_unknown, whole_number
-from twin import config
+from purcell_twin.runs.commands import command
+from purcell_twin.runs.follow_score import SCORE_KEYS
+from purcell_twin.runs.plants import PLANTS, plant_kind
+from purcell_twin.settings import config
+from purcell_twin.settings.input_files import read_input, read_toml_input
+from purcell_twin.settings.spec_entries import entry_error, one_of, parameter_meta, refuse_unknown, whole_number
 from twin.errors import ConfigError
-from twin.input_files import read_input, read_toml_input
 
 COMMANDS = ("gait", "follow")
 LOSSES = ("linear", "soft_l1", "huber", "cauchy", "arctan")  # scipy.optimize.least_squares's

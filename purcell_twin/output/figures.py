@@ -9,7 +9,7 @@ import matplotlib
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402  (the backend is chosen first)
 
-from purcell_twin.outputs import write_whole  # noqa: E402
+from purcell_twin.output.outputs import write_whole  # noqa: E402
 from twin.trajectory import CycleRow  # noqa: E402
 
 

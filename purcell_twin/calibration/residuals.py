@@ -8,12 +8,12 @@ import time
 import numpy as np
 from scipy.optimize import minimize_scalar
 
-from purcell_twin import commands
-from purcell_twin.calibration_spec import Experiment
-from purcell_twin.compare import ReplayedJoints
-from purcell_twin.runs import swimmer_length
-from purcell_twin.sweep import metrics
-from twin import config
+from purcell_twin.calibration.spec import Experiment
+from purcell_twin.runs import commands
+from purcell_twin.runs.commands import metrics
+from purcell_twin.runs.compare import ReplayedJoints
+from purcell_twin.runs.gait_runs import swimmer_length
+from purcell_twin.settings import config
 from twin.analytic import AnalyticModel
 from twin.errors import ConfigError, SimulationDiverged
 from twin.sensors import joint_zeros

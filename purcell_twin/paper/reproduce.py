@@ -15,12 +15,13 @@ from pathlib import Path
 import numpy as np
 
 from controllers.primitives import candidate_gaits
-from purcell_twin import commands, figures, outputs
-from purcell_twin.characterisation import library
-from purcell_twin.pool import run_pool
-from purcell_twin.runs import make_plant
-from purcell_twin.viewer import new_stream
-from twin import config
+from purcell_twin.output import figures, outputs
+from purcell_twin.output.viewer import new_stream
+from purcell_twin.runs import commands
+from purcell_twin.runs.characterisation import library
+from purcell_twin.runs.gait_runs import make_plant
+from purcell_twin.runs.pool import run_pool
+from purcell_twin.settings import config
 from twin.params import Params
 from twin.stop import StopToken
 from twin.trajectory import steady

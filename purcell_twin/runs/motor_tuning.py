@@ -11,11 +11,11 @@ import numpy as np
 
 from controllers.motor_id import identify
 from controllers.pd_design import Design, design, step_metrics
-from twin import config
+from controllers.shape_space import commandable_limit
+from purcell_twin.settings import config
 from twin.joint_motion import JointMotion
 from twin.mjcf import JOINTS
 from twin.params import Params
-from twin.shape_space import commandable_limit
 from twin.stop import StopToken
 from twin.twin_plant import TwinPlant
 

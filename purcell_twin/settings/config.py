@@ -14,11 +14,12 @@ from typing import Any
 import numpy as np
 import tomli_w
 
+from controllers.shape_space import check_gait_shape, commandable_limit
+from purcell_twin.settings.input_files import read_input
+from purcell_twin.settings.waypoint_files import read_waypoints
 from twin.errors import ConfigError
-from twin.input_files import read_input
-from twin.params import Params
-from twin.shape_space import check_gait_shape, commandable_limit
-from twin.waypoints import SCENARIOS, check_points, is_waypoint_file, read_waypoints
+from twin.params import Params, steps_per_control
+from twin.waypoints import SCENARIOS, check_points, is_waypoint_file
 
 DEFAULT_PRESET = "prototype"
 
@@ -203,18 +204,6 @@ def validate(params: Params) -> None:
             f"follow.amplitude_rad = {params.follow.amplitude_rad:g} rad is beyond the joint range "
             f"+-{limit:.4f} rad (geometry.joint_limit_rad less the joint zero offsets)"
         )
-
-
-def steps_per_control(params: Params) -> int:
-    """Physics steps per PD period; refused unless the timestep divides the period exactly."""
-    period = params.pd.period_s
-    ratio = period / params.sim.timestep_s
-    if abs(ratio - round(ratio)) > 1e-9 * ratio or round(ratio) < 1:
-        raise ConfigError(
-            f"sim.timestep_s = {params.sim.timestep_s:g} s must divide the PD period "
-            f"1/pd.rate_hz = {period:g} s into a whole number of steps"
-        )
-    return round(ratio)
 
 
 def field_meta(path: str) -> Mapping[str, Any]:

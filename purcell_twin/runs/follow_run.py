@@ -13,11 +13,11 @@ from tqdm import tqdm
 from controllers.follower import EvaluationRecord, EventRecord, EventTriggeredFollower, FollowLog
 from controllers.path import Path, load_path
 from controllers.primitives import characterisation_time_s
-from purcell_twin.characterisation import library
-from purcell_twin.follow_score import NO_SCORE, Score, measure_truth, score, true_errors
-from purcell_twin.plants import plant_kind
-from purcell_twin.runs import make_plant
-from twin import config
+from purcell_twin.runs.characterisation import library
+from purcell_twin.runs.follow_score import NO_SCORE, Score, measure_truth, score, true_errors
+from purcell_twin.runs.gait_runs import make_plant
+from purcell_twin.runs.plants import plant_kind
+from purcell_twin.settings import config
 from twin.errors import SimulationDiverged, stop_status
 from twin.mocap import MotionCapture
 from twin.params import Params
@@ -141,7 +141,7 @@ def run_follow(
         mocap = MotionCapture(params.mocap, truth=plant.trajectory)  # the controller's view of the plant
         stage = "characterisation"
         if stream is not None:
-            from purcell_twin.recording import RunRecording  # rerun and its blueprints load only when recording
+            from purcell_twin.output.recording import RunRecording  # rerun and its blueprints load only when recording
 
             recording = watcher.recording = RunRecording(stream, params, frame_xy=path.points)
             recording.path(path.points, None if f.open_loop else f.threshold_m)

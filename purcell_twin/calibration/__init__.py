@@ -1,0 +1,1 @@
+"""Calibration: parameters fitted to measured experiments, and the fit's report."""

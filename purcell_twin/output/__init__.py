@@ -1,0 +1,1 @@
+"""Where runs write: run folders and their manifests, figures, rerun recordings, the viewer."""

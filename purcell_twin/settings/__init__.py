@@ -1,0 +1,1 @@
+"""Settings: parameters resolved from presets, files and options, and the input files a user gives."""
