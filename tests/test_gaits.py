@@ -89,7 +89,7 @@ def test_replayed_joints_are_scipys_cubic_spline_beyond_the_samples_too():
     derivatives, inside the samples and where its end cubics extend them."""
     from scipy.interpolate import CubicSpline
 
-    from purcell_twin.runs.compare import ReplayedJoints
+    from twin.joint_motion import ReplayedJoints
 
     rng = np.random.default_rng(3)
     t = np.sort(rng.uniform(0.2, 3.0, 25))

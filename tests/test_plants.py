@@ -53,9 +53,8 @@ def test_every_joint_reference_implements_the_protocol(prototype):
     """Gaits, the primitives' gaits, replayed joints, shifted references and the tests' held shape."""
     from controllers.gaits import gait_from_params, make_gait
     from controllers.primitives import candidate_gaits
-    from purcell_twin.runs.compare import ReplayedJoints
     from tests.conftest import HoldShape
-    from twin.joint_motion import JointReference
+    from twin.joint_motion import JointReference, ReplayedJoints
     from twin.plant import Shifted
 
     gait = gait_from_params(prototype)

@@ -1,10 +1,11 @@
 """Prescribed joint motions as piecewise functions of time (a cubic plus one harmonic per segment, rad),
-evaluated in compiled code: by every joint reference, and inside the analytic model's right-hand side."""
+evaluated in compiled code: by every joint reference, and inside the analytic model's right-hand side; the contract
+every joint reference meets, and recorded joints replayed as one."""
 
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from typing import Protocol, runtime_checkable
 
 import numpy as np
@@ -109,3 +110,31 @@ class JointReference(Protocol):
     def __call__(self, t) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """alpha (rad), alpha_dot (rad/s), alpha_ddot (rad/s^2) at the times t (s), each (..., 2)."""
         ...
+
+
+@dataclass(frozen=True)
+class ReplayedJoints:
+    """Recorded joint angles as a twice-differentiable reference (a cubic spline through the samples),
+    presented like a gait of the recorded gait's period."""
+
+    t: np.ndarray
+    alpha: np.ndarray
+    period_s: float
+    motion: JointMotion = field(init=False, repr=False, compare=False)
+
+    def __post_init__(self):
+        from scipy.interpolate import CubicSpline  # here: scipy loads only where joints are replayed
+
+        spline = CubicSpline(self.t, self.alpha, axis=0)  # beyond the samples, its end cubics extend
+        object.__setattr__(self, "motion", JointMotion.polynomial(spline.x, spline.c[::-1].swapaxes(0, 1), False))
+
+    @property
+    def start(self) -> np.ndarray:
+        return self.alpha[0].copy()
+
+    @property
+    def breakpoints(self) -> np.ndarray:
+        return np.array([0.0])  # smooth: no velocity jumps anywhere
+
+    def __call__(self, t):
+        return self.motion(t)

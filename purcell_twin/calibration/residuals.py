@@ -11,11 +11,11 @@ from scipy.optimize import minimize_scalar
 from purcell_twin.calibration.spec import Experiment
 from purcell_twin.runs import commands
 from purcell_twin.runs.commands import metrics
-from purcell_twin.runs.compare import ReplayedJoints
 from purcell_twin.runs.gait_runs import swimmer_length
 from purcell_twin.settings import config
 from twin.analytic import AnalyticModel
 from twin.errors import ConfigError, SimulationDiverged
+from twin.joint_motion import ReplayedJoints
 from twin.sensors import joint_zeros
 from twin.trajectory import Trajectory, gait_summary
 

@@ -4,16 +4,14 @@ motors and the PD change). Metrics per cycle and overall."""
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
 from typing import TypedDict
 
 import numpy as np
-from scipy.interpolate import CubicSpline
 
 from controllers.gaits import gait_from_params
 from purcell_twin.runs.gait_runs import swimmer_length
 from twin.analytic import AnalyticModel
-from twin.joint_motion import JointMotion, JointReference
+from twin.joint_motion import JointReference, ReplayedJoints
 from twin.params import Params
 from twin.plant import Shifted
 from twin.sensors import joint_zeros
@@ -22,32 +20,6 @@ from twin.trajectory import CycleRow, GaitMetrics, Trajectory, gait_summary, per
 from twin.twin_plant import RunStatistics, TwinPlant
 
 MODES = ("replay", "reference")
-
-
-@dataclass(frozen=True)
-class ReplayedJoints:
-    """Recorded joint angles as a twice-differentiable reference (a cubic spline through the samples),
-    presented like a gait of the recorded gait's period."""
-
-    t: np.ndarray
-    alpha: np.ndarray
-    period_s: float
-    motion: JointMotion = field(init=False, repr=False, compare=False)
-
-    def __post_init__(self):
-        spline = CubicSpline(self.t, self.alpha, axis=0)  # beyond the samples, its end cubics extend
-        object.__setattr__(self, "motion", JointMotion.polynomial(spline.x, spline.c[::-1].swapaxes(0, 1), False))
-
-    @property
-    def start(self) -> np.ndarray:
-        return self.alpha[0].copy()
-
-    @property
-    def breakpoints(self) -> np.ndarray:
-        return np.array([0.0])  # smooth: no velocity jumps anywhere
-
-    def __call__(self, t):
-        return self.motion(t)
 
 
 def distances(a: Trajectory, b: Trajectory) -> np.ndarray:
