@@ -11,9 +11,9 @@ import numpy as np
 
 from controllers.estimator import CycleMeanEstimator
 from controllers.measurement import Actuation, PoseMeasurements
+from controllers.params import Follow
 from controllers.path import Path
 from controllers.primitives import Primitive
-from twin.params import Follow
 from twin.se2 import compose, wrap
 
 EVENT_KINDS = ("segment", "deviation", "anticipated")

@@ -13,7 +13,7 @@ from scipy.signal import cont2discrete, dlsim
 
 from controllers.shape_space import commandable_limit
 from twin.mjcf import JOINTS
-from twin.params import Params
+from twin.params import Robot
 from twin.sensors import joint_zeros
 
 
@@ -100,7 +100,7 @@ def fit(experiments: list[Experiment]) -> tuple[float, float, float]:
     return float(K), float(tau), float(np.sqrt(np.mean(sol.fun**2)))
 
 
-def excitations(params: Params, joint: int) -> list[tuple[str, np.ndarray, np.ndarray]]:
+def excitations(params: Robot, joint: int) -> list[tuple[str, np.ndarray, np.ndarray]]:
     """The bench signals of one motor: (name, start shape, voltage per control period). A half-supply step
     then coasting, and a ramp to minus half supply; durations sized from the datasheet's no-load speed so
     the link sweeps most of its range without reaching the stops."""
@@ -121,7 +121,7 @@ def excitations(params: Params, joint: int) -> list[tuple[str, np.ndarray, np.nd
     return signals
 
 
-def run_experiments(plant: MotorBench, params: Params, joint: int) -> list[Experiment]:
+def run_experiments(plant: MotorBench, params: Robot, joint: int) -> list[Experiment]:
     """Drive one motor of ``plant`` open loop (the other motor's terminals shorted, 0 V), link in water,
     swimmer free; record the encoder at every control period."""
     h = plant.control_period_s
@@ -144,7 +144,7 @@ def run_experiments(plant: MotorBench, params: Params, joint: int) -> list[Exper
     return out
 
 
-def identify(plant: MotorBench, params: Params) -> dict[str, MotorFit]:
+def identify(plant: MotorBench, params: Robot) -> dict[str, MotorFit]:
     """K and tau of each motor of ``plant``, with residuals."""
     fits = {}
     for j, name in enumerate(JOINTS):

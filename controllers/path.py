@@ -8,8 +8,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from controllers.params import Follow
 from twin.errors import ConfigError
-from twin.params import Follow
 from twin.waypoints import SCENARIOS, check_points, is_waypoint_file
 
 

@@ -10,8 +10,8 @@ import pytest
 
 from purcell_twin import cli
 from purcell_twin.settings import config
+from purcell_twin.settings.params import Params
 from twin.errors import ConfigError
-from twin.params import Params
 
 
 def test_defaults_are_the_prototype_preset():

@@ -23,7 +23,7 @@ from twin.coefficients import ELEMENT_BODY, element_coefficients
 from twin.errors import SimulationDiverged, stop_status
 from twin.joint_motion import motion_at
 from twin.mass_properties import planar_bodies
-from twin.params import Params
+from twin.params import Robot
 from twin.planar import FORMS, planar_terms
 from twin.stop import StopToken
 from twin.trajectory import Trajectory
@@ -36,7 +36,7 @@ class AnalyticModel:
     """The swimmer's equations of motion for one resolved parameter set; ``stop`` is the token whose request
     stops a simulation between cycles (a fresh one: never)."""
 
-    params: Params
+    params: Robot
     stop: StopToken = field(default_factory=StopToken)
 
     def __post_init__(self):

@@ -15,7 +15,7 @@ from functools import lru_cache
 import numpy as np
 from scipy import integrate
 
-from twin.params import Params
+from twin.params import Robot
 from twin.planar import COEFFICIENTS
 
 ELEMENTS = ("central", "rear", "front", "float")
@@ -48,7 +48,7 @@ def rft_xi_parallel(viscosity: float, length: float, height: float, thickness: f
     return 2 * math.pi * viscosity / max(math.log(length / r_eq), 1.0)
 
 
-def xi_parallel(p: Params, length: float, height: float, thickness: float) -> float:
+def xi_parallel(p: Robot, length: float, height: float, thickness: float) -> float:
     """The tangential resistance per unit length of a link (N s/m^2): its own slender-body value, or with
     ``hydro.viscous_resistance = uniform`` the one value of the classic Purcell swimmer, that of a rod as
     long as the whole swimmer with the lateral links' section."""
@@ -59,7 +59,7 @@ def xi_parallel(p: Params, length: float, height: float, thickness: float) -> fl
     return rft_xi_parallel(p.fluid.viscosity_pa_s, length, height, thickness)
 
 
-def link_coefficients(p: Params, length: float, height: float, thickness: float) -> dict:
+def link_coefficients(p: Robot, length: float, height: float, thickness: float) -> dict:
     """Coefficients of a rectangular link of immersed height ``height`` (2a) and thickness (2b)."""
     h = p.hydro
     rho = p.fluid.density_kg_m3
@@ -107,7 +107,7 @@ def lamb_ellipsoid(a: float, b: float, c: float, density: float) -> tuple[float,
     return m_x, m_y, i_z
 
 
-def float_added_mass(p: Params) -> tuple[float, float, float]:
+def float_added_mass(p: Robot) -> tuple[float, float, float]:
     """Added mass along and across the float (kg) and added yaw inertia (kg m^2) of its immersed part: half
     of its double body (the part mirrored in the free surface, a rigid lid at the swimmer's Froude number)
     in unbounded fluid. ``strip``: strips of a plate of depth 2 draft, rho pi draft^2 / 2 per unit length
@@ -123,7 +123,7 @@ def float_added_mass(p: Params) -> tuple[float, float, float]:
     return per_length * f.width_m, per_length * f.length_m, per_length * (f.length_m**3 + f.width_m**3) / 12
 
 
-def float_coefficients(p: Params) -> dict:
+def float_coefficients(p: Robot) -> dict:
     """The float's immersed part (a bluff block of depth ``draft``): quadratic drag, if ``hydro.float_drag``,
     and the added mass of ``hydro.float_added_mass``."""
     f, rho = p.float, p.fluid.density_kg_m3
@@ -150,7 +150,7 @@ _SWITCHES = {
 
 
 @lru_cache(maxsize=64)
-def element_coefficients(p: Params) -> ElementCoefficients:
+def element_coefficients(p: Robot) -> ElementCoefficients:
     """Derived coefficients, then the per-link values given directly, then the on/off switches."""
     g, h = p.geometry, p.hydro
     rows = [

@@ -16,7 +16,7 @@ from numba import njit
 from twin.coefficients import COEFFICIENTS, ELEMENT_BODY, ELEMENTS, element_coefficients
 from twin.mjcf import Addresses
 from twin.mujoco_c import mj_factorM, mj_step1, mj_step2
-from twin.params import Params
+from twin.params import Robot
 from twin.planar import FORMS, LAMBDA1, MU_N, MU_T, Form, planar_terms
 
 FLUID_GEOMS = ("central_link", "rear_link", "front_link", "float_wetted")
@@ -40,7 +40,7 @@ def native_added_mass(model: mujoco.MjModel, density: float) -> np.ndarray:
 class AddedMassHook:
     """The per-step added mass and fluid loads of ``morison`` and ``native_complete``."""
 
-    def __init__(self, model: mujoco.MjModel, params: Params):
+    def __init__(self, model: mujoco.MjModel, params: Robot):
         g = params.geometry
         self.half = np.array([g.central_length_m, g.rear_length_m, g.front_length_m]) / 2
         self.body = ELEMENT_BODY.astype(np.int64)
@@ -136,7 +136,7 @@ def _steps(model_ptr, data_ptr, n, views, constants):
         mj_step2(model_ptr, data_ptr)
 
 
-def configure(model: mujoco.MjModel, params: Params) -> AddedMassHook | None:
+def configure(model: mujoco.MjModel, params: Robot) -> AddedMassHook | None:
     """The per-step hook of the chosen model, or None for ``native`` (the compiled scene already states
     the fluid it uses: ``twin.mjcf.scene_spec``)."""
     if params.hydro.model == "native":

@@ -12,7 +12,7 @@ from functools import lru_cache
 import numpy as np
 import trimesh
 
-from twin.params import Params
+from twin.params import Robot
 
 MOTOR_SIZE_M = (0.010, 0.012, 0.026)  # Pololu micro metal gearmotor body, shaft vertical (datasheet)
 
@@ -53,7 +53,7 @@ def _box(extents, centre) -> trimesh.Trimesh:
     return trimesh.creation.box(extents=extents, transform=trimesh.transformations.translation_matrix(centre))
 
 
-def float_mesh(p: Params) -> trimesh.Trimesh:
+def float_mesh(p: Robot) -> trimesh.Trimesh:
     """Elliptic-cylinder float, its bottom on the central link's top face."""
     f = p.float
     mesh = trimesh.creation.cylinder(radius=1.0, height=f.height_m, sections=48)
@@ -62,19 +62,19 @@ def float_mesh(p: Params) -> trimesh.Trimesh:
     return mesh
 
 
-def housing_outer_mesh(p: Params) -> trimesh.Trimesh:
+def housing_outer_mesh(p: Robot) -> trimesh.Trimesh:
     """Outer surface of the sealed housing, standing on the float."""
     h = p.housing
     z = p.geometry.central_height_m / 2 + p.float.height_m + h.height_m / 2
     return _box([h.length_m, h.width_m, h.height_m], [0, 0, z])
 
 
-def housing_cover_z(p: Params) -> float:
+def housing_cover_z(p: Robot) -> float:
     """Height of the housing cover (where the motion-capture markers sit), m."""
     return p.geometry.central_height_m / 2 + p.float.height_m + p.housing.height_m
 
 
-def float_part(p: Params) -> Part:
+def float_part(p: Robot) -> Part:
     """Float, housing shell and its contents: the mass carried by the MJCF ``float`` body."""
     h = p.housing
     outer = housing_outer_mesh(p)
@@ -100,7 +100,7 @@ def link_part(name: str, length: float, thickness: float, height: float, density
     return _part(name, _box([length, thickness, height], [0, 0, 0]), density)
 
 
-def motor_centres(p: Params) -> list[np.ndarray]:
+def motor_centres(p: Robot) -> list[np.ndarray]:
     """Centres of the two gearmotors inside the central link (rear first)."""
     x = p.geometry.central_length_m / 2 - MOTOR_SIZE_M[0] / 2
     return [np.array([-x, 0.0, 0.0]), np.array([x, 0.0, 0.0])]
@@ -115,7 +115,7 @@ class PlanarBodies:
     inertia_zz: np.ndarray  # (3,) kg m^2 about the body's centre of mass
 
 
-def central_link_parts(p: Params) -> list[Part]:
+def central_link_parts(p: Robot) -> list[Part]:
     """The central link box and its two motors."""
     g = p.geometry
     box = link_part(
@@ -133,7 +133,7 @@ def central_link_parts(p: Params) -> list[Part]:
 
 
 @lru_cache(maxsize=64)
-def planar_bodies(p: Params) -> PlanarBodies:
+def planar_bodies(p: Robot) -> PlanarBodies:
     """Mass, planar centre of mass and yaw inertia of the central body (link, motors, float, housing)
     and of the two lateral links, as MuJoCo composes them from the MJCF."""
     g = p.geometry
@@ -148,7 +148,7 @@ def planar_bodies(p: Params) -> PlanarBodies:
     )
 
 
-def displaced_mass(p: Params) -> float:
+def displaced_mass(p: Robot) -> float:
     """Mass of water displaced by the immersed links and the float's draft, kg (buoyancy check)."""
     g = p.geometry
     links = (

@@ -22,7 +22,7 @@ from twin.mass_properties import (
     motor_centres,
 )
 from twin.motor import motor_constants
-from twin.params import Params
+from twin.params import Robot
 
 MODELS_DIR = Path(__file__).resolve().parent.parent / "models"
 ROBOT_FILE, SCENE_FILE, MESH_DIR = "purcell_swimmer.xml", "scene.xml", "assets"
@@ -64,7 +64,7 @@ BOX, MESH, ELLIPSOID = mujoco.mjtGeom.mjGEOM_BOX, mujoco.mjtGeom.mjGEOM_MESH, mu
 PLA_RGBA, FOAM_RGBA, HOUSING_RGBA = [0.9, 0.9, 0.85, 1], [1.0, 0.55, 0.1, 1], [0.2, 0.3, 0.4, 1]
 
 
-def mesh_assets(p: Params) -> dict[str, bytes]:
+def mesh_assets(p: Robot) -> dict[str, bytes]:
     """The float and housing meshes (trimesh), as OBJ text."""
     return {
         "float.obj": str(float_mesh(p).export(file_type="obj")).encode(),
@@ -72,7 +72,7 @@ def mesh_assets(p: Params) -> dict[str, bytes]:
     }
 
 
-def _defaults(spec: mujoco.MjSpec, p: Params) -> None:
+def _defaults(spec: mujoco.MjSpec, p: Robot) -> None:
     main = spec.add_default("purcell", spec.default)
     main.geom.contype = main.geom.conaffinity = 0  # the swimmer's parts never collide
     main.geom.rgba = PLA_RGBA
@@ -92,7 +92,7 @@ def _defaults(spec: mujoco.MjSpec, p: Params) -> None:
     wetted.geom.rgba = [0.3, 0.6, 1.0, 0.3]
 
 
-def _lateral_link(spec: mujoco.MjSpec, parent, name: str, length: float, p: Params, side: float) -> None:
+def _lateral_link(spec: mujoco.MjSpec, parent, name: str, length: float, p: Robot, side: float) -> None:
     """A lateral link: its body frame at the joint, x pointing outward along the link."""
     g = p.geometry
     body = parent.add_body(
@@ -110,7 +110,7 @@ def _lateral_link(spec: mujoco.MjSpec, parent, name: str, length: float, p: Para
     body.add_site(name=f"{name}_centre", pos=[length / 2, 0, 0], size=[0.003, 0, 0])
 
 
-def robot_spec(p: Params) -> mujoco.MjSpec:
+def robot_spec(p: Robot) -> mujoco.MjSpec:
     """The swimmer alone: float with housing and markers, three PLA links, two dcmotors, sensors."""
     spec = mujoco.MjSpec()
     spec.modelname = "purcell_swimmer"
@@ -150,7 +150,7 @@ def robot_spec(p: Params) -> mujoco.MjSpec:
     return spec
 
 
-def _float_body(spec: mujoco.MjSpec, central, p: Params) -> None:
+def _float_body(spec: mujoco.MjSpec, central, p: Robot) -> None:
     part = float_part(p)
     body = central.add_body(name="float")
     body.simple = False
@@ -179,7 +179,7 @@ def _float_body(spec: mujoco.MjSpec, central, p: Params) -> None:
     body.add_site(name="mocap", pos=[0, 0, cover], size=[0.002, 0, 0])
 
 
-def _actuators_and_sensors(spec: mujoco.MjSpec, p: Params) -> None:
+def _actuators_and_sensors(spec: mujoco.MjSpec, p: Robot) -> None:
     m = p.motor
     k_nominal, resistance = motor_constants(m)
     for side, scale in (("front", m.front_motorconst_scale), ("rear", m.rear_motorconst_scale)):
@@ -200,7 +200,7 @@ def _actuators_and_sensors(spec: mujoco.MjSpec, p: Params) -> None:
         spec.add_sensor(name=f"float_{kind}", type=sensor, objname="mocap", objtype=mujoco.mjtObj.mjOBJ_SITE)
 
 
-def scene_spec(p: Params, with_robot: bool) -> mujoco.MjSpec:
+def scene_spec(p: Robot, with_robot: bool) -> mujoco.MjSpec:
     """The pool and its medium; with the robot attached (run time) or without (for ``scene.xml``)."""
     spec = robot_spec(p) if with_robot else mujoco.MjSpec()
     spec.modelname = "purcell_scene"
@@ -226,14 +226,14 @@ def scene_spec(p: Params, with_robot: bool) -> mujoco.MjSpec:
     return spec
 
 
-def compile_model(p: Params) -> mujoco.MjModel:
+def compile_model(p: Robot) -> mujoco.MjModel:
     """The compiled scene with the robot, built from ``p`` (mesh assets in memory)."""
     spec = scene_spec(p, with_robot=True)
     spec.assets = mesh_assets(p)
     return spec.compile()
 
 
-def model_files(p: Params) -> dict[str, str]:
+def model_files(p: Robot) -> dict[str, str]:
     """Relative path -> text of every file under models/ that the generator owns."""
     robot = robot_spec(p)
     robot.assets = mesh_assets(p)
@@ -245,7 +245,7 @@ def model_files(p: Params) -> dict[str, str]:
     return files
 
 
-def write_models(p: Params, directory: Path = MODELS_DIR) -> list[Path]:
+def write_models(p: Robot, directory: Path = MODELS_DIR) -> list[Path]:
     """Write the generated model files; returns their paths."""
     written = []
     for rel, text in model_files(p).items():

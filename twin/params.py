@@ -1,4 +1,6 @@
-"""The one source of truth: frozen parameter dataclasses with unit, provenance and valid range per field.
+"""The one source of truth for the robot: frozen parameter dataclasses with unit, provenance and valid range per
+field, and the field constructors every section uses (the controllers' sections are in controllers.params, the
+whole set in purcell_twin.settings.params).
 
 Provenance is one of ``paper`` (stated in the seed paper), ``datasheet`` (Pololu, material data),
 ``derived`` (computed from other fields; the formula is given), ``standard`` (textbook constant) or
@@ -10,6 +12,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field
+from typing import Protocol
 
 from twin.errors import ConfigError
 
@@ -260,29 +263,6 @@ class Hydro:
 
 
 @dataclass(frozen=True)
-class Gait:
-    """The default motion primitive."""
-
-    kind: str = choice("square", ("square", "bisquare", "circle", "polygon"), "gait in shape space")
-    direction: str = choice("ccw", ("ccw", "cw"), "sense of traversal in the (alpha1, alpha2) plane")
-    amplitude_rad: float = num(
-        math.pi / 4, "rad", "estimate", "gait amplitude A (paper value lost)", 0.0, PI_2, lo_open=True
-    )
-    period_s: float = num(4.0, "s", "estimate", "gait period T (paper value lost)", 0.05, 600.0)
-    cycles: int = integer(10, "option", "whole cycles per run", 1, 100000)
-    profile: str = choice(
-        "linear", ("linear", "smooth"), "edge profile: piecewise linear (paper) or (1 - cos)/2 with finite acceleration"
-    )
-    ellipse_ratio: float = num(
-        1.0, "-", "option", "circle gait: alpha2 amplitude over alpha1 amplitude", 0.0, 10.0, lo_open=True
-    )
-    corners: tuple = pair_list(
-        "alpha1, alpha2", "rad", "polygon gait corners ((alpha1, alpha2), ...) in traversal order"
-    )
-    plant: str = choice("analytic", ("analytic", "twin"), "plant of a gait run")
-
-
-@dataclass(frozen=True)
 class PD:
     """The joint PD on the microcontroller (gains designed by controllers.pd_design from the identified motors)."""
 
@@ -341,93 +321,6 @@ class Sim:
 
 
 @dataclass(frozen=True)
-class Follow:
-    """The event-triggered path follower and its primitives (docs/design.md §5.3 and §7)."""
-
-    plant: str = choice("twin", ("twin", "analytic"), "plant of a path-following run")
-    path: str = path_spec(
-        "combined",
-        "scenario straight, inclined or combined; waypoints (follow.waypoints); or "
-        "a .csv/.toml waypoint file, read into follow.waypoints",
-    )
-    waypoints: tuple = pair_list("x, y", "m", "the path's waypoints ((x, y), ...) when follow.path = waypoints")
-    path_length_m: float = num(1.5, "m", "paper", "length of the built-in scenario paths (about 1.5 m)", 0.1, 100.0)
-    tolerance_m: float = num(
-        0.01,
-        "m",
-        "option",
-        "largest distance of a curve or waypoint from its straight segment when a path is simplified",
-        1e-4,
-        1.0,
-    )
-    threshold_m: float = num(
-        0.10,
-        "m",
-        "estimate",
-        "event threshold e_th on |e| (case 1; case 2 is 0.20; the paper picks 2-5x a 44 mm drift, values lost)",
-        0.0,
-        10.0,
-        lo_open=True,
-    )
-    eval_every: int = integer(4, "paper", "the trigger is evaluated after every N translation primitives", 1, 1000)
-    amplitude_rad: float = num(
-        1.4,
-        "rad",
-        "estimate",
-        "amplitude of both primitives (square translation, "
-        "bi-square rotation); they share the start shape (A, A). At 1.4 rad the bi-square "
-        "turns 0.12-0.19 rad per cycle (paper: 5-6 rad per 30)",
-        0.0,
-        PI_2,
-        lo_open=True,
-    )
-    period_s: float = num(
-        2.0,
-        "s",
-        "estimate",
-        "period of one primitive (paper value lost); the distance per "
-        "cycle hardly depends on it, so shorter is faster, until the motors lag",
-        0.05,
-        600.0,
-    )
-    intercept_rad: float = num(
-        0.22,
-        "rad",
-        "estimate",
-        "after an event outside the band the swimmer heads back at this angle to the segment (inside the "
-        "band, along it); 0.22 rad lets one evaluation window (4 x 5.8 cm) cross at most half of case 1's "
-        "band",
-        0.0,
-        PI_2,
-    )
-    heading_tolerance_rad: float = num(
-        0.05,
-        "rad",
-        "estimate",
-        "rotation stops once the heading is within this (or half a rotation primitive) of the target",
-        0.0,
-        math.pi,
-    )
-    max_rotations: int = integer(80, "option", "most rotation primitives for one event", 1, 10000)
-    time_limit_s: float = num(400.0, "s", "option", "a run stops here if the path's end is not reached", 1.0, 1e6)
-    stall_primitives: int = integer(
-        40,
-        "option",
-        "a run stops as stalled when its progress along the path "
-        "(estimated) has not grown by follow.tolerance_m over this many primitives",
-        4,
-        100000,
-    )
-    anticipate: bool = flag(
-        True,
-        "also fire an event (kind anticipated) at an evaluation without a deviation when the error predicted "
-        "for the next evaluation lies outside the band (leaving it, or coming back too slowly); false is the "
-        "paper's trigger alone",
-    )
-    open_loop: bool = flag(False, "translation only after the initial alignment, no events")
-
-
-@dataclass(frozen=True)
 class Mocap:
     """The motion-capture system that tracks the float (the only position feedback of the follower)."""
 
@@ -439,25 +332,44 @@ class Mocap:
     seed: int = integer(0, "option", "seed of the noise and the losses", 0, 2**63 - 1)
 
 
-@dataclass(frozen=True)
-class Params:
-    """The complete, resolved parameter set of one run."""
+class Robot(Protocol):
+    """The sections of a parameter set the twin reads: the robot, its water, its firmware, the simulation
+    and the motion capture (the application's full set adds the controllers' sections)."""
 
-    geometry: Geometry = section(Geometry)
-    materials: Materials = section(Materials)
-    float: Float = section(Float)
-    housing: Housing = section(Housing)
-    motor: Motor = section(Motor)
-    fluid: Fluid = section(Fluid)
-    hydro: Hydro = section(Hydro)
-    gait: Gait = section(Gait)
-    pd: PD = section(PD)
-    sim: Sim = section(Sim)
-    follow: Follow = section(Follow)
-    mocap: Mocap = section(Mocap)
+    @property
+    def geometry(self) -> Geometry: ...
+
+    @property
+    def materials(self) -> Materials: ...
+
+    @property
+    def float(self) -> Float: ...
+
+    @property
+    def housing(self) -> Housing: ...
+
+    @property
+    def motor(self) -> Motor: ...
+
+    @property
+    def fluid(self) -> Fluid: ...
+
+    @property
+    def hydro(self) -> Hydro: ...
+
+    @property
+    def pd(self) -> PD: ...
+
+    @property
+    def sim(self) -> Sim: ...
+
+    @property
+    def mocap(self) -> Mocap: ...
+
+    def __hash__(self) -> int: ...  # frozen: the derived properties are cached on it
 
 
-def steps_per_control(params: Params) -> int:
+def steps_per_control(params: Robot) -> int:
     """Physics steps per PD period; refused unless the timestep divides the period exactly."""
     period = params.pd.period_s
     ratio = period / params.sim.timestep_s

@@ -11,7 +11,7 @@ import numpy as np
 from twin.analytic import AnalyticModel
 from twin.errors import ConfigError
 from twin.joint_motion import JointMotion, JointReference
-from twin.params import Params
+from twin.params import Robot
 from twin.sensors import joint_zeros
 from twin.stop import StopToken
 from twin.trajectory import Trajectory
@@ -87,7 +87,7 @@ class Shifted:
 class AnalyticPlant:
     """The analytic inertial model as a plant: the joints follow the reference exactly (ideal motors)."""
 
-    def __init__(self, params: Params, stop: StopToken | None = None):
+    def __init__(self, params: Robot, stop: StopToken | None = None):
         """``stop``: the token whose request stops a run at the next advance (a fresh one: never)."""
         self.params = params
         self.model = AnalyticModel(params, stop or StopToken())

@@ -7,10 +7,10 @@ import math
 import numpy as np
 from numba import njit
 
-from twin.params import Params
+from twin.params import Robot
 
 
-def joint_zeros(params: Params) -> np.ndarray:
+def joint_zeros(params: Robot) -> np.ndarray:
     """True (alpha1, alpha2) when the encoders read zero: the links' mounting offsets, rad."""
     return np.array([params.geometry.rear_joint_zero_rad, params.geometry.front_joint_zero_rad])
 
@@ -19,7 +19,7 @@ class Encoder:
     """Joint angles as the microcontroller counts them: cpr counts per motor turn, times the gear ratio,
     from the encoder's zero (which sits ``joint_zeros`` away from the links' true zero)."""
 
-    def __init__(self, params: Params):
+    def __init__(self, params: Robot):
         motor = params.motor
         self.resolution_rad = 2 * math.pi / (motor.encoder_cpr * motor.gear_ratio)
         self.zero_rad = joint_zeros(params)

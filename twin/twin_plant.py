@@ -13,7 +13,7 @@ from twin.errors import ConfigError, SimulationDiverged, stop_status
 from twin.firmware import JointPD
 from twin.joint_motion import JointReference
 from twin.mjcf import JOINTS, Addresses, compile_model
-from twin.params import Params, steps_per_control
+from twin.params import Robot, steps_per_control
 from twin.plant import whole_periods
 from twin.sensors import Encoder, joint_zeros
 from twin.stop import StopToken
@@ -28,7 +28,7 @@ RECORD_WIDTHS = {"t": 1, "pose": 3, "velocity": 3, "alpha": 2, "alpha_ref": 2, "
 COMPILED_BATCH = 100  # control periods per compiled call (0.5 s at 200 Hz): a stop is seen within one batch
 
 
-def check_regime(params: Params) -> None:
+def check_regime(params: Robot) -> None:
     """The twin is MuJoCo's inertial model: a parameter set in another regime is refused, not ignored."""
     if params.sim.regime != "inertial":
         raise ConfigError(
@@ -40,7 +40,7 @@ def check_regime(params: Params) -> None:
 class TwinPlant:
     """MuJoCo model of the prototype with its hydrodynamics, dcmotors, encoders and joint PD loops."""
 
-    def __init__(self, params: Params, stop: StopToken | None = None):
+    def __init__(self, params: Robot, stop: StopToken | None = None):
         """``stop``: the token whose request stops a run between control periods (a fresh one: never)."""
         check_regime(params)
         self.params, self.stop = params, stop or StopToken()

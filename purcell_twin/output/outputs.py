@@ -18,8 +18,8 @@ from typing import IO, Any
 import numpy as np
 
 from purcell_twin.settings import config
+from purcell_twin.settings.params import Params
 from twin.errors import ConfigError
-from twin.params import Params
 
 MANIFEST = "manifest.json"  # a run folder's (--out DIR): every file the run wrote into it
 LOOSE_MANIFEST = ".purcell-twin-manifest.json"  # the files runs wrote loose into a folder (--json, --rrd)

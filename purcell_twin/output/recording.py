@@ -13,8 +13,8 @@ import numpy as np
 import rerun as rr
 import rerun.blueprint as rrb
 
+from purcell_twin.settings.params import Params
 from twin.mjcf import JOINTS, Addresses, compile_model
-from twin.params import Params
 
 TIMELINE = "sim_time"
 BODIES = ("central_link", "float", "rear_link", "front_link")

@@ -22,7 +22,7 @@ from purcell_twin.runs.characterisation import library
 from purcell_twin.runs.gait_runs import make_plant
 from purcell_twin.runs.pool import run_pool
 from purcell_twin.settings import config
-from twin.params import Params
+from purcell_twin.settings.params import Params
 from twin.stop import StopToken
 from twin.trajectory import steady
 

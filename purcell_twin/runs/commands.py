@@ -8,8 +8,8 @@ from collections.abc import Callable
 from dataclasses import dataclass
 from typing import TYPE_CHECKING, Any, Literal, overload
 
+from purcell_twin.settings.params import Params
 from twin.errors import ConfigError
-from twin.params import Params
 
 if TYPE_CHECKING:  # each command's module loads only when it runs
     from purcell_twin.runs.compare import CompareSummary

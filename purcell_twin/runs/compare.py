@@ -10,9 +10,9 @@ import numpy as np
 
 from controllers.gaits import gait_from_params
 from purcell_twin.runs.gait_runs import swimmer_length
+from purcell_twin.settings.params import Params
 from twin.analytic import AnalyticModel
 from twin.joint_motion import JointReference, ReplayedJoints
-from twin.params import Params
 from twin.plant import Shifted
 from twin.sensors import joint_zeros
 from twin.stop import StopToken

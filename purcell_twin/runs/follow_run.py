@@ -18,9 +18,9 @@ from purcell_twin.runs.follow_score import NO_SCORE, Score, measure_truth, score
 from purcell_twin.runs.gait_runs import make_plant
 from purcell_twin.runs.plants import plant_kind
 from purcell_twin.settings import config
+from purcell_twin.settings.params import Params
 from twin.errors import SimulationDiverged, stop_status
 from twin.mocap import MotionCapture
-from twin.params import Params
 from twin.stop import StopToken
 from twin.trajectory import Trajectory
 

@@ -10,8 +10,8 @@ from tqdm import tqdm
 from controllers.gaits import gait_from_params
 from purcell_twin.runs.plants import plant_kind
 from purcell_twin.settings import config
+from purcell_twin.settings.params import Params
 from twin.errors import ConfigError
-from twin.params import Params
 from twin.stop import StopToken
 from twin.trajectory import GaitMetrics, Trajectory, gait_summary
 from twin.twin_plant import RECORD_WIDTHS, JointTracking, MotorStatistics

@@ -13,9 +13,9 @@ from controllers.motor_id import identify
 from controllers.pd_design import Design, design, step_metrics
 from controllers.shape_space import commandable_limit
 from purcell_twin.settings import config
+from purcell_twin.settings.params import Params
 from twin.joint_motion import JointMotion
 from twin.mjcf import JOINTS
-from twin.params import Params
 from twin.stop import StopToken
 from twin.twin_plant import TwinPlant
 

@@ -7,9 +7,9 @@ from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Any
 
+from purcell_twin.settings.params import Params
 from twin.analytic import AnalyticModel
 from twin.errors import ConfigError
-from twin.params import Params
 from twin.plant import AnalyticPlant, Shifted
 from twin.sensors import joint_zeros
 from twin.stop import StopToken

@@ -16,9 +16,10 @@ import tomli_w
 
 from controllers.shape_space import check_gait_shape, commandable_limit
 from purcell_twin.settings.input_files import read_input
+from purcell_twin.settings.params import Params
 from purcell_twin.settings.waypoint_files import read_waypoints
 from twin.errors import ConfigError
-from twin.params import Params, steps_per_control
+from twin.params import steps_per_control
 from twin.waypoints import SCENARIOS, check_points, is_waypoint_file
 
 DEFAULT_PRESET = "prototype"
