@@ -21,11 +21,12 @@ from twin.mass_properties import (
     housing_outer_mesh,
     motor_centres,
 )
+from twin.model_provenance import BLOCK, values_table
 from twin.motor import motor_constants
 from twin.params import Robot
 
 MODELS_DIR = Path(__file__).resolve().parent.parent / "models"
-ROBOT_FILE, SCENE_FILE, MESH_DIR = "purcell_swimmer.xml", "scene.xml", "assets"
+ROBOT_FILE, SCENE_FILE, MESH_DIR, README = "purcell_swimmer.xml", "scene.xml", "assets", "README.md"
 INTEGRATORS = {
     "implicitfast": mujoco.mjtIntegrator.mjINT_IMPLICITFAST,
     "implicit": mujoco.mjtIntegrator.mjINT_IMPLICIT,
@@ -242,7 +243,16 @@ def model_files(p: Robot) -> dict[str, str]:
     scene = f'{head}\n  <include file="{ROBOT_FILE}"/>\n{rest}'
     files = {ROBOT_FILE: robot.to_xml(), SCENE_FILE: scene}
     files.update({f"{MESH_DIR}/{name}": data.decode() for name, data in mesh_assets(p).items()})
+    files[README] = _with_values_table((MODELS_DIR / README).read_text(), values_table(p))
     return files
+
+
+def _with_values_table(readme: str, table: str) -> str:
+    """models/README.md with its generated block (between the ``values`` markers) made anew."""
+    start, end = f"<!-- {BLOCK}:start -->", f"<!-- {BLOCK}:end -->"
+    head, _, rest = readme.partition(start)
+    _, _, tail = rest.partition(end)
+    return f"{head}{start}\n{table}\n{end}{tail}"
 
 
 def write_models(p: Robot, directory: Path = MODELS_DIR) -> list[Path]:
