@@ -10,6 +10,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from calibration_targets import ONE_PARAMETER
 
 from purcell_twin import cli
 from purcell_twin.calibration import fit as calibration
@@ -182,18 +183,7 @@ def test_a_pair_that_enters_only_as_a_product_is_reported_unidentified(tmp_path)
     assert "`float.C_D`, `float.draft_m` enter the targets only in a combination" in text
 
 
-GOOD = """preset = "symmetric"
-plant = "analytic"
-[base]
-"gait.cycles" = 2
-[free."hydro.C_D"]
-low = 1.0
-high = 3.0
-start = 2.0
-[experiments.square]
-command = "gait"
-metrics."steady.dx_per_cycle_m" = { value = 0.05, sigma = 0.005, abs = true }
-"""
+GOOD = ONE_PARAMETER
 
 BAD_TARGETS = [  # (what replaces what in GOOD, or the whole text; what the one line names)
     (('"hydro.C_D"]', '"hydro.C_X"]'), "free.hydro.C_X: unknown parameter 'hydro.C_X'"),

@@ -13,6 +13,8 @@ from pathlib import Path
 
 import psutil
 import pytest
+from calibration_targets import ONE_PARAMETER
+from fake_viewer import SCRIPT as FAKE_VIEWER_SCRIPT
 
 from purcell_twin import cli
 from purcell_twin.output import viewer
@@ -159,20 +161,11 @@ def test_spawn_is_refused_without_a_display(display, wayland, refused, monkeypat
     )
 
 
-# Stands in for the native viewer: notes its arguments, then serves gRPC headless on the port asked.
-FAKE_VIEWER = """#!/bin/sh
-echo "$$ $@" >> "{log}"
-[ "$1" = "--version" ] && exec "{rerun}" --version
-for a in "$@"; do case "$a" in --port=*) port="${{a#--port=}}";; esac; done
-exec "{rerun}" --serve-grpc --port "$port" > /dev/null 2>&1
-"""
-
-
 @pytest.mark.slow
 def test_spawn_runs_the_binary_found_without_rerun_on_path(tmp_path, monkeypatch):
     log, fake = tmp_path / "viewer.log", tmp_path / "viewer"
     real = Path(importlib.util.find_spec("rerun_cli").origin).with_name("rerun")
-    fake.write_text(FAKE_VIEWER.format(log=log, rerun=real))
+    fake.write_text(FAKE_VIEWER_SCRIPT.format(log=log, rerun=real))
     fake.chmod(0o755)
     monkeypatch.setattr(viewer, "_rerun_executable", lambda option: str(fake))
     monkeypatch.setenv("PATH", str(tmp_path / "empty"))
@@ -193,22 +186,9 @@ def test_spawn_runs_the_binary_found_without_rerun_on_path(tmp_path, monkeypatch
 
 SHORT_FOLLOW = ["--plant", "analytic", "--path", "straight", "--set", "follow.path_length_m=0.3"]
 # one parameter fitted, and one the gait does not depend on (the motion capture's noise): unidentified
-TINY_FIT = """preset = "symmetric"
-plant = "analytic"
-[base]
-"gait.cycles" = 2
-[free."hydro.C_D"]
-low = 1.0
-high = 3.0
-start = 2.0
-[free."mocap.noise_m"]
-low = 0.0
-high = 0.01
-start = 0.002
-[experiments.square]
-command = "gait"
-metrics."steady.dx_per_cycle_m" = { value = 0.05, sigma = 0.005, abs = true }
-"""
+TINY_FIT = ONE_PARAMETER.replace(
+    "[experiments.square]", '[free."mocap.noise_m"]\nlow = 0.0\nhigh = 0.01\nstart = 0.002\n[experiments.square]'
+)
 FAR_PATH = "x,y\n0,0\n1e300,0\n"
 
 COMMANDS = [  # (command line, its exit code): every JSON file it writes must be strict

@@ -7,6 +7,7 @@ import json
 import numpy as np
 import psutil
 import pytest
+from fake_viewer import SCRIPT as FAKE_VIEWER_SCRIPT
 from rerun.chunk import RrdReader
 
 from purcell_twin import cli
@@ -210,15 +211,6 @@ def test_every_run_gets_a_recording_of_its_own(tmp_path):
     assert len(ids) == 2 and ids[0] != ids[1] and all(i.startswith("follow-straight-") for i in ids)
 
 
-FAKE_VIEWER = """#!/bin/sh
-# Stands in for the native viewer: notes how it was started, then serves gRPC headless on the port asked.
-echo "$$ $@" >> "{log}"
-[ "$1" = "--version" ] && exec "{rerun}" --version
-for a in "$@"; do case "$a" in --port=*) port="${{a#--port=}}";; esac; done
-exec "{rerun}" --serve-grpc --port "$port" > /dev/null 2>&1
-"""
-
-
 @pytest.mark.slow
 def test_spawn_starts_the_native_viewer_and_streams_to_it(tmp_path, monkeypatch):
     from purcell_twin.output import viewer
@@ -226,7 +218,7 @@ def test_spawn_starts_the_native_viewer_and_streams_to_it(tmp_path, monkeypatch)
     log = tmp_path / "viewer.log"
     fake = tmp_path / "bin" / "rerun"
     fake.parent.mkdir()
-    fake.write_text(FAKE_VIEWER.format(log=log, rerun=viewer._rerun_executable("--spawn")))
+    fake.write_text(FAKE_VIEWER_SCRIPT.format(log=log, rerun=viewer._rerun_executable("--spawn")))
     fake.chmod(0o755)
     monkeypatch.setattr(viewer, "_rerun_executable", lambda option: str(fake))
     monkeypatch.setenv("DISPLAY", ":0")  # the stand-in opens no window

@@ -14,6 +14,7 @@ import time
 from pathlib import Path
 
 import pytest
+from calibration_targets import ONE_PARAMETER
 
 from purcell_twin import cli
 from purcell_twin.output import outputs
@@ -92,18 +93,7 @@ REFUSED = [  # (how the folder is made, what the one line names)
 ]
 
 
-TARGETS = """preset = "symmetric"
-plant = "analytic"
-[base]
-"gait.cycles" = 1
-[free."hydro.C_D"]
-low = 1.0
-high = 3.0
-start = 2.0
-[experiments.square]
-command = "gait"
-metrics."steady.dx_per_cycle_m" = { value = 0.05, sigma = 0.005, abs = true }
-"""
+TARGETS = ONE_PARAMETER.replace('"gait.cycles" = 2', '"gait.cycles" = 1')
 
 
 def _claim(folder: Path, relative: str) -> None:
