@@ -108,7 +108,7 @@ def steady(rows: list[CycleRow]) -> Steady | None:
     the cycles they are taken over (1-based, inclusive); None without a whole cycle."""
     if not rows:
         return None
-    first = len(rows) // 2 if len(rows) > 1 else 0
+    first = len(rows) // 2
     later = rows[first:]
     return {
         "dx_per_cycle_m": float(np.mean([c["dx_m"] for c in later])),

@@ -10,11 +10,11 @@ import argparse
 import contextlib
 import dataclasses
 import functools
+import os
 import sys
 import time
 import tomllib
 from collections.abc import Mapping
-from importlib.metadata import PackageNotFoundError, version
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
@@ -207,7 +207,6 @@ def cmd_gait(args) -> int:
 
 
 def cmd_motor(args) -> int:
-
     params = _resolve(args)
     files = _prepare_outputs(args)
     out = files.folder
@@ -378,8 +377,6 @@ WORKERS_PER_CORE = 4  # more worker processes than this only share the cores, an
 
 def _check_workers(workers: int | None) -> None:
     """Refuse ``--workers`` below one or above four per core (None: the command's default)."""
-    import os  # lazy
-
     cores = os.cpu_count() or 1
     if workers is not None and not 1 <= workers <= WORKERS_PER_CORE * cores:
         raise ConfigError(
@@ -423,8 +420,6 @@ def cmd_sweep(args) -> int:
 
 
 def cmd_calibrate(args) -> int:
-    import os  # lazy
-
     from purcell_twin.calibration.fit import calibrate  # lazy: scipy
     from purcell_twin.calibration.report import describe, write_report  # lazy
     from purcell_twin.calibration.spec import load_targets  # lazy
@@ -529,7 +524,7 @@ def build_parser() -> argparse.ArgumentParser:
         epilog=f"presets: {', '.join(config.preset_names())}. Exit codes: 0 done, 2 bad input, "
         "3 diverged, 130 Ctrl-C, 143 SIGTERM.",
     )
-    parser.add_argument("--version", action="version", version=f"%(prog)s {_version()}")
+    parser.add_argument("--version", action="version", version=f"%(prog)s {outputs.package_version()}")
     sub = parser.add_subparsers(dest="command", required=True)
 
     p = sub.add_parser("params", help="print the fully resolved parameter set")
@@ -651,13 +646,6 @@ def build_parser() -> argparse.ArgumentParser:
     _add_run_args(f)
     f.set_defaults(func=cmd_follow)
     return parser
-
-
-def _version() -> str:
-    try:
-        return version("purcell-twin")
-    except PackageNotFoundError:
-        return "(not installed)"
 
 
 def _add_gait_args(parser: argparse.ArgumentParser) -> None:

@@ -37,6 +37,12 @@ def _file_mode() -> int:
 class OutputAppeared(ConfigError):
     """A file appeared, while the run was writing, where the run was about to put one of its own."""
 
+    def __init__(self, path: Path):
+        super().__init__(
+            f"{path}: a file appeared there while the run was writing its outputs; it is kept, and the run's "
+            "file of that name is not written"
+        )
+
 
 def promote(tmp: Path, path: Path, replace: bool) -> Path:
     """Move a finished temporary file to ``path``: over the file there only if ``replace`` (the run's own),
@@ -49,10 +55,7 @@ def promote(tmp: Path, path: Path, replace: bool) -> Path:
         os.link(tmp, path)
     except FileExistsError:
         Path(tmp).unlink(missing_ok=True)
-        raise OutputAppeared(
-            f"{path}: a file appeared there while the run was writing its outputs; it is kept, and the run's "
-            "file of that name is not written"
-        ) from None
+        raise OutputAppeared(path) from None
     Path(tmp).unlink()
     return path
 
@@ -96,7 +99,8 @@ def _sha256(path: Path) -> str:
     return digest.hexdigest()
 
 
-def _version() -> str:
+def package_version() -> str:
+    """The installed purcell-twin's version, or ``(not installed)``."""
     try:
         return version("purcell-twin")
     except PackageNotFoundError:
@@ -146,7 +150,7 @@ class Manifest:
     def save(self) -> None:
         data = {
             "format": MANIFEST_FORMAT,
-            "written_by": f"purcell-twin {_version()}",
+            "written_by": f"purcell-twin {package_version()}",
             "command": self.command,
             "folders": sorted(self.folders),
             "files": dict(sorted(self.files.items())),
@@ -283,10 +287,7 @@ class RunFolder:
                 (self.path / parent).mkdir()
                 self.manifest.folders.append(parent.as_posix())
         if (path.exists() or path.is_symlink()) and relative not in self.manifest.files:
-            raise OutputAppeared(
-                f"{path}: a file appeared there while the run was writing its outputs; it is kept, and the "
-                "run's file of that name is not written"
-            )
+            raise OutputAppeared(path)
         return path
 
     def record(self, path: Path) -> Path:
@@ -301,7 +302,7 @@ class RunFolder:
         return self.write_whole(relative, lambda fh: fh.write(data))
 
     def write_text(self, relative: str, text: str) -> Path:
-        return self.write_whole(relative, lambda fh: fh.write(text.encode()))
+        return self.write_bytes(relative, text.encode())
 
     def write_json(self, relative: str, data: object) -> Path:
         return self.write_text(relative, strict_json(data))

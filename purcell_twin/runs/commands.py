@@ -1,6 +1,6 @@
 """The commands a parameter set can be run as, by name, and the one evaluator: ``evaluate(command, params)``
 runs a command as a pure function of its resolved parameters and returns its JSON summary; ``run`` also
-returns what it recorded. The CLI, sweep and calibrate run commands through these."""
+returns what it recorded. The CLI, sweep, calibrate and reproduce run commands through these."""
 
 from __future__ import annotations
 

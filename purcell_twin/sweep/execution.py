@@ -49,9 +49,8 @@ class Table:
     def __init__(self, folder: outputs.RunFolder):
         self.folder, self.path = folder, folder.path / TABLE
         self.rows, self.saved = {}, time.perf_counter()
-        path = self.path
-        if path.exists():
-            self.rows = {row["run_id"]: row for row in pq.read_table(path).to_pylist()}
+        if self.path.exists():
+            self.rows = {row["run_id"]: row for row in pq.read_table(self.path).to_pylist()}
 
     def add(self, run: Run, row: dict) -> None:
         self.rows[run.run_id] = {"run_id": run.run_id, **{f"param.{k}": v for k, v in run.dotted.items()}, **row}
