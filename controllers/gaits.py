@@ -28,9 +28,9 @@ class PolygonGait:
         lengths = np.linalg.norm(edges, axis=1)
         starts = np.concatenate([[0.0], np.cumsum(lengths)]) / lengths.sum() * self.period_s
         n, duration = len(edges), np.diff(starts)
-        poly, harmonic, omega = np.zeros((n, 4, 2)), np.zeros((n, 2, 2)), np.zeros(n)
+        poly, harmonic, omega = np.zeros((n, 4, 2)), np.zeros((n, 1, 2, 2)), np.zeros((n, 1))
         if self.profile == "smooth":
-            poly[:, 0], harmonic[:, 0], omega[:] = self.corners + edges / 2, -edges / 2, math.pi / duration
+            poly[:, 0], harmonic[:, 0, 0], omega[:, 0] = self.corners + edges / 2, -edges / 2, math.pi / duration
         else:
             poly[:, 0], poly[:, 1] = self.corners, edges / duration[:, None]
         object.__setattr__(self, "motion", JointMotion(starts, poly, harmonic, omega))
@@ -60,13 +60,46 @@ class EllipseGait:
     motion: JointMotion = field(init=False, repr=False, compare=False)
 
     def __post_init__(self):
-        harmonic = np.array([[[self.amplitude_rad, 0.0], [0.0, self.ratio * self.amplitude_rad]]])
+        harmonic = np.array([[[[self.amplitude_rad, 0.0], [0.0, self.ratio * self.amplitude_rad]]]])
         omega = self.sense * 2 * math.pi / self.period_s
-        object.__setattr__(self, "motion", JointMotion([0.0, self.period_s], np.zeros((1, 4, 2)), harmonic, [omega]))
+        motion = JointMotion([0.0, self.period_s], np.zeros((1, 4, 2)), harmonic, [[omega]])
+        object.__setattr__(self, "motion", motion)
 
     @property
     def start(self) -> np.ndarray:
         return np.array([self.amplitude_rad, 0.0])
+
+    @property
+    def breakpoints(self) -> np.ndarray:
+        return np.array([0.0])
+
+    def __call__(self, t):
+        return self.motion(t)
+
+
+@dataclass(frozen=True)
+class FourierGait:
+    """alpha(t) = c_0 + sum_{n=1..H} (c_{2n-1} cos n phi + c_{2n} sin n phi), phi = +-2 pi t / T: any closed
+    loop in shape space, smooth; ``coefficients`` (2H + 1, 2) rad, one column per joint."""
+
+    coefficients: np.ndarray
+    period_s: float
+    sense: float = 1.0  # +1 counter-clockwise (as written), -1 the same loop traversed backwards
+    motion: JointMotion = field(init=False, repr=False, compare=False)
+
+    def __post_init__(self):
+        c = np.ascontiguousarray(self.coefficients, dtype=float).reshape(-1, 2)
+        object.__setattr__(self, "coefficients", c)
+        harmonics = (len(c) - 1) // 2
+        poly = np.zeros((1, 4, 2))
+        poly[0, 0] = c[0]
+        harmonic = np.stack([c[1::2], c[2::2]], axis=1)[None]  # (1, H, 2, 2): cos, sin per harmonic
+        omega = self.sense * 2 * math.pi / self.period_s * np.arange(1, harmonics + 1)[None]
+        object.__setattr__(self, "motion", JointMotion([0.0, self.period_s], poly, harmonic, omega))
+
+    @property
+    def start(self) -> np.ndarray:
+        return self.coefficients[0] + self.coefficients[1::2].sum(axis=0)
 
     @property
     def breakpoints(self) -> np.ndarray:
@@ -100,11 +133,15 @@ def make_gait(
     corners=(),
     ellipse_ratio: float = 1.0,
     joint_limit_rad: float = math.pi / 2,
+    fourier=(),
 ):
     """Build a gait and check it against the joint range; bad input raises a one-line ConfigError."""
-    check_gait_shape(kind, amplitude_rad, corners, ellipse_ratio, joint_limit_rad)
+    check_gait_shape(kind, amplitude_rad, corners, ellipse_ratio, joint_limit_rad, fourier)
+    sense = 1.0 if direction == "ccw" else -1.0
     if kind == "circle":
-        return EllipseGait(amplitude_rad, ellipse_ratio, period_s, 1.0 if direction == "ccw" else -1.0)
+        return EllipseGait(amplitude_rad, ellipse_ratio, period_s, sense)
+    if kind == "fourier":
+        return FourierGait(np.asarray(fourier, dtype=float), period_s, sense)
     if kind == "polygon":
         pts = np.asarray(corners, dtype=float).reshape(-1, 2)
     else:
@@ -123,6 +160,7 @@ def gait_from_params(params, **changes):
         profile=g.profile,
         corners=g.corners,
         ellipse_ratio=g.ellipse_ratio,
+        fourier=g.fourier,
     )
     spec.update(changes)
     return make_gait(joint_limit_rad=commandable_limit(params), **spec)

@@ -12,7 +12,7 @@ from twin.params import PI_2, choice, flag, integer, num, pair_list, path_spec
 class Gait:
     """The default motion primitive."""
 
-    kind: str = choice("square", ("square", "bisquare", "circle", "polygon"), "gait in shape space")
+    kind: str = choice("square", ("square", "bisquare", "circle", "polygon", "fourier"), "gait in shape space")
     direction: str = choice("ccw", ("ccw", "cw"), "sense of traversal in the (alpha1, alpha2) plane")
     amplitude_rad: float = num(
         math.pi / 4, "rad", "estimate", "gait amplitude A (paper value lost)", 0.0, PI_2, lo_open=True
@@ -27,6 +27,12 @@ class Gait:
     )
     corners: tuple = pair_list(
         "alpha1, alpha2", "rad", "polygon gait corners ((alpha1, alpha2), ...) in traversal order"
+    )
+    fourier: tuple = pair_list(
+        "alpha1, alpha2",
+        "rad",
+        "fourier gait: each joint's mean, then its cos(n phi) and sin(n phi) coefficients for n = 1..H, "
+        "phi = 2 pi t / T (2 H + 1 rows)",
     )
     plant: str = choice("analytic", ("analytic", "twin"), "plant of a gait run")
 

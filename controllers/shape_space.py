@@ -1,11 +1,60 @@
 """The shapes a gait may command: the mechanism's joint range less the links' zero offsets, and the checks
-of a gait's corners and amplitude against it (from the parameters alone)."""
+of a gait's corners, amplitude or Fourier coefficients against it (from the parameters alone)."""
 
 from __future__ import annotations
+
+import math
 
 import numpy as np
 
 from twin.errors import ConfigError
+
+PEAK_SAMPLES_PER_HARMONIC = 64  # phase samples per harmonic before the largest is refined
+
+
+def fourier_angle(coefficients: np.ndarray, joint: int, phase_rad):
+    """Joint ``joint``'s angle (rad) of the Fourier series ``coefficients`` ((2H + 1, 2): mean, then cos n,
+    sin n for n = 1..H) at ``phase_rad``."""
+    phase = np.asarray(phase_rad, dtype=float)
+    c = coefficients[:, joint]
+    n = np.arange(1, (len(c) - 1) // 2 + 1)
+    angles = np.multiply.outer(phase, n)
+    return c[0] + np.cos(angles) @ c[1::2] + np.sin(angles) @ c[2::2]
+
+
+def fourier_peak(coefficients) -> float:
+    """The largest |alpha| (rad) a Fourier gait reaches over its cycle: the largest of dense phase samples,
+    each joint's refined by a bounded scalar search between the samples beside it (to ~1e-10 rad)."""
+    from scipy.optimize import minimize_scalar  # lazy: scipy loads only for a fourier gait
+
+    c = np.asarray(coefficients, dtype=float).reshape(-1, 2)
+    count = PEAK_SAMPLES_PER_HARMONIC * max(1, (len(c) - 1) // 2)
+    phases = np.linspace(0.0, 2 * math.pi, count, endpoint=False)
+    step = 2 * math.pi / count
+    peak = 0.0
+    for joint in range(2):
+        best = phases[int(np.argmax(np.abs(fourier_angle(c, joint, phases))))]
+        found = minimize_scalar(
+            lambda p, j=joint: -abs(float(fourier_angle(c, j, p))),
+            bounds=(best - step, best + step),
+            method="bounded",
+            options={"xatol": 1e-10},
+        )
+        peak = max(peak, -float(found.fun), float(np.max(np.abs(fourier_angle(c, joint, phases)))))
+    return peak
+
+
+def check_fourier_rows(coefficients) -> np.ndarray:
+    """The Fourier coefficients as a (2H + 1, 2) array, or a one-line ConfigError naming gait.fourier."""
+    c = np.asarray(coefficients, dtype=float).reshape(-1, 2) if len(coefficients) else np.zeros((0, 2))
+    if len(c) < 3 or len(c) % 2 == 0:
+        raise ConfigError(
+            f"gait.fourier: a fourier gait needs 2 H + 1 rows (alpha1, alpha2): the mean, then cos n phi and "
+            f"sin n phi for n = 1..H, H >= 1; got {len(c)} rows"
+        )
+    if not np.any(c[1:]):
+        raise ConfigError("gait.fourier: every harmonic is zero, so the gait does not move")
+    return c
 
 
 def commandable_limit(params) -> float:
@@ -14,9 +63,12 @@ def commandable_limit(params) -> float:
     return g.joint_limit_rad - max(abs(g.rear_joint_zero_rad), abs(g.front_joint_zero_rad))
 
 
-def check_gait_shape(kind: str, amplitude_rad: float, corners, ellipse_ratio: float, limit_rad: float) -> None:
-    """Refuse a polygon with fewer than three distinct corners or two equal consecutive ones, and any gait
-    whose largest |alpha| (rad) passes ``limit_rad``; one line naming the field."""
+def check_gait_shape(
+    kind: str, amplitude_rad: float, corners, ellipse_ratio: float, limit_rad: float, fourier=()
+) -> None:
+    """Refuse a polygon with fewer than three distinct corners or two equal consecutive ones, a Fourier
+    series of the wrong length, and any gait whose largest |alpha| (rad) passes ``limit_rad`` at any
+    instant; one line naming the field."""
     if kind == "polygon":
         pts = np.asarray(corners, dtype=float).reshape(-1, 2) if len(corners) else np.zeros((0, 2))
         distinct = {tuple(np.round(p, 12)) for p in pts}
@@ -25,12 +77,14 @@ def check_gait_shape(kind: str, amplitude_rad: float, corners, ellipse_ratio: fl
         if np.any(np.linalg.norm(np.roll(pts, -1, axis=0) - pts, axis=1) == 0):
             raise ConfigError("gait.corners: two consecutive corners are equal")
         peak = float(np.max(np.abs(pts)))
+    elif kind == "fourier":
+        peak = fourier_peak(check_fourier_rows(fourier))
     elif kind == "circle":
         peak = amplitude_rad * max(1.0, ellipse_ratio)
     else:  # square and bisquare reach +-A on both joints
         peak = amplitude_rad
     if peak > limit_rad + 1e-12:
-        field = "gait.corners" if kind == "polygon" else "gait.amplitude_rad"
+        field = {"polygon": "gait.corners", "fourier": "gait.fourier"}.get(kind, "gait.amplitude_rad")
         raise ConfigError(
             f"{field}: the gait reaches |alpha| = {peak:.4f} rad, beyond the joint range "
             f"+-{limit_rad:.4f} rad (geometry.joint_limit_rad less the joint zero offsets)"

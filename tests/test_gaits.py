@@ -11,13 +11,14 @@ from controllers.gaits import make_gait, parse_corners
 from twin.errors import ConfigError
 
 A = 0.6
+FOURIER_TWO_HARMONICS = [[0.1, -0.2], [0.5, 0.1], [0.2, 0.6], [0.15, -0.1], [-0.05, 0.2]]  # rad
 
 
-@pytest.mark.parametrize("kind", ["square", "bisquare", "circle"])
+@pytest.mark.parametrize("kind", ["square", "bisquare", "circle", "fourier"])
 @pytest.mark.parametrize("profile", ["linear", "smooth"])
 def test_derivatives_are_consistent(kind, profile):
     """alpha_dot and alpha_ddot are the time derivatives of alpha (central differences away from corners)."""
-    gait = make_gait(kind, A, 4.0, profile=profile)
+    gait = make_gait(kind, A, 4.0, profile=profile, fourier=FOURIER_TWO_HARMONICS)
     t = np.linspace(0.013, 7.9, 701)
     t = t[np.min(np.abs((t[:, None] % 4.0) - np.append(gait.breakpoints, 4.0)[None]), axis=1) > 1e-3]
     h = 1e-6
@@ -82,6 +83,55 @@ def test_the_ellipse_is_its_closed_form():
         np.testing.assert_allclose(a, np.c_[A * c, 0.5 * A * s], atol=1e-14)
         np.testing.assert_allclose(ad, np.c_[-A * w * s, 0.5 * A * w * c], atol=1e-14)
         np.testing.assert_allclose(add, -(w**2) * a, atol=1e-14)
+
+
+@pytest.mark.parametrize("direction", ["ccw", "cw"])
+def test_a_one_harmonic_fourier_gait_is_the_ellipse_gait(direction):
+    """(mean 0, cos (A, 0), sin (0, r A)) is the ellipse gait, to the last bits, in both senses."""
+    t = np.linspace(-3.0, 9.0, 97)
+    ellipse = make_gait("circle", A, 4.0, direction, ellipse_ratio=0.5)
+    fourier = make_gait("fourier", 0.0, 4.0, direction, fourier=[[0, 0], [A, 0], [0, 0.5 * A]])
+    for e, f in zip(ellipse(t), fourier(t)):
+        np.testing.assert_allclose(f, e, rtol=0, atol=1e-15)
+    np.testing.assert_array_equal(fourier.start, ellipse.start)
+
+
+def test_a_fourier_gait_is_its_series_with_its_derivatives():
+    """Two harmonics against the series written out here, and its derivatives by differences; cw is the
+    same loop backwards in time."""
+    c = np.array(FOURIER_TWO_HARMONICS)
+    T = 2.5
+    t = np.linspace(-1.0, 6.0, 301)
+    phi = 2 * math.pi * t / T
+    series = c[0] + np.outer(np.cos(phi), c[1]) + np.outer(np.sin(phi), c[2])
+    series += np.outer(np.cos(2 * phi), c[3]) + np.outer(np.sin(2 * phi), c[4])
+    gait = make_gait("fourier", 0.0, T, fourier=FOURIER_TWO_HARMONICS)
+    a, ad, add = gait(t)
+    np.testing.assert_allclose(a, series, atol=1e-14)
+    h = 1e-6
+    np.testing.assert_allclose((gait(t + h)[0] - gait(t - h)[0]) / (2 * h), ad, atol=1e-8)
+    np.testing.assert_allclose((gait(t + h)[1] - gait(t - h)[1]) / (2 * h), add, atol=1e-6)
+    np.testing.assert_allclose(gait.start, c[0] + c[1] + c[3], atol=1e-15)
+    backwards = make_gait("fourier", 0.0, T, "cw", fourier=FOURIER_TWO_HARMONICS)
+    np.testing.assert_allclose(backwards(t)[0], gait(-t)[0], atol=1e-14)
+
+
+def test_the_fourier_range_check_finds_the_peak_between_samples():
+    """The largest |alpha| of a series whose peak falls between the phase samples is found to 1e-9 rad
+    (the second harmonic's phase is chosen so), and a gait just inside the range is accepted, just outside
+    refused; a series of the wrong length or without motion is refused naming gait.fourier."""
+    from controllers.shape_space import fourier_angle, fourier_peak
+
+    c = np.array([[0.0, 0.0], [1.0, 0.0], [0.0, 0.0], [0.3 * math.cos(0.0123), 0.0], [0.3 * math.sin(0.0123), 0.0]])
+    fine = np.linspace(0, 2 * math.pi, 2_000_001)
+    truth = float(np.max(np.abs(fourier_angle(c, 0, fine))))
+    assert abs(fourier_peak(c) - truth) < 1e-9
+    make_gait("fourier", 0.0, 1.0, fourier=c, joint_limit_rad=truth + 1e-9)
+    with pytest.raises(ConfigError, match="gait.fourier: the gait reaches"):
+        make_gait("fourier", 0.0, 1.0, fourier=c, joint_limit_rad=truth - 1e-6)
+    for rows, why in (([[0, 0], [1, 0]], "2 H \\+ 1 rows"), ([[0.1, 0], [0, 0], [0, 0]], "does not move")):
+        with pytest.raises(ConfigError, match=f"gait.fourier: .*{why}"):
+            make_gait("fourier", 0.0, 1.0, fourier=rows)
 
 
 def test_replayed_joints_are_scipys_cubic_spline_beyond_the_samples_too():

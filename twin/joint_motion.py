@@ -1,4 +1,4 @@
-"""Prescribed joint motions as piecewise functions of time (a cubic plus one harmonic per segment, rad),
+"""Prescribed joint motions as piecewise functions of time (a cubic plus harmonics per segment, rad),
 evaluated in compiled code: by every joint reference, and inside the analytic model's right-hand side; the contract
 every joint reference meets, and recorded joints replayed as one."""
 
@@ -22,14 +22,19 @@ def motion_at(t, starts, poly, harmonic, omega, periodic, shift, alpha, alpha_do
         phase = phase % starts[-1]
     k = min(max(np.searchsorted(starts, phase, side="right") - 1, 0), poly.shape[0] - 1)
     tau = phase - starts[k]
-    w = omega[k]
-    c, s = math.cos(w * tau), math.sin(w * tau)
     for j in range(2):
         p0, p1, p2, p3 = poly[k, 0, j], poly[k, 1, j], poly[k, 2, j], poly[k, 3, j]
-        hc, hs = harmonic[k, 0, j], harmonic[k, 1, j]
-        alpha[j] = p0 + tau * (p1 + tau * (p2 + tau * p3)) + hc * c + hs * s
-        alpha_dot[j] = p1 + tau * (2 * p2 + 3 * tau * p3) + w * (hs * c - hc * s)
-        alpha_ddot[j] = 2 * p2 + 6 * tau * p3 - w * w * (hc * c + hs * s)
+        alpha[j] = p0 + tau * (p1 + tau * (p2 + tau * p3))
+        alpha_dot[j] = p1 + tau * (2 * p2 + 3 * tau * p3)
+        alpha_ddot[j] = 2 * p2 + 6 * tau * p3
+    for h in range(omega.shape[1]):
+        w = omega[k, h]
+        c, s = math.cos(w * tau), math.sin(w * tau)
+        for j in range(2):
+            hc, hs = harmonic[k, h, 0, j], harmonic[k, h, 1, j]
+            alpha[j] = alpha[j] + hc * c + hs * s
+            alpha_dot[j] = alpha_dot[j] + w * (hs * c - hc * s)
+            alpha_ddot[j] = alpha_ddot[j] - w * w * (hc * c + hs * s)
 
 
 @njit(cache=True)
@@ -43,13 +48,14 @@ def _motion_many(t, starts, poly, harmonic, omega, periodic, shift):
 
 @dataclass(frozen=True)
 class JointMotion:
-    """alpha(t) = sum_i poly[k, i] tau^i + harmonic[k, 0] cos(omega[k] tau) + harmonic[k, 1] sin(omega[k] tau)
-    on segment k, tau the time since the segment's start; periodic with period ``starts[-1]``, or not."""
+    """alpha(t) = sum_i poly[k, i] tau^i + sum_h (harmonic[k, h, 0] cos(omega[k, h] tau) + harmonic[k, h, 1]
+    sin(omega[k, h] tau)) on segment k, tau the time since the segment's start; periodic with period
+    ``starts[-1]``, or not."""
 
     starts: np.ndarray  # (n + 1,) s, the segments' boundaries in phase
     poly: np.ndarray  # (n, 4, 2) rad/s^i, the coefficients of tau^i
-    harmonic: np.ndarray  # (n, 2, 2) rad, the coefficients of cos(omega tau) and sin(omega tau)
-    omega: np.ndarray  # (n,) rad/s
+    harmonic: np.ndarray  # (n, H, 2, 2) rad, harmonic h's coefficients of cos(omega tau) and sin(omega tau)
+    omega: np.ndarray  # (n, H) rad/s, the harmonics' angular frequencies
     periodic: bool = True
     shift_s: float = 0.0  # s, the time at which the phase is zero
 
@@ -61,7 +67,7 @@ class JointMotion:
     def polynomial(cls, starts, poly, periodic: bool = True) -> JointMotion:
         """Piecewise cubic (or lower) segments, no harmonic."""
         n = len(starts) - 1
-        return cls(starts, poly, np.zeros((n, 2, 2)), np.zeros(n), periodic)
+        return cls(starts, poly, np.zeros((n, 0, 2, 2)), np.zeros((n, 0)), periodic)
 
     def shifted(self, t0: float, offset) -> JointMotion:
         """The same motion started at t0 (s) and offset by ``offset`` (2,) rad."""

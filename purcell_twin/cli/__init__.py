@@ -673,6 +673,11 @@ def _resolve_gait(args, extra: dict | None = None):
         "--corners",
         f"it gives a polygon gait's corners, and the gait is {kind} (add --gait polygon)",
     )
+    _refuse_unless(
+        args.amplitude is None or kind not in ("polygon", "fourier"),
+        "--amplitude",
+        f"a {kind} gait's shape is its gait.{'corners' if kind == 'polygon' else 'fourier'}, not an amplitude",
+    )
     return params
 
 

@@ -199,7 +199,7 @@ def validate(params: Params) -> None:
         check_points(np.asarray(params.follow.waypoints, dtype=float).reshape(-1, 2), "follow.waypoints")
     limit = commandable_limit(params)
     g = params.gait
-    check_gait_shape(g.kind, g.amplitude_rad, g.corners, g.ellipse_ratio, limit)
+    check_gait_shape(g.kind, g.amplitude_rad, g.corners, g.ellipse_ratio, limit, g.fourier)
     if params.follow.amplitude_rad > limit + 1e-12:
         raise ConfigError(
             f"follow.amplitude_rad = {params.follow.amplitude_rad:g} rad is beyond the joint range "
