@@ -281,7 +281,7 @@ def test_the_compiled_loop_gives_the_python_references_trajectory(hydro):
     library, record; sim.loop = compiled, the default) against the Python loop over the bindings: the same
     operations in the same order, so the same record to the last bit: the PD holding a shape; a gait set
     away from the shape the swimmer is in (the PD's first error is not zero), advanced in pieces that do not
-    fill the compiled batches; recorded every 3rd period."""
+    fill the compiled batches; recorded every 3rd period; the motors' energies too."""
     from controllers.gaits import gait_from_params
     from twin.twin_plant import COMPILED_BATCH, TwinPlant
 
@@ -301,6 +301,7 @@ def test_the_compiled_loop_gives_the_python_references_trajectory(hydro):
     for a, b in zip(runs["compiled"], runs["python"]):
         for series in ("t", "pose", "velocity", "alpha", "alpha_ref"):
             np.testing.assert_array_equal(getattr(a, series), getattr(b, series), err_msg=series)
-        for series in ("voltage", "current"):
+        for series in ("voltage", "current", "electrical_energy_j", "positive_work_j"):
             np.testing.assert_array_equal(a.extra[series], b.extra[series], err_msg=series)
     assert len(runs["compiled"][1].t) > 100
+    assert runs["compiled"][1].extra["electrical_energy_j"][-1].min() > 0  # the motors drew energy

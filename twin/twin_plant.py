@@ -24,7 +24,16 @@ INSTABILITY_WARNINGS = (
     mujoco.mjtWarning.mjWARN_BADQVEL,
     mujoco.mjtWarning.mjWARN_BADQACC,
 )
-RECORD_WIDTHS = {"t": 1, "pose": 3, "velocity": 3, "alpha": 2, "alpha_ref": 2, "voltage": 2, "current": 2}
+RECORD_WIDTHS = {
+    "t": 1,
+    "pose": 3,
+    "velocity": 3,
+    "alpha": 2,
+    "alpha_ref": 2,
+    "voltage": 2,
+    "current": 2,
+    "energy": 4,  # since the reset, J: electrical drawn rear, front; positive mechanical work rear, front
+}
 COMPILED_BATCH = 100  # control periods per compiled call (0.5 s at 200 Hz): a stop is seen within one batch
 
 
@@ -59,7 +68,11 @@ class TwinPlant:
             where.joint_qpos,
             where.actuators,
         )
+        self.joint_dof = where.dof[3:]
         self.motorconst = self.model.actuator_gainprm[self.act, 1]
+        self._metered = self._motor_constants()
+        self._energy = np.zeros(4)  # the motors' energies since the reset (twin.control_loop.accumulate_energy)
+        self._omega = np.zeros(2)  # the joints' speeds at the coming period's start (the energy's state)
         self.encoder = Encoder(params)
         self.zero = joint_zeros(params)
         self.pd = JointPD(params.pd, params.motor.voltage_v, self.control_period_s)
@@ -79,6 +92,8 @@ class TwinPlant:
         mujoco.mj_forward(self.model, self.data)
         self.pd.reset(self.encoder.read(self.joint_angles()))
         self.reference, self.voltage_override, self.time_offset = None, None, 0.0
+        self._energy[:] = 0.0
+        self._omega[:] = self.data.qvel[self.joint_dof]
         self._ref = self.pd.hold  # the reference (encoder frame) for the coming period
         self._chunks: list[dict[str, np.ndarray]] = []
         first = self._empty_chunk(1)
@@ -134,7 +149,10 @@ class TwinPlant:
         return self.data.qpos[self.qpos_adr].copy()
 
     def trajectory(self, cycle_period_s: float = 0.0, cycles: int = 0, wall_time_s: float = 0.0) -> Trajectory:
-        """Everything recorded since the last reset (also after a divergence)."""
+        """Everything recorded since the last reset (also after a divergence); besides the motors' voltage and
+        current, ``extra`` holds each motor's electrical energy drawn and its joint's positive mechanical
+        work since the reset, J, rear then front (``electrical_energy_j``, ``positive_work_j``: cumulative,
+        added up every control period whatever the sample rate; twin.control_loop.accumulate_energy)."""
         log = {key: np.concatenate([c[key] for c in self._chunks]) for key in RECORD_WIDTHS}
         return Trajectory(
             t=log["t"][:, 0],
@@ -145,7 +163,12 @@ class TwinPlant:
             cycle_period_s=cycle_period_s,
             cycles=cycles,
             wall_time_s=wall_time_s,
-            extra={"voltage": log["voltage"], "current": log["current"]},
+            extra={
+                "voltage": log["voltage"],
+                "current": log["current"],
+                "electrical_energy_j": log["energy"][:, :2],
+                "positive_work_j": log["energy"][:, 2:],
+            },
         )
 
     def encoder_readings(self) -> np.ndarray:
@@ -181,6 +204,24 @@ class TwinPlant:
         return traj
 
     # -- internals ----------------------------------------------------------------------------------
+    def _motor_constants(self) -> tuple[np.ndarray, np.ndarray, float]:
+        """The constants of twin.control_loop.accumulate_energy, the model's own numbers by address: the
+        actuators and the joints' dofs; each dcmotor's resistance and motor constant (its gain parameters),
+        gear and control range; the control period (the physics steps it takes)."""
+        m, act = self.model, self.act
+        limited = m.actuator_ctrllimited[act].astype(bool)
+        where = np.array([act, self.joint_dof], dtype=np.int64)
+        motor = np.array(
+            [
+                m.actuator_gainprm[act, 0],
+                m.actuator_gainprm[act, 1],
+                m.actuator_gear[act, 0],
+                np.where(limited, m.actuator_ctrlrange[act, 0], -np.inf),
+                np.where(limited, m.actuator_ctrlrange[act, 1], np.inf),
+            ]
+        )
+        return where, motor, float(self.steps_per_control * m.opt.timestep)
+
     def _bind_compiled_loop(self) -> None:
         """The loop this plant runs, :attr:`loop`: ``sim.loop``, but ``python`` where MuJoCo's C functions
         cannot be called from numba (twin.control_loop.loop_to_run: probed once per process, one warning on
@@ -234,10 +275,17 @@ class TwinPlant:
             k0,
             every,
             row,
-            (self._loop_views, (last_error, d_state), d.warning.number, self._watched),
+            (
+                self._loop_views,
+                (last_error, d_state),
+                (self._energy, self._omega),
+                d.warning.number,
+                self._watched,
+            ),
             self._command_constants,
             tuple(chunk[key] for key in RECORD_WIDTHS),
             self._record_constants,
+            self._metered,
         )
         self._ref = refs[done]
         if done < m:
@@ -263,6 +311,7 @@ class TwinPlant:
                 step(self.model, d)
         if self._instability_warnings():  # zero since reset(); MuJoCo has also reset the state
             raise self._divergence(t_start + self.control_period_s)
+        control_loop.accumulate_energy(self._energy, self._omega, d.ctrl, d.qvel, *self._metered)
         if self.reference is not None:  # for the next period, and for a sample taken now
             self._ref = self.reference(np.array(d.time - self.time_offset))[0]
 
@@ -293,6 +342,7 @@ class TwinPlant:
         chunk["alpha_ref"][row] = self._ref + self.zero if following else alpha  # true-angle reference
         chunk["voltage"][row] = d.ctrl[self.act]
         chunk["current"][row] = d.actuator_force[self.act] / self.motorconst  # motor-side torque / K
+        chunk["energy"][row] = self._energy
 
 
 class JointTracking(TypedDict):
