@@ -9,6 +9,9 @@ import numpy as np
 
 from twin.se2 import in_frame
 
+STANDARD_GRAVITY_M_S2 = 9.80665  # g of the cost of transport E / (m g d)
+NO_HEADWAY = "the swimmer made no headway over the steady cycles, so it has no cost of transport"
+
 
 @dataclass
 class Trajectory:
@@ -51,7 +54,7 @@ class CycleRow(TypedDict):
     y_peak_to_peak_m: float
 
 
-class Steady(TypedDict):
+class SteadyMeans(TypedDict):
     """The per-cycle means past the start from rest, and the cycles (1-based, inclusive) they are taken over."""
 
     dx_per_cycle_m: float
@@ -59,6 +62,24 @@ class Steady(TypedDict):
     dtheta_per_cycle_rad: float
     y_peak_to_peak_m: float
     cycles: list[int]
+
+
+class Transport(TypedDict):
+    """Over the steady cycles: the mean speed (each cycle's chord over its period, m/s), the distance (the
+    chords' sum, m), the electrical energy both motors drew (J, none regenerated), and the costs of transport
+    E / (m g d) of that energy and of the joints' positive mechanical work (dimensionless); the energy
+    figures are None where ``energy_reason`` says why."""
+
+    speed_mps: float
+    distance_m: float
+    electrical_energy_j: float | None
+    cost_of_transport: float | None
+    mechanical_cost_of_transport: float | None
+    energy_reason: str | None
+
+
+class Steady(SteadyMeans, Transport):
+    """The steady cycles of the gait JSON: the per-cycle means and the transport over them."""
 
 
 class Totals(TypedDict):
@@ -76,18 +97,30 @@ class GaitMetrics(TypedDict):
     steady: Steady | None
     total: Totals
     swimmer_length_m: float
+    total_mass_kg: float
     sim_time_s: float
     wall_time_s: float
+
+
+def cycle_samples(traj: Trajectory) -> list[tuple[int, int]]:
+    """Each whole cycle's first and last sample: the samples nearest its start and end."""
+    bounds = []
+    for k in range(traj.cycles):
+        t0, t1 = k * traj.cycle_period_s, (k + 1) * traj.cycle_period_s
+        bounds.append((int(np.argmin(np.abs(traj.t - t0))), int(np.argmin(np.abs(traj.t - t1)))))
+    return bounds
+
+
+def first_steady(cycles: int) -> int:
+    """The first steady cycle (0-based) of ``cycles``: the second half, past the start-up from rest."""
+    return cycles // 2
 
 
 def per_cycle(traj: Trajectory) -> list[CycleRow]:
     """Displacement and rotation of each cycle in the central-link frame at the cycle's start, and the
     peak-to-peak of the lateral coordinate within the cycle in that frame."""
     rows: list[CycleRow] = []
-    for k in range(traj.cycles):
-        t0, t1 = k * traj.cycle_period_s, (k + 1) * traj.cycle_period_s
-        i0 = int(np.argmin(np.abs(traj.t - t0)))
-        i1 = int(np.argmin(np.abs(traj.t - t1)))
+    for i0, i1 in cycle_samples(traj):
         start = traj.pose[i0]
         local = in_frame(start, traj.pose[i0 : i1 + 1, :2])
         dx, dy = local[-1]
@@ -102,13 +135,13 @@ def per_cycle(traj: Trajectory) -> list[CycleRow]:
     return rows
 
 
-def steady(rows: list[CycleRow]) -> Steady | None:
+def steady(rows: list[CycleRow]) -> SteadyMeans | None:
     """The means over the second half of the cycles (past the start-up from rest) of the per-cycle rows:
     displacement (m) and rotation (rad) per cycle in the cycle's start frame, lateral peak-to-peak (m), and
     the cycles they are taken over (1-based, inclusive); None without a whole cycle."""
     if not rows:
         return None
-    first = len(rows) // 2
+    first = first_steady(len(rows))
     later = rows[first:]
     return {
         "dx_per_cycle_m": float(np.mean([c["dx_m"] for c in later])),
@@ -119,19 +152,71 @@ def steady(rows: list[CycleRow]) -> Steady | None:
     }
 
 
-def gait_summary(traj: Trajectory, swimmer_length_m: float) -> GaitMetrics:
-    """The common gait JSON of both plants (per_cycle, steady, total, swimmer length, times)."""
+def steady_energy(traj: Trajectory) -> tuple[float, float]:
+    """The electrical energy both motors drew and their joints' positive mechanical work over the steady
+    cycles, J: the differences of the record's cumulative series (``extra`` ``electrical_energy_j`` and
+    ``positive_work_j``, twin.twin_plant) between the steady cycles' first and last samples."""
+    bounds = cycle_samples(traj)
+    i0, i1 = bounds[first_steady(len(bounds))][0], bounds[-1][1]
+    electrical, work = traj.extra["electrical_energy_j"], traj.extra["positive_work_j"]
+    return float(np.sum(electrical[i1] - electrical[i0])), float(np.sum(work[i1] - work[i0]))
+
+
+def transport(
+    rows: list[CycleRow],
+    cycle_period_s: float,
+    total_mass_kg: float,
+    energy: tuple[float, float] | None,
+    energy_reason: str | None,
+) -> Transport:
+    """Speed, distance and the costs of transport over the steady cycles of ``rows`` (at least one):
+    ``energy`` = (electrical, positive mechanical) J over those cycles (:func:`steady_energy`), or None and
+    ``energy_reason`` why the plant has none. Without headway the costs are None (their reason says so)."""
+    chords = [float(np.hypot(c["dx_m"], c["dy_m"])) for c in rows[first_steady(len(rows)) :]]
+    distance = float(np.sum(chords))
+    costs: tuple[float | None, float | None] = (None, None)
+    if energy is not None:
+        if distance > 0:
+            electrical, work = energy
+            weight_distance = total_mass_kg * STANDARD_GRAVITY_M_S2 * distance  # m g d, J
+            costs = (electrical / weight_distance, work / weight_distance)
+        else:
+            energy_reason = NO_HEADWAY
+    return {
+        "speed_mps": float(np.mean(chords)) / cycle_period_s,
+        "distance_m": distance,
+        "electrical_energy_j": None if energy is None else energy[0],
+        "cost_of_transport": costs[0],
+        "mechanical_cost_of_transport": costs[1],
+        "energy_reason": energy_reason,
+    }
+
+
+def gait_summary(
+    traj: Trajectory, swimmer_length_m: float, total_mass_kg: float, energy_reason: str | None
+) -> GaitMetrics:
+    """The common gait JSON of both plants (per_cycle, steady, total, the swimmer's length and mass, times).
+    ``energy_reason``: None where the run's record holds the motors' energies (the twin's: its steady block
+    gives them), else why the plant has none (the steady block's energy figures are None and say so)."""
     start, end = traj.pose[0], traj.pose[-1]
     rows = per_cycle(traj)
+    means = steady(rows)
+    energy = steady_energy(traj) if means is not None and energy_reason is None else None
+    cycles: Steady | None = (
+        None
+        if means is None
+        else {**means, **transport(rows, traj.cycle_period_s, total_mass_kg, energy, energy_reason)}
+    )
     return {
         "per_cycle": rows,
-        "steady": steady(rows),
+        "steady": cycles,
         "total": {
             "dx_m": float(end[0] - start[0]),
             "dy_m": float(end[1] - start[1]),
             "dtheta_rad": float(end[2] - start[2]),
         },
         "swimmer_length_m": swimmer_length_m,
+        "total_mass_kg": total_mass_kg,
         "sim_time_s": float(traj.t[-1] - traj.t[0]),
         "wall_time_s": traj.wall_time_s,
     }

@@ -11,7 +11,7 @@ from scipy.optimize import minimize_scalar
 from purcell_twin.calibration.spec import Experiment
 from purcell_twin.runs import commands
 from purcell_twin.runs.commands import metrics
-from purcell_twin.runs.gait_runs import swimmer_length
+from purcell_twin.runs.gait_runs import energy_reason, swimmer_length, total_mass
 from purcell_twin.settings import config
 from twin.analytic import AnalyticModel
 from twin.errors import ConfigError, SimulationDiverged
@@ -28,7 +28,8 @@ def replay_encoders(params, t: np.ndarray, encoders: np.ndarray) -> tuple[dict, 
     span = float(t[-1] - t[0])
     joints = ReplayedJoints(t - t[0], encoders + joint_zeros(params), span)
     traj = AnalyticModel(params).simulate(joints, 1, keep_partial=True)
-    summary = {"status": traj.extra.get("status", "completed"), **gait_summary(traj, swimmer_length(params))}
+    metrics = gait_summary(traj, swimmer_length(params), total_mass(params), energy_reason("analytic"))
+    summary = {"status": traj.extra.get("status", "completed"), **metrics}
     return summary, traj
 
 

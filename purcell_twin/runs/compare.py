@@ -9,7 +9,7 @@ from typing import TypedDict
 import numpy as np
 
 from controllers.gaits import gait_from_params
-from purcell_twin.runs.gait_runs import swimmer_length
+from purcell_twin.runs.gait_runs import energy_reason, swimmer_length, total_mass
 from purcell_twin.settings.params import Params
 from twin.analytic import AnalyticModel
 from twin.joint_motion import JointReference, ReplayedJoints
@@ -70,15 +70,15 @@ def compare(
     else:
         reference = Shifted(gait, 0.0, joint_zeros(params))  # ideal joints on the links as mounted
     analytic = AnalyticModel(params, stop).simulate(reference, cycles, samples_per_cycle=samples)
-    length = swimmer_length(params)
+    length, mass = swimmer_length(params), total_mass(params)
     d = distances(twin, analytic)
     statistics: RunStatistics = twin.extra["statistics"]
     summary: CompareSummary = {
         "mode": mode,
         "hydro_model": params.hydro.model,
         "added_mass_form": params.hydro.added_mass_form,
-        "twin": {**gait_summary(twin, length), **statistics},
-        "analytic": gait_summary(analytic, length),
+        "twin": {**gait_summary(twin, length, mass, energy_reason("twin")), **statistics},
+        "analytic": gait_summary(analytic, length, mass, energy_reason("analytic")),
         "rms_distance_m": float(np.sqrt(np.mean(d**2))),
         "max_distance_m": float(np.max(d)),
         "rel_diff_displacement": rel_diff_displacement(per_cycle(twin), per_cycle(analytic)),

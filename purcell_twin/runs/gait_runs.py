@@ -12,6 +12,7 @@ from purcell_twin.runs.plants import plant_kind
 from purcell_twin.settings import config
 from purcell_twin.settings.params import Params
 from twin.errors import ConfigError
+from twin.mass_properties import planar_bodies
 from twin.stop import StopToken
 from twin.trajectory import GaitMetrics, Trajectory, gait_summary
 from twin.twin_plant import RECORD_WIDTHS, JointTracking, MotorStatistics
@@ -21,6 +22,20 @@ def swimmer_length(params: Params) -> float:
     """Tip-to-tip length of the straightened swimmer, m."""
     g = params.geometry
     return g.central_length_m + g.front_length_m + g.rear_length_m
+
+
+def total_mass(params: Params) -> float:
+    """The swimmer's whole mass, kg: its three bodies' (the compiled model's total, mujoco.mj_getTotalmass)."""
+    return float(planar_bodies(params).mass.sum())
+
+
+def energy_reason(plant: str) -> str | None:
+    """Why the gait summary of a run on ``plant`` has no energy figures: None for a plant with the motors'
+    model (the twin's record holds their energies), else a sentence that says why."""
+    kind = plant_kind(plant)
+    if kind.motors:
+        return None
+    return f"the {kind.name} plant prescribes its joint motion and models no motor; run on the twin for the energy"
 
 
 def simulate_gait(params: Params, plant: str, keep_partial: bool = False, stop: StopToken | None = None) -> Trajectory:
@@ -70,7 +85,7 @@ def run_gait(params: Params, stop: StopToken | None = None) -> tuple[GaitSummary
         "status": traj.extra.get("status", "completed"),
         "plant": plant,
         **model,
-        **gait_summary(traj, swimmer_length(params)),
+        **gait_summary(traj, swimmer_length(params), total_mass(params), energy_reason(plant)),
         **statistics,
         "params": config.to_dict(params),
     }
@@ -82,7 +97,7 @@ def make_plant(params: Params, plant: str, stop: StopToken | None = None):
     return plant_kind(plant).make(params, stop)
 
 
-RECORD_FLOATS_PER_SAMPLE = sum(RECORD_WIDTHS.values())  # the twin's record: t, pose, velocity, joints, motors
+RECORD_FLOATS_PER_SAMPLE = sum(RECORD_WIDTHS.values())  # the twin's record: t, pose, velocity, joints, motors, energy
 RECORD_COPIES = 3  # the record, the trajectory joined from it, and the series written from that
 
 
