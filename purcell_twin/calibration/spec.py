@@ -20,7 +20,15 @@ from purcell_twin.runs.follow_score import SCORE_KEYS
 from purcell_twin.runs.plants import PLANTS, plant_kind
 from purcell_twin.settings import config
 from purcell_twin.settings.input_files import read_input, read_toml_input
-from purcell_twin.settings.spec_entries import entry_error, one_of, parameter_meta, refuse_unknown, whole_number
+from purcell_twin.settings.spec_entries import (
+    entry_error,
+    number,
+    one_of,
+    parameter_meta,
+    refuse_unknown,
+    whole_number,
+)
+from purcell_twin.settings.spec_entries import table as _table
 from twin.errors import ConfigError
 
 COMMANDS = ("gait", "follow")
@@ -164,20 +172,6 @@ class TargetsSpec:
         return dotted
 
 
-def _number(file: str, entry: str, value, positive: bool = False) -> float:
-    if isinstance(value, bool) or not isinstance(value, int | float) or not math.isfinite(value):
-        raise entry_error(file, entry, f"{value!r} is not a number")
-    if positive and value <= 0:
-        raise entry_error(file, entry, f"{value!r}: must be > 0")
-    return float(value)
-
-
-def _table(file: str, entry: str, value) -> dict:
-    if not isinstance(value, dict):
-        raise entry_error(file, entry, "expected a table")
-    return value
-
-
 def _overrides(file: str, entry: str, table: dict) -> dict:
     for path in table:
         parameter_meta(file, f"{entry}.{path}", path)
@@ -196,7 +190,7 @@ def _free(file: str, path: str, table) -> Free:
     missing = sorted({"low", "high", "start"} - set(table))
     if missing:
         raise entry_error(file, f"{entry}.{missing[0]}", "missing (a free parameter has low, high and start)")
-    low, high, start = (_number(file, f"{entry}.{k}", table[k]) for k in ("low", "high", "start"))
+    low, high, start = (number(file, f"{entry}.{k}", table[k]) for k in ("low", "high", "start"))
     lo, hi = meta.get("lo"), meta.get("hi")
     lo_open = meta.get("lo_open")
     valid = (
@@ -231,8 +225,8 @@ def _target(file: str, entry: str, command: str, metric: str, table) -> Target:
         raise entry_error(file, f"{entry}.abs", f"{magnitude!r}: true or false")
     return Target(
         metric,
-        _number(file, f"{entry}.value", table["value"]),
-        _number(file, f"{entry}.sigma", table["sigma"], positive=True),
+        number(file, f"{entry}.value", table["value"]),
+        number(file, f"{entry}.sigma", table["sigma"], positive=True),
         magnitude,
     )
 
@@ -280,8 +274,8 @@ def _series(file: str, folder: Path, entry: str, command: str, table) -> Series:
         raise entry_error(file, f"{entry}.file", "a path to a .csv file (relative to the TARGETS file)")
     path = folder / table["file"]
     t, pose, encoders = read_series(path, f"{file}: {entry}.file {table['file']}")
-    sigma_m = _number(file, f"{entry}.sigma_m", table["sigma_m"], positive=True)
-    sigma_rad = _number(file, f"{entry}.sigma_rad", table["sigma_rad"], positive=True)
+    sigma_m = number(file, f"{entry}.sigma_m", table["sigma_m"], positive=True)
+    sigma_rad = number(file, f"{entry}.sigma_rad", table["sigma_rad"], positive=True)
     return Series(str(path), t, pose, sigma_m, sigma_rad, encoders)
 
 
@@ -315,9 +309,9 @@ def load_targets(file: str | Path, plant: str | None = None) -> TargetsSpec:
     if plant is not None:
         one_of(name, "plant", plant, tuple(PLANTS))
     loss = one_of(name, "loss", table.get("loss", "linear"), LOSSES)
-    f_scale = _number(name, "f_scale", table.get("f_scale", 1.0), positive=True)
+    f_scale = number(name, "f_scale", table.get("f_scale", 1.0), positive=True)
     max_evaluations = whole_number(name, "max_evaluations", table.get("max_evaluations", 200), 1, 100_000)
-    diff_step = _number(name, "diff_step", table.get("diff_step", 1e-3), positive=True)
+    diff_step = number(name, "diff_step", table.get("diff_step", 1e-3), positive=True)
     if diff_step > 0.1:
         raise entry_error(
             name, "diff_step", f"{diff_step:g}: the finite-difference step is a fraction of each range, <= 0.1"

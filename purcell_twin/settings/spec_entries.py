@@ -1,7 +1,9 @@
-"""What the input files of ``sweep`` and ``calibrate`` check alike: one-line errors naming the file and the
-entry, dotted parameter paths, unknown entries and whole numbers in a range."""
+"""What the input files of ``sweep``, ``calibrate`` and ``optimise`` check alike: one-line errors naming the
+file and the entry, dotted parameter paths, unknown entries, tables, numbers and whole numbers in a range."""
 
 from __future__ import annotations
+
+import math
 
 from purcell_twin.settings import config
 from twin.errors import ConfigError
@@ -38,4 +40,20 @@ def one_of(file: str, entry: str, value, options) -> str:
     """``value`` if it is one of ``options``; else an error naming the entry and the options."""
     if value not in options:
         raise entry_error(file, entry, f"{value!r} is not one of {', '.join(options)}")
+    return value
+
+
+def number(file: str, entry: str, value, positive: bool = False) -> float:
+    """``value`` as a float if it is a finite number (not a flag; > 0 with ``positive``); else an error."""
+    if isinstance(value, bool) or not isinstance(value, int | float) or not math.isfinite(value):
+        raise entry_error(file, entry, f"{value!r} is not a number")
+    if positive and value <= 0:
+        raise entry_error(file, entry, f"{value!r}: must be > 0")
+    return float(value)
+
+
+def table(file: str, entry: str, value) -> dict:
+    """``value`` if it is a TOML table; else an error naming the entry."""
+    if not isinstance(value, dict):
+        raise entry_error(file, entry, "expected a table")
     return value
