@@ -434,6 +434,21 @@ def cmd_calibrate(args) -> int:
     return EXIT_CODES.get(summary["status"], 0)
 
 
+def cmd_optimise(args) -> int:
+    from purcell_twin.optimise.report import describe, write_report  # lazy: scipy, matplotlib
+    from purcell_twin.optimise.spec import load_spec  # lazy
+    from purcell_twin.optimise.study import optimise  # lazy
+
+    _check_workers(args.workers)
+    workers = args.workers if args.workers is not None else os.cpu_count() or 1
+    spec = load_spec(args.spec)
+    out = outputs.prepare(args.out, args.force, args.command_line)
+    result = optimise(spec, workers, args.stop)
+    report = write_report(spec, result, out)
+    print(describe(result["summary"], report))
+    return EXIT_CODES.get(result["summary"]["status"], 0)
+
+
 def _serve_until_interrupted(server, token: stop.StopToken) -> int:
     """With --serve, keep the web viewer up after the run until Ctrl-C or SIGTERM."""
     if server is None:
@@ -605,6 +620,15 @@ def build_parser() -> argparse.ArgumentParser:
     k.add_argument("--force", action="store_true", help="replace a previous run's outputs in --out (only those)")
     k.add_argument("--workers", type=int, metavar="N", help="worker processes, at least 1 (default: one per core)")
     k.set_defaults(func=cmd_calibrate)
+
+    o = sub.add_parser(
+        "optimise", help="search a gait family for speed or cost of transport; DIR/report.md, optimum.toml"
+    )
+    o.add_argument("spec", metavar="SPEC.toml", help="the plant, objective, family, budget, fixed overrides, limits")
+    o.add_argument("--out", metavar="DIR", required=True, help="folder for the report, optimum.toml and the figures")
+    o.add_argument("--force", action="store_true", help="replace a previous run's outputs in --out (only those)")
+    o.add_argument("--workers", type=int, metavar="N", help="worker processes, at least 1 (default: one per core)")
+    o.set_defaults(func=cmd_optimise)
 
     f = sub.add_parser("follow", help="follow a path with the event-triggered controller (or open loop)")
     _add_param_args(f)

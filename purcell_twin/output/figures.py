@@ -5,6 +5,7 @@ from __future__ import annotations
 from pathlib import Path
 
 import matplotlib
+import numpy as np
 
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402  (the backend is chosen first)
@@ -269,5 +270,55 @@ def calibration_residuals(rows: list[dict], path: Path) -> Path:
     ax.set_xlim(-clip * 1.05, clip * 1.05)
     ax.set_xlabel("(model - measured) / sigma; orange hatched: held out, predicted")
     ax.grid(alpha=0.3, axis="x")
+    _legend(ax)
+    return _save(fig, path)
+
+
+def shape_loops(loops: dict[str, np.ndarray], bound_rad: float, path: Path) -> Path:
+    """Gaits' loops in shape space, label -> (n, 2) joint angles (rad), inside the amplitude bound's square."""
+    fig, ax = plt.subplots(figsize=(5.5, 5))
+    for label, alpha in loops.items():
+        closed = np.vstack([alpha, alpha[:1]])
+        ax.plot(closed[:, 0], closed[:, 1], linewidth=1.5, label=label)
+        ax.plot(*alpha[0], "o", color=ax.lines[-1].get_color(), markersize=4)
+    b = bound_rad
+    ax.plot([-b, b, b, -b, -b], [-b, -b, b, b, -b], color="grey", linewidth=0.8, linestyle=":", label="bound")
+    ax.set_aspect("equal")
+    ax.set_xlabel("alpha1, rear joint (rad)")
+    ax.set_ylabel("alpha2, front joint (rad)")
+    ax.set_title("gaits in shape space (dot: start)")
+    ax.grid(alpha=0.3)
+    _legend(ax)
+    return _save(fig, path)
+
+
+def optimisation_history(history: list[dict], path: Path) -> Path:
+    """Each search's penalised objective per evaluation (the gaits within the limits) and its best so far."""
+    fig, ax = plt.subplots(figsize=(7, 4))
+    for search in dict.fromkeys(e["search"] for e in history):
+        values = np.array([e["penalised"] for e in history if e["search"] == search])
+        feasible = np.array([e["feasible"] for e in history if e["search"] == search], dtype=bool)
+        k = np.arange(1, len(values) + 1)
+        line = ax.plot(k[feasible], values[feasible], ".", markersize=2, alpha=0.5, label=f"{search}: evaluations")
+        best = np.minimum.accumulate(np.where(feasible, values, np.inf))
+        shown = np.isfinite(best)
+        ax.plot(k[shown], best[shown], color=line[0].get_color(), linewidth=1.5, label=f"{search}: best so far")
+    ax.set_xlabel("evaluation")
+    ax.set_ylabel("objective (speed negated; within the limits)")
+    ax.grid(alpha=0.3)
+    _legend(ax)
+    return _save(fig, path)
+
+
+def points(series: dict[str, list[tuple[float, float]]], xlabel: str, ylabel: str, path: Path) -> Path:
+    """Label -> (x, y) points, each series joined in the order of x."""
+    fig, ax = plt.subplots(figsize=(6.5, 4))
+    for label, pts in series.items():
+        if pts:
+            xy = np.array(sorted(pts))
+            ax.plot(xy[:, 0], xy[:, 1], "o-", markersize=4, linewidth=1, label=label)
+    ax.set_xlabel(xlabel)
+    ax.set_ylabel(ylabel)
+    ax.grid(alpha=0.3)
     _legend(ax)
     return _save(fig, path)

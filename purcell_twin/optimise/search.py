@@ -1,0 +1,238 @@
+"""The search: scipy's differential evolution over a gait family's box (and the period where it is free),
+seeded with a known good gait where there is one, then Nelder-Mead from the best point, every evaluation a
+``gait`` run through the one evaluator on the process pool; the limits enter as a penalty that ranks every
+feasible gait before every infeasible one."""
+
+from __future__ import annotations
+
+import math
+import time
+from dataclasses import dataclass, field
+
+import numpy as np
+from scipy.optimize import differential_evolution, minimize
+from scipy.stats import qmc
+from tqdm import tqdm
+
+from purcell_twin.optimise.families import Family
+from purcell_twin.optimise.spec import OptimiseSpec
+from purcell_twin.runs import commands
+from purcell_twin.runs.pool import WorkerPool
+from purcell_twin.settings import config
+from twin.errors import ConfigError, SimulationDiverged
+from twin.stop import StopToken
+
+INFEASIBLE = 1e6  # the penalised objective of a gait outside the limits: 1e6 (1 + its relative violation)
+FAILED = 1e9  # of a run that diverged or failed
+GLOBAL_SHARE = 0.75  # of the budget for differential evolution; the rest polishes with Nelder-Mead
+POPULATION = 40  # about this many points per generation (at least 5 per coordinate)
+FIGURES = (
+    "speed_mps",
+    "cost_of_transport",
+    "mechanical_cost_of_transport",
+    "distance_per_cycle_m",
+    "net_rotation_per_cycle_rad",
+)
+
+
+def evaluate_gait(preset: str, dotted: dict, min_duration_s: float) -> dict:
+    """One gait run (in a worker) of at least ``min_duration_s`` (whole cycles, at least gait.cycles), its
+    steady figures: speed (m/s), costs of transport, distance (m) and rotation (rad) per cycle, and on the twin
+    each motor's fraction of the time at its supply voltage. A diverged or refused run is a result with its
+    error, not an exception."""
+    start = time.perf_counter()
+    result: dict = {"status": "completed", "error": None, "figures": None, "saturated_fraction": None}
+    try:
+        params = config.load(preset, dotted=dotted)
+        cycles = max(params.gait.cycles, math.ceil(min_duration_s / params.gait.period_s - 1e-9))
+        summary = commands.evaluate("gait", config.apply(params, dotted={"gait.cycles": cycles}))
+        steady = summary["steady"]
+        if summary["status"] != "completed" or steady is None:
+            result.update(status="failed", error=summary["status"])
+        else:
+            result["figures"] = {
+                "speed_mps": steady["speed_mps"],
+                "cost_of_transport": steady["cost_of_transport"],
+                "mechanical_cost_of_transport": steady["mechanical_cost_of_transport"],
+                "distance_per_cycle_m": steady["speed_mps"] * params.gait.period_s,
+                "net_rotation_per_cycle_rad": steady["dtheta_per_cycle_rad"],
+            }
+            motors = summary.get("motors")
+            result["saturated_fraction"] = None if motors is None else motors["saturated_fraction"]
+    except SimulationDiverged as exc:
+        result.update(status="diverged", error=str(exc))
+    except ConfigError as exc:
+        result.update(status="failed", error=str(exc))
+    result["wall_time_s"] = time.perf_counter() - start
+    return result
+
+
+def objective_value(objective: str, figures: dict) -> float | None:
+    """The objective's own value: speed (m/s), cost of transport (-) or distance per cycle (m)."""
+    key = {"speed": "speed_mps", "distance_per_cycle": "distance_per_cycle_m"}.get(objective, objective)
+    return figures[key]
+
+
+def violation(spec: OptimiseSpec, figures: dict) -> float:
+    """How far the gait is outside the limits, relative to each (0 inside): too slow, or turning too much or
+    too little per cycle."""
+    v = 0.0
+    if spec.speed_min_mps > 0:
+        v += max(0.0, spec.speed_min_mps - figures["speed_mps"]) / spec.speed_min_mps
+    if spec.rotation is not None:
+        turn, tol = spec.rotation
+        v += max(0.0, abs(figures["net_rotation_per_cycle_rad"] - turn) - tol) / tol
+    return v
+
+
+def penalised(spec: OptimiseSpec, result: dict) -> float:
+    """What the search minimises: the objective (speed and distance negated) inside the limits, above every
+    value inside them outside (the farther outside the larger), and larger still for a failed run."""
+    figures = result["figures"]
+    value = None if figures is None else objective_value(spec.objective, figures)
+    if value is None or not math.isfinite(value):
+        return FAILED
+    v = violation(spec, figures)
+    if v > 0:
+        return INFEASIBLE * (1.0 + v)
+    return value if spec.objective == "cost_of_transport" else -value
+
+
+@dataclass
+class Search:
+    """One family's search on the unit box (u in [0, 1] per coordinate, the period last where it is free):
+    every evaluation kept in ``history``, the best in ``best``."""
+
+    spec: OptimiseSpec
+    family: Family
+    label: str
+    pool: WorkerPool | None
+    bar: tqdm
+    stop: StopToken
+    history: list = field(default_factory=list)
+    best: dict | None = None
+    budget: int = 0  # the evaluations :meth:`run` may make
+
+    @property
+    def dimension(self) -> int:
+        return len(self.family.coordinates) + (self.spec.period is not None)
+
+    def point(self, u) -> tuple[np.ndarray, float]:
+        """The family's coordinates (repaired into the bound) and the period (s, a whole number of control
+        periods) at u."""
+        u = np.clip(np.asarray(u, dtype=float), 0.0, 1.0)
+        n = len(self.family.coordinates)
+        x = self.family.repaired(self.family.low + u[:n] * (self.family.high - self.family.low))
+        if self.spec.period is None:
+            return x, self.spec.fixed_period_s
+        low, high = self.spec.period
+        step = self.spec.control_period_s
+        return x, round((low + u[n] * (high - low)) / step) * step
+
+    def dotted(self, x: np.ndarray, period_s: float, plant: str | None = None) -> dict:
+        return {**self.spec.base(plant), **self.family.overrides(x), "gait.period_s": period_s}
+
+    def evaluate(self, points: list) -> list[float]:
+        """The penalised objective at each u of ``points``, all at once on the pool."""
+        gaits = [self.point(u) for u in points]
+        runs = [(self.spec.preset, self.dotted(x, period), self.spec.min_duration_s) for x, period in gaits]
+        if self.pool is None:
+            results = {}
+            for i, run in enumerate(runs):
+                results[i] = evaluate_gait(*run)
+                self.stop.check()
+                self.bar.update()
+        else:
+            jobs = {i: (evaluate_gait, *run) for i, run in enumerate(runs)}
+            results = self.pool.run(
+                jobs, on_result=lambda key, result: self.bar.update(), progress=False, stop=self.stop
+            )
+        values = []
+        for i, (x, period) in enumerate(gaits):
+            value = penalised(self.spec, results[i])
+            entry = {
+                "search": self.label,
+                "evaluation": len(self.history) + 1,
+                "coordinates": self.family.describe(x),
+                "period_s": period,
+                "status": results[i]["status"],
+                "error": results[i]["error"],
+                "figures": results[i]["figures"],
+                "penalised": value,
+                "feasible": value < INFEASIBLE,
+            }
+            self.history.append(entry)
+            if self.best is None or value < self.best["penalised"]:
+                self.best = {**entry, "x": x}
+                self.bar.set_postfix({self.label: f"{value:.4g}"}, refresh=False)
+            values.append(value)
+        return values
+
+    def map(self, _function, population) -> list[float]:
+        """Differential evolution's ``workers``: the population evaluated on the pool (its own function, the
+        objective of one point, is this search's too)."""
+        return self.evaluate(list(population))
+
+    def one(self, u) -> float:
+        if len(self.history) >= self.budget:
+            raise BudgetSpent
+        return self.evaluate([u])[0]
+
+    def unit(self, x: np.ndarray, period_s: float) -> np.ndarray:
+        """The point of the unit box of the family's coordinates x and the period (the inverse of :meth:`point`,
+        clipped into the box)."""
+        u = (np.asarray(x, dtype=float) - self.family.low) / (self.family.high - self.family.low)
+        if self.spec.period is not None:
+            low, high = self.spec.period
+            u = np.append(u, (period_s - low) / (high - low))
+        return np.clip(u, 0.0, 1.0)
+
+    def run(self, budget: int, seeds: tuple = ()) -> str:
+        """Differential evolution with ``GLOBAL_SHARE`` of ``budget`` evaluations, from a seeded Latin hypercube
+        whose first members are ``seeds`` (points of the unit box: a known good gait), then Nelder-Mead from its
+        best point with the rest; the message of the search's end."""
+        d, self.budget = self.dimension, budget
+        popsize = max(1, min(math.ceil(POPULATION / d), int(GLOBAL_SHARE * budget) // d))
+        generations = max(0, int(GLOBAL_SHARE * budget) // (popsize * d) - 1)
+        population = qmc.LatinHypercube(d=d, seed=self.spec.seed).random(max(5, popsize * d))
+        population[: len(seeds)] = np.asarray(seeds, dtype=float).reshape(-1, d)[: len(population)]
+        de = differential_evolution(
+            self.one,
+            [(0.0, 1.0)] * d,
+            maxiter=generations,
+            tol=1e-3,
+            rng=self.spec.seed,
+            polish=False,
+            init=population,
+            updating="deferred",
+            workers=self.map,
+        )
+        left = budget - len(self.history)
+        if left <= d + 1:
+            return f"differential evolution: {de.message}"
+        try:
+            local = minimize(
+                self.one,
+                de.x,
+                method="Nelder-Mead",
+                bounds=[(0.0, 1.0)] * d,
+                options={"maxfev": left, "xatol": 1e-4, "fatol": 1e-6, "initial_simplex": _simplex(de.x, 0.05)},
+            )
+            message = local.message
+        except BudgetSpent:
+            message = "the evaluations are spent"
+        return f"differential evolution: {de.message}; Nelder-Mead: {message}"
+
+
+class BudgetSpent(Exception):
+    """The search has made every evaluation its budget allows."""
+
+
+def _simplex(u: np.ndarray, step: float) -> np.ndarray:
+    """A starting simplex about u of ``step`` along each axis (inwards at the box's upper edge)."""
+    points = [u]
+    for k in range(len(u)):
+        v = u.copy()
+        v[k] = u[k] + step if u[k] + step <= 1.0 else u[k] - step
+        points.append(v)
+    return np.array(points)

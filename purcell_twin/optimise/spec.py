@@ -1,0 +1,191 @@
+"""An optimisation's definition (SPEC.toml): the plant, the objective, the gait family searched, the budget,
+the fixed overrides every evaluation shares, the free period and the limits; validated before anything runs."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from pathlib import Path
+
+from controllers.shape_space import commandable_limit
+from purcell_twin.runs.plants import PLANTS
+from purcell_twin.settings import config
+from purcell_twin.settings.input_files import read_toml_input
+from purcell_twin.settings.params import Params
+from purcell_twin.settings.spec_entries import (
+    entry_error,
+    number,
+    one_of,
+    parameter_meta,
+    refuse_unknown,
+    table,
+    whole_number,
+)
+from twin.errors import ConfigError
+
+OBJECTIVES = ("speed", "cost_of_transport", "distance_per_cycle")
+FAMILIES = ("fourier", "square", "circle")
+TOP_LEVEL = {
+    "preset",
+    "plant",
+    "objective",
+    "family",
+    "harmonics",
+    "max_evaluations",
+    "seed",
+    "min_duration_s",
+    "fixed",
+    "free",
+    "limits",
+}
+LIMITS = {"speed_min_mps", "net_rotation_per_cycle_rad", "rotation_tolerance_rad", "amplitude_max_rad"}
+# the gait the family and the plant choose: a [fixed] override of one of them would be overwritten
+CHOSEN = ("gait.kind", "gait.fourier", "gait.corners", "gait.amplitude_rad", "gait.ellipse_ratio", "gait.plant")
+MAX_HARMONICS = 8
+DEFAULT_ROTATION_TOLERANCE_RAD = 0.01
+
+
+@dataclass(frozen=True)
+class OptimiseSpec:
+    """A checked SPEC: ``period`` is (low, high) s where the period is free, else None (``fixed_period_s``);
+    ``rotation`` the turn per cycle (rad) the gait must make and its tolerance (by default 0 +- 0.01 rad: a
+    gait goes straight), or None (``net_rotation_per_cycle_rad = "any"``);
+    ``bound_rad`` the largest |alpha| a gait may reach (the joint range, or the limits' amplitude_max_rad)."""
+
+    file: str
+    preset: str
+    plant: str
+    objective: str
+    family: str
+    harmonics: int
+    max_evaluations: int
+    seed: int
+    min_duration_s: float
+    fixed: dict
+    period: tuple[float, float] | None
+    fixed_period_s: float
+    control_period_s: float  # the twin runs whole control periods: a free period is a whole number of them
+    speed_min_mps: float
+    rotation: tuple[float, float] | None
+    bound_rad: float
+    source: str
+
+    def base(self, plant: str | None = None) -> dict:
+        """The overrides every evaluation shares: the fixed ones and the plant (``plant``, else the SPEC's)."""
+        return {**self.fixed, "gait.plant": plant or self.plant}
+
+    def params(self, plant: str | None = None) -> Params:
+        return config.load(self.preset, dotted=self.base(plant))
+
+
+def _fixed(file: str, entries: dict, preset: str) -> dict:
+    for path in entries:
+        parameter_meta(file, f"fixed.{path}", path)
+        if path in CHOSEN:
+            why = "the top-level `plant`" if path == "gait.plant" else "the family searched"
+            raise entry_error(file, f"fixed.{path}", f"is chosen by {why}, not fixed")
+    try:
+        config.load(preset, dotted=entries)
+    except ConfigError as exc:
+        raise entry_error(file, "fixed", str(exc)) from None
+    return dict(entries)
+
+
+def _period(file: str, free: dict, fixed: dict) -> tuple[float, float] | None:
+    refuse_unknown(file, "free.", free, {"period_s"})
+    if "period_s" not in free:
+        return None
+    if "gait.period_s" in fixed:
+        raise entry_error(file, "free.period_s", 'the period is fixed ("gait.period_s" in [fixed]); give one')
+    entry = "free.period_s"
+    bounds = table(file, entry, free["period_s"])
+    refuse_unknown(file, f"{entry}.", bounds, {"low", "high"})
+    for key in ("low", "high"):
+        if key not in bounds:
+            raise entry_error(file, f"{entry}.{key}", "missing (the free period has low and high)")
+    low, high = (number(file, f"{entry}.{k}", bounds[k]) for k in ("low", "high"))
+    meta = parameter_meta(file, entry, "gait.period_s")
+    if not (meta["lo"] <= low < high <= meta["hi"]):
+        raise entry_error(
+            file,
+            entry,
+            f"[{low:g}, {high:g}] s: needs low < high within gait.period_s's [{meta['lo']:g}, {meta['hi']:g}] s",
+        )
+    return low, high
+
+
+def _limits(file: str, limits: dict, joint_range_rad: float) -> tuple[float, tuple[float, float] | None, float]:
+    refuse_unknown(file, "limits.", limits, LIMITS)
+    speed_min = number(file, "limits.speed_min_mps", limits.get("speed_min_mps", 0.0))
+    if speed_min < 0:
+        raise entry_error(file, "limits.speed_min_mps", f"{speed_min:g}: a speed, >= 0 m/s")
+    rotation = None
+    turn_entry = limits.get("net_rotation_per_cycle_rad", 0.0)
+    if turn_entry != "any":
+        turn = number(file, "limits.net_rotation_per_cycle_rad", turn_entry)
+        tol = number(
+            file,
+            "limits.rotation_tolerance_rad",
+            limits.get("rotation_tolerance_rad", DEFAULT_ROTATION_TOLERANCE_RAD),
+            positive=True,
+        )
+        if abs(turn) > 3.0:
+            raise entry_error(file, "limits.net_rotation_per_cycle_rad", f"{turn:g} rad: within [-3, 3] per cycle")
+        rotation = (turn, tol)
+    elif "rotation_tolerance_rad" in limits:
+        raise entry_error(file, "limits.rotation_tolerance_rad", 'applies to a turn, not net_rotation = "any"')
+    bound = number(file, "limits.amplitude_max_rad", limits.get("amplitude_max_rad", joint_range_rad), positive=True)
+    if bound > joint_range_rad + 1e-12:
+        raise entry_error(
+            file,
+            "limits.amplitude_max_rad",
+            f"{bound:g} rad: within the joint range, (0, {joint_range_rad:.4f}] rad (geometry.joint_limit_rad less the "
+            "joint zero offsets)",
+        )
+    return speed_min, rotation, bound
+
+
+def load_spec(file: str | Path) -> OptimiseSpec:
+    """Read and check a SPEC.toml; the fixed overrides are resolved here, so that a bad value fails before any
+    run."""
+    name = str(file)
+    text, top = read_toml_input(Path(file), "SPEC")
+    refuse_unknown(name, "", top, TOP_LEVEL)
+    preset = one_of(name, "preset", top.get("preset", config.DEFAULT_PRESET), config.preset_names())
+    plant = one_of(name, "plant", top.get("plant", "twin"), tuple(PLANTS))
+    objective = one_of(name, "objective", top.get("objective", "speed"), OBJECTIVES)
+    if objective == "cost_of_transport" and plant != "twin":
+        raise entry_error(
+            name, "objective", "cost_of_transport needs the motors' energy, which only the twin models; plant = twin"
+        )
+    family = one_of(name, "family", top.get("family", "fourier"), FAMILIES)
+    if "harmonics" in top and family != "fourier":
+        raise entry_error(name, "harmonics", f"applies to the fourier family, and the family is {family}")
+    harmonics = whole_number(name, "harmonics", top.get("harmonics", 2), 1, MAX_HARMONICS)
+    max_evaluations = whole_number(name, "max_evaluations", top.get("max_evaluations", 2000), 20, 1_000_000)
+    seed = whole_number(name, "seed", top.get("seed", 0), 0)
+    min_duration_s = number(name, "min_duration_s", top.get("min_duration_s", 10.0), positive=True)
+    if min_duration_s > 600:
+        raise entry_error(name, "min_duration_s", f"{min_duration_s:g} s: at most 600 s per evaluation")
+    fixed = _fixed(name, table(name, "fixed", top.get("fixed", {})), preset)
+    period = _period(name, table(name, "free", top.get("free", {})), fixed)
+    params = config.load(preset, dotted=fixed)
+    speed_min, rotation, bound = _limits(name, table(name, "limits", top.get("limits", {})), commandable_limit(params))
+    return OptimiseSpec(
+        file=name,
+        preset=preset,
+        plant=plant,
+        objective=objective,
+        family=family,
+        harmonics=harmonics,
+        max_evaluations=max_evaluations,
+        seed=seed,
+        min_duration_s=min_duration_s,
+        fixed=fixed,
+        period=period,
+        fixed_period_s=params.gait.period_s,
+        control_period_s=params.pd.period_s,
+        speed_min_mps=speed_min,
+        rotation=rotation,
+        bound_rad=bound,
+        source=text,
+    )

@@ -1,0 +1,229 @@
+"""Gait optimisation: its SPEC's errors, a small problem whose optimum is known, its outputs, and a stop."""
+
+from __future__ import annotations
+
+import json
+import os
+import signal
+import subprocess
+import sys
+import textwrap
+import time
+import tomllib
+
+import numpy as np
+import pytest
+from scipy.optimize import minimize_scalar
+
+from purcell_twin.optimise.families import family, fourier_rows
+from purcell_twin.optimise.spec import load_spec
+from purcell_twin.optimise.study import optimise
+from purcell_twin.runs.commands import evaluate
+from purcell_twin.settings import config
+from twin.errors import ConfigError
+
+SQUARE_AT_ONE_SECOND = """
+preset = "symmetric"
+plant = "analytic"
+objective = "distance_per_cycle"
+family = "square"
+max_evaluations = 150
+seed = 0
+[fixed]
+"gait.period_s" = 1.0
+"""
+
+
+def _spec(tmp_path, text: str, name: str = "spec.toml"):
+    path = tmp_path / name
+    path.write_text(textwrap.dedent(text))
+    return path
+
+
+@pytest.mark.parametrize(
+    "text, message",
+    [
+        ('objective = "fast"', "objective: 'fast' is not one of speed, cost_of_transport, distance_per_cycle"),
+        ('family = "square"\nharmonics = 2', "harmonics: applies to the fourier family"),
+        ("harmonics = 0", "harmonics: 0: a whole number from 1 to 8"),
+        ('plant = "analytic"\nobjective = "cost_of_transport"', "objective: cost_of_transport needs the motors"),
+        ("max_evaluations = 5", "max_evaluations: 5: a whole number from 20"),
+        ("speed = 1", "speed: unknown entry"),
+        ('[fixed]\n"hydro.C_X" = 1', "fixed.hydro.C_X: unknown parameter 'hydro.C_X'"),
+        ('[fixed]\n"gait.kind" = "circle"', "fixed.gait.kind: is chosen by the family searched"),
+        ('[fixed]\n"gait.plant" = "twin"', "fixed.gait.plant: is chosen by the top-level `plant`"),
+        ('[fixed]\n"gait.period_s" = -1.0', "fixed: gait.period_s"),
+        ('[fixed]\n"gait.period_s" = 1.0\n[free.period_s]\nlow = 0.5\nhigh = 2', "free.period_s: the period is fixed"),
+        ("[free.period_s]\nlow = 2.0\nhigh = 1.0", "free.period_s: [2, 1] s: needs low < high"),
+        ("[free.period_s]\nlow = 0.5", "free.period_s.high: missing"),
+        ("[free.amplitude]\nlow = 0.5", "free.amplitude: unknown entry"),
+        ("[limits]\nspeed_min_mps = -0.1", "limits.speed_min_mps: -0.1: a speed"),
+        ('[limits]\nnet_rotation_per_cycle_rad = "any"\nrotation_tolerance_rad = 0.1', "tolerance_rad: applies to"),
+        ('[limits]\nnet_rotation_per_cycle_rad = "some"', "net_rotation_per_cycle_rad: 'some' is not a number"),
+        ("[limits]\nnet_rotation_per_cycle_rad = 0.1\nrotation_tolerance_rad = 0", "tolerance_rad: 0: must be > 0"),
+        ("[limits]\namplitude_max_rad = 3.0", "limits.amplitude_max_rad: 3 rad: within the joint range"),
+        ("[limits]\nturn = 0.1", "limits.turn: unknown entry"),
+        ("limits = 3", "limits: expected a table"),
+        ("seed = true", "seed: True: a whole number"),
+    ],
+)
+def test_spec_errors_are_one_line_naming_the_entry(tmp_path, text, message):
+    path = _spec(tmp_path, text)
+    with pytest.raises(ConfigError) as err:
+        load_spec(path)
+    assert str(err.value).startswith(f"{path}: ") and message in str(err.value), str(err.value)
+    assert "\n" not in str(err.value)
+
+
+def test_a_spec_that_is_a_folder_or_not_toml_is_refused(tmp_path):
+    with pytest.raises(ConfigError, match="is a folder"):
+        load_spec(tmp_path)
+    with pytest.raises(ConfigError, match="not valid TOML"):
+        load_spec(_spec(tmp_path, "plant = "))
+
+
+def test_every_point_of_a_family_box_is_a_gait_within_the_bound():
+    """The repair: random points of each family's box, shrunk where needed, all reach at most the bound, a
+    Fourier point's higher harmonics are no larger than its fundamental (one traversal per period), and a
+    point inside it all is left alone; their overrides resolve to valid parameters."""
+    rng = np.random.default_rng(3)
+    for name in ("fourier", "square", "circle"):
+        fam = family(name, 1.2, harmonics=2)
+        for u in rng.random((20, len(fam.coordinates))):
+            x = fam.low + u * (fam.high - fam.low)
+            assert fam.peak(fam.repaired(x)) <= 1.2 + 1e-9
+            config.load(dotted=fam.overrides(x))
+            if name == "fourier":
+                norms = np.linalg.norm(fourier_rows(fam.repaired(x))[1:].reshape(-1, 2, 2), axis=(1, 2))
+                assert np.all(norms[1:] <= norms[0] * (1 + 1e-12))
+    twice = np.zeros((5, 2))
+    twice[3:] = [[0.4, 0.0], [0.0, 0.4]]  # only the second harmonic: a circle traversed twice per period
+    twice[1] = [0.1, 0.0]
+    repaired = fourier_rows(family("fourier", 1.2).repaired(twice.T.reshape(-1)))
+    np.testing.assert_allclose(np.linalg.norm(repaired[3:]), 0.1)
+    np.testing.assert_array_equal(repaired[:3], twice[:3])
+    square = family("square", 1.2)
+    np.testing.assert_array_equal(square.repaired([0.5, 0.2]), [0.5, 0.2])
+    np.testing.assert_allclose(square.repaired([1.0, 0.5]), [0.8, 0.4])
+
+
+def _centred_square_distance(amplitude: float) -> float:
+    params = config.load(
+        "symmetric",
+        dotted={"gait.plant": "analytic", "gait.amplitude_rad": amplitude, "gait.period_s": 1.0, "gait.cycles": 10}
+    )
+    steady = evaluate("gait", params)["steady"]
+    return float(np.hypot(steady["dx_per_cycle_m"], steady["dy_per_cycle_m"]))
+
+
+def test_the_square_with_the_longest_stride_at_a_fixed_period_is_found(tmp_path):
+    """The distance per cycle of the square at T = 1 s on the analytic model of the symmetric swimmer peaks
+    inside the range (about 1.1 rad); 150 evaluations of the search find it: its amplitude within 0.03 rad of
+    the peak the test finds by itself (a scalar search over centred squares), its distance at least the peak's
+    less 0.2 %. The search may offset the square along the diagonal, which turns it: the default limit (a
+    straight gait, +- 0.01 rad per cycle) keeps the offset small."""
+    peak = minimize_scalar(lambda a: -_centred_square_distance(a), bounds=(0.7, 1.4), method="bounded")
+    result = optimise(load_spec(_spec(tmp_path, SQUARE_AT_ONE_SECOND)), workers=1)
+    summary = result["summary"]
+    assert summary["status"] == "completed" and summary["evaluations"] <= 150
+    optimum = summary["optimum"]
+    assert abs(optimum["coordinates"]["amplitude_rad"] - peak.x) < 0.03, (optimum["coordinates"], peak.x)
+    assert optimum["value"] >= -peak.fun * 0.998
+    assert summary["baseline"]["amplitude_rad"] == optimum["coordinates"]["amplitude_rad"]  # its own baseline
+    assert len(result["history"]) == summary["evaluations"]
+
+
+def _cli(*args, **kwargs):
+    return subprocess.run(
+        [sys.executable, "-m", "purcell_twin.cli", *args], capture_output=True, text=True, timeout=300, **kwargs
+    )
+
+
+def test_optimise_writes_its_outputs_and_the_optimum_runs_with_params(tmp_path):
+    """The command end to end on a small fourier search: every output, strict JSON with the figures the twin
+    measures for the optimum and the best square, and optimum.toml taken by ``gait --params``, which swims as
+    the summary says."""
+    spec = _spec(
+        tmp_path,
+        """
+        plant = "analytic"
+        objective = "speed"
+        family = "fourier"
+        harmonics = 1
+        max_evaluations = 40
+        min_duration_s = 4.0
+        [fixed]
+        "gait.period_s" = 1.0
+        """,
+    )
+    out = tmp_path / "out"
+    done = _cli("optimise", str(spec), "--out", str(out), "--workers", "2")
+    assert done.returncode == 0, done.stderr
+    assert done.stdout.startswith("optimisation completed: speed")
+    for name in ("optimum.toml", "optimisation.json", "history.csv", "report.md", "spec.toml", "manifest.json"):
+        assert (out / name).is_file(), name
+    for name in ("loops", "trajectories", "history"):
+        assert (out / "figures" / f"{name}.png").is_file()
+    summary = json.loads((out / "optimisation.json").read_text(), parse_constant=pytest.fail)
+    for key in ("status", "objective", "value", "evaluations", "twin", "baseline"):
+        assert key in summary
+    for key in ("speed_mps", "cost_of_transport", "distance_per_cycle_m", "net_rotation_per_cycle_rad"):
+        assert summary["twin"][key] is not None and summary["baseline"][key] is not None
+    assert {"amplitude_rad", "period_s"} <= set(summary["baseline"])
+    assert summary["evaluations"] <= 40
+    table = tomllib.loads((out / "optimum.toml").read_text())
+    assert table["gait"]["kind"] == "fourier" and table["gait"]["plant"] == "twin"
+    again = _cli("gait", "--params", str(out / "optimum.toml"), "--json", "-")
+    assert again.returncode == 0, again.stderr
+    steady = json.loads(again.stdout)["steady"]
+    assert steady["speed_mps"] == pytest.approx(summary["twin"]["speed_mps"], rel=0.05)
+    assert "x the best square's" in (out / "report.md").read_text()
+
+
+@pytest.mark.parametrize("sig, code", [(signal.SIGINT, 130), (signal.SIGTERM, 143)])
+def test_a_stopped_optimisation_reports_its_best_point(tmp_path, sig, code):
+    """Ctrl-C or SIGTERM mid-search: the exit code says which, and the outputs hold the best point reached
+    (its figures as evaluated, and its optimum.toml), with no worker left behind."""
+    spec = _spec(tmp_path, SQUARE_AT_ONE_SECOND.replace("max_evaluations = 150", "max_evaluations = 100000"))
+    out = tmp_path / "out"
+    proc = subprocess.Popen(
+        [sys.executable, "-m", "purcell_twin.cli", "optimise", str(spec), "--out", str(out), "--workers", "2"],
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+        start_new_session=True,
+    )
+    history = out / "history.csv"
+    deadline = time.monotonic() + 60
+    time.sleep(6.0)  # imports, the pool's start and some evaluations
+    os.kill(proc.pid, sig)
+    _, err = proc.communicate(timeout=max(1.0, deadline - time.monotonic()))
+    assert proc.returncode == code, err
+    summary = json.loads((out / "optimisation.json").read_text())
+    assert summary["status"] == ("interrupted" if sig == signal.SIGINT else "terminated")
+    assert summary["optimum"]["value"] > 0 and summary["evaluations"] > 0
+    assert len(history.read_text().splitlines()) == summary["evaluations"] + 1
+    assert (out / "optimum.toml").is_file()
+    leftover = subprocess.run(["pgrep", "-g", str(proc.pid)], capture_output=True, text=True)
+    assert leftover.stdout.strip() == "", "workers left behind"
+
+
+@pytest.mark.slow
+def test_the_shipped_steering_family_turns_and_swims_as_it_says():
+    """Every gait of examples/steering/family.toml, re-run on the twin: its speed within 1 % and its turn per
+    cycle within 0.005 rad of what the file says (the same run: only the host's floating point may differ), the
+    turns in the order asked and each within its tolerance of the turn asked."""
+    from pathlib import Path
+
+    from purcell_twin.optimise.search import evaluate_gait
+
+    shipped = tomllib.loads((Path(__file__).parents[1] / "examples" / "steering" / "family.toml").read_text())
+    turns = []
+    for gait in shipped["gait"]:
+        dotted = {"gait.plant": "twin", "gait.kind": "fourier", "gait.fourier": gait["fourier"]}
+        figures = evaluate_gait(config.DEFAULT_PRESET, {**dotted, "gait.period_s": gait["period_s"]}, 10.0)["figures"]
+        assert figures["speed_mps"] == pytest.approx(gait["speed_mps"], rel=0.01)
+        assert figures["net_rotation_per_cycle_rad"] == pytest.approx(gait["net_rotation_per_cycle_rad"], abs=0.005)
+        assert abs(figures["net_rotation_per_cycle_rad"] - gait["turn_per_cycle_rad"]) <= 0.01 + 0.005
+        turns.append(figures["net_rotation_per_cycle_rad"])
+    assert turns == sorted(turns)
