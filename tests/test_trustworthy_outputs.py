@@ -191,7 +191,11 @@ def test_the_gait_line_gives_the_steady_figure_and_says_so(tmp_path, monkeypatch
     steady = json.loads((tmp_path / "g.json").read_text())["steady"]
     line = capsys.readouterr().out
     assert steady["cycles"] == [4, 6]
-    assert f"steady dx per cycle {steady['dx_per_cycle_m'] * 1000:.2f} mm (mean of cycles 4-6" in line
+    figures = f"{steady['dx_per_cycle_m'] * 1000:.2f} mm, speed {steady['speed_mps'] * 100:.2f} cm/s"
+    assert f"steady dx per cycle {figures} (mean of cycles 4-6" in line
+    assert cli.main(["gait", "--plant", "twin", "--cycles", "6", "--json", "t.json"]) == 0
+    steady = json.loads((tmp_path / "t.json").read_text())["steady"]
+    assert f"cost of transport {steady['cost_of_transport']:.3g} (mean of cycles 4-6" in capsys.readouterr().out
 
 
 # -- sweeps ---------------------------------------------------------------------------------------------------

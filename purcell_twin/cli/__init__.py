@@ -483,7 +483,12 @@ def _steady_line(steady: Steady | None) -> str:
         if first == last
         else f"mean of cycles {first}-{last}, past the start from rest"
     )
-    return f"steady dx per cycle {steady['dx_per_cycle_m'] * 1000:.2f} mm ({which})"
+    cost = steady["cost_of_transport"]
+    energy = "" if cost is None else f", cost of transport {cost:.3g}"
+    return (
+        f"steady dx per cycle {steady['dx_per_cycle_m'] * 1000:.2f} mm, speed {steady['speed_mps'] * 100:.2f} cm/s"
+        f"{energy} ({which})"
+    )
 
 
 class _Parser(argparse.ArgumentParser):
