@@ -110,7 +110,7 @@ def test_every_point_of_a_family_box_is_a_gait_within_the_bound():
 def _centred_square_distance(amplitude: float) -> float:
     params = config.load(
         "symmetric",
-        dotted={"gait.plant": "analytic", "gait.amplitude_rad": amplitude, "gait.period_s": 1.0, "gait.cycles": 10}
+        dotted={"gait.plant": "analytic", "gait.amplitude_rad": amplitude, "gait.period_s": 1.0, "gait.cycles": 10},
     )
     steady = evaluate("gait", params)["steady"]
     return float(np.hypot(steady["dx_per_cycle_m"], steady["dy_per_cycle_m"]))
@@ -180,6 +180,18 @@ def test_optimise_writes_its_outputs_and_the_optimum_runs_with_params(tmp_path):
     assert "x the best square's" in (out / "report.md").read_text()
 
 
+def _children(pid: int) -> list[str]:
+    return subprocess.run(["pgrep", "-P", str(pid)], capture_output=True, text=True).stdout.split()
+
+
+def _pool_started(pid: int) -> bool:
+    """Both workers of the pool are there, and still there half a second later (not a passing child, such as
+    the probe of MuJoCo's C library)."""
+    first = set(_children(pid))
+    time.sleep(0.5)
+    return len(first & set(_children(pid))) >= 2
+
+
 @pytest.mark.parametrize("sig, code", [(signal.SIGINT, 130), (signal.SIGTERM, 143)])
 def test_a_stopped_optimisation_reports_its_best_point(tmp_path, sig, code):
     """Ctrl-C or SIGTERM mid-search: the exit code says which, and the outputs hold the best point reached
@@ -194,10 +206,15 @@ def test_a_stopped_optimisation_reports_its_best_point(tmp_path, sig, code):
         start_new_session=True,
     )
     history = out / "history.csv"
-    deadline = time.monotonic() + 60
-    time.sleep(6.0)  # imports, the pool's start and some evaluations
+    deadline = time.monotonic() + 120
+    while not _pool_started(proc.pid) and time.monotonic() < deadline:  # imports, the SPEC, then the pool
+        time.sleep(0.2)
+    if not _pool_started(proc.pid):
+        proc.kill()
+        pytest.fail(f"the pool never started: {proc.communicate()}")
+    time.sleep(3.0)  # some hundreds of 20 ms evaluations, even on a loaded machine
     os.kill(proc.pid, sig)
-    _, err = proc.communicate(timeout=max(1.0, deadline - time.monotonic()))
+    _, err = proc.communicate(timeout=max(10.0, deadline - time.monotonic()))
     assert proc.returncode == code, err
     summary = json.loads((out / "optimisation.json").read_text())
     assert summary["status"] == ("interrupted" if sig == signal.SIGINT else "terminated")

@@ -133,40 +133,47 @@ class Search:
         return {**self.spec.base(plant), **self.family.overrides(x), "gait.period_s": period_s}
 
     def evaluate(self, points: list) -> list[float]:
-        """The penalised objective at each u of ``points``, all at once on the pool."""
+        """The penalised objective at each u of ``points``, all at once on the pool, in their order. Stopped
+        (Ctrl-C, SIGTERM), the points whose runs had finished are kept, in their order, and the stop goes on."""
         gaits = [self.point(u) for u in points]
         runs = [(self.spec.preset, self.dotted(x, period), self.spec.min_duration_s) for x, period in gaits]
-        if self.pool is None:
-            results = {}
-            for i, run in enumerate(runs):
-                results[i] = evaluate_gait(*run)
-                self.stop.check()
-                self.bar.update()
-        else:
-            jobs = {i: (evaluate_gait, *run) for i, run in enumerate(runs)}
-            results = self.pool.run(
-                jobs, on_result=lambda key, result: self.bar.update(), progress=False, stop=self.stop
-            )
-        values = []
-        for i, (x, period) in enumerate(gaits):
-            value = penalised(self.spec, results[i])
-            entry = {
-                "search": self.label,
-                "evaluation": len(self.history) + 1,
-                "coordinates": self.family.describe(x),
-                "period_s": period,
-                "status": results[i]["status"],
-                "error": results[i]["error"],
-                "figures": results[i]["figures"],
-                "penalised": value,
-                "feasible": value < INFEASIBLE,
-            }
-            self.history.append(entry)
-            if self.best is None or value < self.best["penalised"]:
-                self.best = {**entry, "x": x}
-                self.bar.set_postfix({self.label: f"{value:.4g}"}, refresh=False)
-            values.append(value)
+        results: dict[int, dict] = {}
+
+        def arrived(key: int, result: dict) -> None:
+            results[key] = result
+            self.bar.update()
+
+        try:
+            if self.pool is None:
+                for i, run in enumerate(runs):
+                    arrived(i, evaluate_gait(*run))
+                    self.stop.check()
+            else:
+                jobs = {i: (evaluate_gait, *run) for i, run in enumerate(runs)}
+                self.pool.run(jobs, on_result=arrived, progress=False, stop=self.stop)
+        finally:
+            values = [self._keep(*gaits[i], results[i]) for i in sorted(results)]
         return values
+
+    def _keep(self, x: np.ndarray, period_s: float, result: dict) -> float:
+        """One evaluation into the history (and the best, if it is); its penalised objective."""
+        value = penalised(self.spec, result)
+        entry = {
+            "search": self.label,
+            "evaluation": len(self.history) + 1,
+            "coordinates": self.family.describe(x),
+            "period_s": period_s,
+            "status": result["status"],
+            "error": result["error"],
+            "figures": result["figures"],
+            "penalised": value,
+            "feasible": value < INFEASIBLE,
+        }
+        self.history.append(entry)
+        if self.best is None or value < self.best["penalised"]:
+            self.best = {**entry, "x": x}
+            self.bar.set_postfix({self.label: f"{value:.4g}"}, refresh=False)
+        return value
 
     def map(self, _function, population) -> list[float]:
         """Differential evolution's ``workers``: the population evaluated on the pool (its own function, the

@@ -1,0 +1,289 @@
+"""Gait design on the twin, with ``purcell-twin optimise``: the fastest gait (examples/optimise/fastest/), the
+most efficient at least as fast as the follower's translation primitive (examples/optimise/efficient/), the
+front of cost of transport against speed for the Fourier, square and circle families
+(examples/optimise/front/), and the follower's steering family (examples/steering/: family.toml, the gaits
+that turn -0.3 .. 0.3 rad per cycle, each the fastest that turns so much). With ``--write README.md`` the
+README's tables, read from the JSON these write, replace the blocks between the markers; ``--tables-only``
+rewrites them from the results already there."""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import tempfile
+from pathlib import Path
+
+import tomli_w
+from readme_block import add_write_option, replace_block
+
+from purcell_twin import cli
+from purcell_twin.optimise.search import evaluate_gait
+from purcell_twin.optimise.spec import load_spec
+from purcell_twin.optimise.study import optimise
+from purcell_twin.output import figures, outputs
+from purcell_twin.settings import config
+
+ROOT = Path(__file__).parents[1]
+OPTIMISE = ROOT / "examples" / "optimise"
+STEERING = ROOT / "examples" / "steering"
+TURNS_RAD = (-0.3, -0.2, -0.1, -0.05, 0.0, 0.05, 0.1, 0.2, 0.3)  # per cycle
+FRONT_SPEEDS_MPS = (0.02, 0.03, 0.045, 0.06, 0.08, 0.10)  # the speed_min_mps of the front's points
+FRONT_FAMILIES = ("fourier", "circle")  # each run's baseline is the square's point
+BUDGET = {"fourier": 1200, "circle": 300}  # evaluations per point of the front and of the steering family
+HARMONICS = 3  # two harmonics could not match the square's speed (0.98x in 2000 evaluations); three pass it
+ROTATION_TOLERANCE_RAD = 0.01
+PARTS = ("fastest", "efficient", "front", "steering")
+# every search's physics step: at the default 2.5 ms a fast gait's speed is 2 % short, and a slow gait's cost of
+# transport 1.9 %, of their values at a five times finer step; at 1 ms both agree within 1 %
+FIXED = {"sim.timestep_s": 0.001}
+
+
+def translation_speed_mps() -> float:
+    """The follower's translation primitive on the twin: the square of follow.amplitude_rad at follow.period_s."""
+    f = config.load().follow
+    dotted = {"gait.plant": "twin", "gait.kind": "square", "gait.amplitude_rad": f.amplitude_rad}
+    result = evaluate_gait(config.DEFAULT_PRESET, {**dotted, "gait.period_s": f.period_s}, 10.0)
+    return result["figures"]["speed_mps"]
+
+
+def spec_text(lines: dict, sections: dict) -> str:
+    return tomli_w.dumps({**lines, **sections})
+
+
+def write_efficient_spec() -> None:
+    """examples/optimise/efficient.toml, its speed_min_mps the translation primitive's speed as measured now."""
+    speed = translation_speed_mps()
+    head = (
+        "# The most efficient gait at least as fast as the follower's translation primitive (the square of\n"
+        f"# follow.amplitude_rad at follow.period_s swims {100 * speed:.2f} cm/s on the twin; written by\n"
+        "# scripts/gait_design.py efficient).\n"
+    )
+    top = {"plant": "twin", "objective": "cost_of_transport", "family": "fourier", "harmonics": HARMONICS}
+    top |= {"max_evaluations": 2000, "seed": 0}
+    sections = {"fixed": FIXED, "free": {"period_s": {"low": 0.3, "high": 4.0}}}
+    sections["limits"] = {"speed_min_mps": round(speed, 4)}
+    (OPTIMISE / "efficient.toml").write_text(head + spec_text(top, sections))
+
+
+def run_command(name: str, workers: int | None) -> None:
+    """``purcell-twin optimise examples/optimise/NAME.toml --out examples/optimise/NAME --force``, from the
+    repository's root with relative paths (so that the report names no folder of this machine)."""
+    os.chdir(ROOT)
+    argv = ["optimise", f"examples/optimise/{name}.toml", "--out", f"examples/optimise/{name}", "--force"]
+    if cli.main(argv + (["--workers", str(workers)] if workers else [])) != 0:
+        raise SystemExit(f"optimise {name} failed")
+
+
+def _optimise(text: str, workers: int) -> dict:
+    with tempfile.TemporaryDirectory() as folder:
+        path = Path(folder) / "spec.toml"
+        path.write_text(text)
+        return optimise(load_spec(path), workers)["summary"]
+
+
+def front(workers: int) -> dict:
+    """Per speed_min_mps, the least cost of transport of each family (its twin figures at the optimum)."""
+    rows = []
+    for speed in FRONT_SPEEDS_MPS:
+        for name in FRONT_FAMILIES:
+            top = {"plant": "twin", "objective": "cost_of_transport", "family": name}
+            if name == "fourier":
+                top["harmonics"] = HARMONICS
+            top |= {"max_evaluations": BUDGET[name], "seed": 0}
+            sections = {"fixed": FIXED, "free": {"period_s": {"low": 0.3, "high": 4.0}}}
+            s = _optimise(spec_text(top, {**sections, "limits": {"speed_min_mps": speed}}), workers)
+            families = {name: (s["twin"], s["optimum"])}
+            if name == "fourier":
+                families["square"] = (s["baseline"], s["baseline"])
+            for fam, (twin, point) in families.items():
+                rows.append({"speed_min_mps": speed, "family": fam, "period_s": point["period_s"], **(twin or {})})
+                print(f"front: {fam} at >= {speed} m/s: {twin}", flush=True)
+    return {"rows": rows}
+
+
+def steering(workers: int) -> dict:
+    """The steering family at the follower's period and amplitude bound: per turn, the fastest Fourier gait
+    and the fastest offset square (the baseline) that turn so much per cycle."""
+    f = config.load().follow
+    gaits = []
+    for turn in TURNS_RAD:
+        top = {"plant": "twin", "objective": "speed", "family": "fourier", "harmonics": HARMONICS}
+        top |= {"max_evaluations": BUDGET["fourier"], "seed": 0}
+        limits = {
+            "net_rotation_per_cycle_rad": turn,
+            "rotation_tolerance_rad": ROTATION_TOLERANCE_RAD,
+            "amplitude_max_rad": f.amplitude_rad,
+        }
+        s = _optimise(spec_text(top, {"fixed": {**FIXED, "gait.period_s": f.period_s}, "limits": limits}), workers)
+        print(f"steering {turn:+.2f}: {s['twin']} (offset square {s['baseline']})", flush=True)
+        as_run = {k: v for k, v in s["optimum"]["overrides"].items() if k not in FIXED}
+        gaits.append(
+            {
+                "turn_per_cycle_rad": turn,
+                "period_s": f.period_s,
+                "fourier": s["optimum"]["overrides"]["gait.fourier"],
+                "feasible": s["optimum"]["feasible"],
+                "twin": s["twin"],
+                "twin_default_step": evaluate_gait(config.DEFAULT_PRESET, as_run, 10.0)["figures"],
+                "finer_timestep_change": s["checks"]["optimum"]["finer_timestep"]["relative_change"],
+                "offset_square": {
+                    k: s["baseline"][k]
+                    for k in ("amplitude_rad", "offset_rad", "feasible", "speed_mps", "net_rotation_per_cycle_rad")
+                },
+            }
+        )
+    return {"period_s": f.period_s, "amplitude_max_rad": f.amplitude_rad, "gaits": gaits}
+
+
+def family_toml(result: dict) -> str:
+    """The steering family as a parameter file: one [[gait]] per turn, with what the twin measured."""
+    head = (
+        "# The follower's steering family, made by scripts/gait_design.py steering: per turn per cycle, the fastest\n"
+        f"# {HARMONICS}-harmonic Fourier gait at follow.period_s within follow.amplitude_rad (gait.kind =\n"
+        "# fourier with this gait.fourier and gait.period_s selects one), its speed and turn measured on the twin\n"
+        "# at its default physics step, as the follower runs it (found at 1 ms).\n"
+    )
+    gaits = [
+        {
+            "turn_per_cycle_rad": g["turn_per_cycle_rad"],
+            "period_s": g["period_s"],
+            "fourier": g["fourier"],
+            "speed_mps": g["twin_default_step"]["speed_mps"],
+            "net_rotation_per_cycle_rad": g["twin_default_step"]["net_rotation_per_cycle_rad"],
+        }
+        for g in result["gaits"]
+    ]
+    return head + tomli_w.dumps({"gait": gaits})
+
+
+def write_steering(result: dict) -> None:
+    STEERING.mkdir(exist_ok=True)
+    outputs.write_json(STEERING / "family.json", result)
+    (STEERING / "family.toml").write_text(family_toml(result))
+    points = {
+        "fourier (optimised)": [
+            (g["twin"]["net_rotation_per_cycle_rad"], g["twin"]["speed_mps"]) for g in result["gaits"]
+        ],
+        "offset square": [
+            (g["offset_square"]["net_rotation_per_cycle_rad"], g["offset_square"]["speed_mps"]) for g in result["gaits"]
+        ],
+    }
+    path = STEERING / "speed_against_turn.png"
+    path.unlink(missing_ok=True)
+    figures.points(points, "net rotation per cycle (rad)", "speed (m/s)", path)
+
+
+def write_front(result: dict) -> None:
+    folder = OPTIMISE / "front"
+    folder.mkdir(exist_ok=True)
+    outputs.write_json(folder / "front.json", result)
+    points = {
+        fam: [
+            (r["speed_mps"], r["cost_of_transport"])
+            for r in result["rows"]
+            if r["family"] == fam and r.get("speed_mps")
+        ]
+        for fam in ("fourier", "square", "circle")
+    }
+    path = folder / "front.png"
+    path.unlink(missing_ok=True)
+    figures.points(points, "speed (m/s)", "cost of transport (electrical)", path)
+
+
+def _num(value, digits: int = 3) -> str:
+    return "-" if value is None else f"{value:.{digits}g}"
+
+
+def steering_table() -> str:
+    result = json.loads((STEERING / "family.json").read_text())
+    straight = next(g for g in result["gaits"] if g["turn_per_cycle_rad"] == 0.0)["twin"]["speed_mps"]
+    lines = [
+        "| turn asked (rad/cycle) | optimised: turn | speed (cm/s) | of the straight | offset square: turn | "
+        "speed (cm/s) | optimised / square |",
+        "|---|---|---|---|---|---|---|",
+    ]
+    for g in result["gaits"]:
+        t, s = g["twin"], g["offset_square"]
+        ratio = t["speed_mps"] / s["speed_mps"] if s["feasible"] and s["speed_mps"] else None
+        lines.append(
+            f"| {g['turn_per_cycle_rad']:+.2f} | {t['net_rotation_per_cycle_rad']:+.3f} | {100 * t['speed_mps']:.2f} | "
+            f"{t['speed_mps'] / straight:.0%} | "
+            + (f"{s['net_rotation_per_cycle_rad']:+.3f} | {100 * s['speed_mps']:.2f}" if s["feasible"] else "none | -")
+            + f" | {_num(ratio)} |"
+        )
+    return "\n".join(lines)
+
+
+def optimum_table() -> str:
+    lines = [
+        "| SPEC | objective | optimum: speed (cm/s) | cost of transport | period (s) | best square: speed (cm/s) | "
+        "cost of transport | amplitude (rad) | period (s) | ratio | 5x finer step: largest change |",
+        "|---|---|---|---|---|---|---|---|---|---|---|",
+    ]
+    for name in ("fastest", "efficient"):
+        s = json.loads((OPTIMISE / name / "optimisation.json").read_text())
+        t, b = s["twin"], s["baseline"]
+        key = "speed_mps" if s["objective"] == "speed" else "cost_of_transport"
+        changes = [
+            abs(v)
+            for check in s["checks"].values()
+            if check is not None
+            for v in check["finer_timestep"]["relative_change"].values()
+            if v is not None
+        ]
+        lines.append(
+            f"| `examples/optimise/{name}.toml` | {s['objective']} | {100 * t['speed_mps']:.2f} | "
+            f"{_num(t['cost_of_transport'])} | {s['optimum']['period_s']:.3g} | {100 * b['speed_mps']:.2f} | "
+            f"{_num(b['cost_of_transport'])} | {b['amplitude_rad']:.3g} | {b['period_s']:.3g} | "
+            f"{t[key] / b[key]:.2f}x | {max(changes):.2%} |"
+        )
+    return "\n".join(lines)
+
+
+def front_table() -> str:
+    rows = json.loads((OPTIMISE / "front" / "front.json").read_text())["rows"]
+    lines = [
+        "| speed at least (cm/s) | fourier: CoT | speed | square: CoT | speed | circle: CoT | speed |",
+        "|---|---|---|---|---|---|---|",
+    ]
+    for speed in dict.fromkeys(r["speed_min_mps"] for r in rows):
+        cells = []
+        for fam in ("fourier", "square", "circle"):
+            r = next((r for r in rows if r["speed_min_mps"] == speed and r["family"] == fam), {})
+            feasible = r.get("speed_mps") is not None and r["speed_mps"] >= speed * 0.999
+            cells += [_num(r.get("cost_of_transport")), f"{100 * r['speed_mps']:.2f}"] if feasible else ["none", "-"]
+        lines.append(f"| {100 * speed:.1f} | " + " | ".join(cells) + " |")
+    return "\n".join(lines)
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__)
+    parser.add_argument("parts", nargs="*", metavar="PART", help=f"of {', '.join(PARTS)} (default: all)")
+    parser.add_argument("--workers", type=int, default=os.cpu_count() or 1)
+    parser.add_argument("--tables-only", action="store_true", help="only rewrite the README's tables")
+    add_write_option(parser)
+    args = parser.parse_args()
+    unknown = sorted(set(args.parts) - set(PARTS))
+    if unknown:
+        parser.error(f"no part {unknown[0]!r} (of {', '.join(PARTS)})")
+    if not args.tables_only:
+        for part in args.parts or PARTS:
+            if part in ("fastest", "efficient"):
+                if part == "efficient":
+                    write_efficient_spec()
+                run_command(part, args.workers)
+            elif part == "front":
+                write_front(front(args.workers))
+            else:
+                write_steering(steering(args.workers))
+    if args.write is not None:
+        replace_block(args.write, "optimise", optimum_table())
+        replace_block(args.write, "front", front_table())
+        replace_block(args.write, "steering", steering_table())
+    else:
+        print(optimum_table(), front_table(), steering_table(), sep="\n\n")
+
+
+if __name__ == "__main__":
+    main()
