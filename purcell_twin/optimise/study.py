@@ -11,6 +11,7 @@ from typing import TypedDict
 import numpy as np
 from tqdm import tqdm
 
+from controllers.shape_space import fourier_peak
 from purcell_twin.optimise.families import family, fourier_of, gait_loop
 from purcell_twin.optimise.search import FIGURES, Search, evaluate_gait, objective_value
 from purcell_twin.optimise.spec import OptimiseSpec
@@ -65,19 +66,22 @@ def _check(search: Search, best: dict, plant: str | None = None) -> dict:
 
 
 def _seeds(spec: OptimiseSpec, baseline: Search, main: Search) -> tuple:
-    """The best square as a point of the main family (its Fourier series, or its best-fitting ellipse: the
-    series' first harmonic, which the family reads as the two semi-axes of a loop it traverses the same
-    way), so that the search starts from a gait at least near the baseline's."""
+    """The best square as points of the main family, so that its search starts near the baseline's gait: for
+    a Fourier family the square's series and its first harmonic alone (the ellipse it rounds to, enlarged to
+    the bound where it fits inside it), for the circle family that ellipse's semi-axes and offset."""
     best = baseline.best
     if best is None or best["figures"] is None:
         return ()
     rows = fourier_of(gait_loop(spec.preset, baseline.dotted(best["x"], best["period_s"])), spec.harmonics)
+    ellipse = rows.copy()
+    ellipse[3:] = 0.0
+    ellipse *= spec.bound_rad / fourier_peak(ellipse)
     if main.family.name == "fourier":
-        x = rows.T.reshape(-1)
+        points = [rows.T.reshape(-1), ellipse.T.reshape(-1)]
     else:  # circle: the semi-axes and offset of the first harmonic's ellipse
-        axes = np.hypot(rows[1], rows[2])
-        x = np.array([axes[0], axes[1], rows[0].mean()])
-    return (main.unit(main.family.repaired(x), best["period_s"]),)
+        axes = np.hypot(ellipse[1], ellipse[2])
+        points = [np.array([axes[0], axes[1], ellipse[0].mean()])]
+    return tuple(main.unit(main.family.repaired(x), best["period_s"]) for x in points)
 
 
 class Limits(TypedDict):
