@@ -22,6 +22,16 @@ def fourier_angle(coefficients: np.ndarray, joint: int, phase_rad):
     return c[0] + np.cos(angles) @ c[1::2] + np.sin(angles) @ c[2::2]
 
 
+def turning_number(alpha_dot: np.ndarray) -> int:
+    """How many times the direction of motion in shape space turns over one period, from the joint velocities
+    ``alpha_dot`` ((N, 2) rad/s, sampled evenly over the period, densely enough that the direction changes by
+    less than half a turn between samples): +1 for a loop traversed once counter-clockwise, -1 clockwise, 0 for a
+    figure-eight, 2 for a loop traversed twice or one with an inner loop of the same sense."""
+    heading = np.arctan2(alpha_dot[:, 1], alpha_dot[:, 0])
+    steps = np.diff(np.append(heading, heading[0]))
+    return round(float(np.sum((steps + math.pi) % (2 * math.pi) - math.pi)) / (2 * math.pi))
+
+
 def fourier_peak(coefficients) -> float:
     """The largest |alpha| (rad) a Fourier gait reaches over its cycle: the largest of dense phase samples,
     each joint's refined by a bounded scalar search between the samples beside it (to ~1e-10 rad)."""

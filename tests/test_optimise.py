@@ -107,6 +107,49 @@ def test_every_point_of_a_family_box_is_a_gait_within_the_bound():
     np.testing.assert_allclose(square.repaired([1.0, 0.5]), [0.8, 0.4])
 
 
+@pytest.mark.parametrize(
+    "kind, rows, direction, turns",
+    [
+        ("square", (), "ccw", 1),
+        ("square", (), "cw", -1),
+        ("bisquare", (), "ccw", 0),
+        ("fourier", [[0, 0], [0.5, 0], [0, 0.5], [0, 0], [0, 0]], "ccw", 1),
+        ("fourier", [[0, 0], [0, 0], [0, 0], [0.5, 0], [0, 0.5]], "ccw", 2),  # a circle traversed twice
+        ("fourier", [[0, 0], [0.5, 0], [0, 0.5], [0.4, 0], [0, 0.4]], "ccw", 2),  # a loop with an inner loop
+        ("fourier", [[0, 0], [0.5, 0], [0, 0.5], [0.1, 0], [0, 0.1]], "ccw", 1),  # a dented circle: once
+        ("fourier", [[0, 0], [0.5, 0], [0, 0], [0, 0], [0, 0.5]], "ccw", 0),  # sin 2 phi against cos phi: an eight
+    ],
+)
+def test_the_turning_number_counts_how_often_a_loop_is_traversed(kind, rows, direction, turns):
+    from controllers.gaits import make_gait
+    from controllers.shape_space import turning_number
+
+    gait = make_gait(kind, 0.6, 2.0, direction, fourier=rows)
+    assert turning_number(gait(np.arange(720) * 2.0 / 720)[1]) == turns
+
+
+def test_a_gait_that_turns_more_than_once_is_refused_without_a_run():
+    """At a fixed period a loop traversed twice is the same loop at half the period: the evaluation refuses it
+    before any run, and the search ranks it outside the limits by its turns beyond one."""
+    from purcell_twin.optimise.search import INFEASIBLE, evaluate_gait, penalised
+
+    twice = {"gait.kind": "fourier", "gait.fourier": [[0, 0], [0, 0], [0, 0], [0.5, 0], [0, 0.5]]}
+    result = evaluate_gait(config.DEFAULT_PRESET, {**twice, "gait.plant": "analytic"}, 10.0)
+    assert result["status"] == "refused" and result["figures"] is None and result["wall_time_s"] < 0.5
+    assert "turns 2 times per cycle" in result["error"]
+    spec = load_spec(_write(SQUARE_AT_ONE_SECOND))
+    assert penalised(spec, result) == INFEASIBLE * 2
+
+
+def _write(text: str):
+    import tempfile
+    from pathlib import Path
+
+    path = Path(tempfile.mkdtemp()) / "spec.toml"
+    path.write_text(textwrap.dedent(text))
+    return path
+
+
 def _centred_square_distance(amplitude: float) -> float:
     params = config.load(
         "symmetric",

@@ -87,11 +87,20 @@ def verdicts(summary: dict) -> list[str]:
     if summary["plant"] == "analytic" and summary["optimum"] is not None and twin is not None:
         changes = relative_changes(summary["optimum"]["figures"], twin) or {}
         speed = changes.get("speed_mps")
+        check = summary["checks"]["optimum"] or {}
         if speed is not None:
-            lines.append(
+            line = (
                 f"- The twin's speed of the optimum found on the analytic model is {speed:+.1%} from the analytic "
-                f"prediction ({'within' if abs(speed) <= TWIN_TOLERANCE else 'beyond'} {TWIN_TOLERANCE:.0%})."
+                f"prediction ({'within' if abs(speed) <= TWIN_TOLERANCE else 'beyond'} {TWIN_TOLERANCE:.0%})"
             )
+            tracking, saturated = check.get("tracking_rms_rad"), check.get("saturated_fraction")
+            if abs(speed) > TWIN_TOLERANCE and tracking is not None and saturated is not None:
+                line += (
+                    ": the analytic model's joints follow the gait exactly, the twin's through the motors and the "
+                    f"PD, with RMS errors of {tracking[0]:.3f} and {tracking[1]:.3f} rad (rear, front) and the "
+                    f"motors at their supply voltage {saturated[0]:.0%} and {saturated[1]:.0%} of the time"
+                )
+            lines.append(line + ".")
     if summary["optimum"] is not None and not summary["optimum"]["feasible"]:
         lines.append("- **No gait met the limits**: the optimum reported is the one nearest to them.")
     return lines

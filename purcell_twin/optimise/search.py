@@ -14,6 +14,8 @@ from scipy.optimize import differential_evolution, minimize
 from scipy.stats import qmc
 from tqdm import tqdm
 
+from controllers.gaits import gait_from_params
+from controllers.shape_space import turning_number
 from purcell_twin.optimise.families import Family
 from purcell_twin.optimise.spec import OptimiseSpec
 from purcell_twin.runs import commands
@@ -26,6 +28,7 @@ INFEASIBLE = 1e6  # the penalised objective of a gait outside the limits: 1e6 (1
 FAILED = 1e9  # of a run that diverged or failed
 GLOBAL_SHARE = 0.75  # of the budget for differential evolution; the rest polishes with Nelder-Mead
 POPULATION = 40  # about this many points per generation (at least 5 per coordinate)
+TURN_SAMPLES = 720  # joint velocities per period for the turning number: half a degree of phase apart
 FIGURES = (
     "speed_mps",
     "cost_of_transport",
@@ -38,33 +41,55 @@ FIGURES = (
 def evaluate_gait(preset: str, dotted: dict, min_duration_s: float) -> dict:
     """One gait run (in a worker) of at least ``min_duration_s`` (whole cycles, at least gait.cycles), its
     steady figures: speed (m/s), costs of transport, distance (m) and rotation (rad) per cycle, and on the twin
-    each motor's fraction of the time at its supply voltage. A diverged or refused run is a result with its
-    error, not an exception."""
+    each motor's fraction of the time at its supply voltage and the joints' RMS tracking error (rad). Refused
+    without a run (``status`` refused) where its loop turns more than once per cycle: at a given period, a loop
+    traversed twice, or with an inner loop of the same sense, is a faster gait in disguise (docs/design.md
+    §9.2). A diverged or failed run is a result with its error, not an exception."""
     start = time.perf_counter()
-    result: dict = {"status": "completed", "error": None, "figures": None, "saturated_fraction": None}
+    result: dict = {"status": "completed", "error": None, "figures": None}
+    result.update(saturated_fraction=None, tracking_rms_rad=None)
     try:
         params = config.load(preset, dotted=dotted)
-        cycles = max(params.gait.cycles, math.ceil(min_duration_s / params.gait.period_s - 1e-9))
-        summary = commands.evaluate("gait", config.apply(params, dotted={"gait.cycles": cycles}))
-        steady = summary["steady"]
-        if summary["status"] != "completed" or steady is None:
-            result.update(status="failed", error=summary["status"])
+        gait = gait_from_params(params)
+        turns = turning_number(gait(np.arange(TURN_SAMPLES) * gait.period_s / TURN_SAMPLES)[1])
+        if abs(turns) > 1:
+            result.update(status="refused", error=f"its loop turns {turns} times per cycle", turns=turns)
         else:
-            result["figures"] = {
-                "speed_mps": steady["speed_mps"],
-                "cost_of_transport": steady["cost_of_transport"],
-                "mechanical_cost_of_transport": steady["mechanical_cost_of_transport"],
-                "distance_per_cycle_m": steady["speed_mps"] * params.gait.period_s,
-                "net_rotation_per_cycle_rad": steady["dtheta_per_cycle_rad"],
-            }
-            motors = summary.get("motors")
-            result["saturated_fraction"] = None if motors is None else motors["saturated_fraction"]
+            result.update(_steady_figures(params, min_duration_s))
     except SimulationDiverged as exc:
         result.update(status="diverged", error=str(exc))
     except ConfigError as exc:
         result.update(status="failed", error=str(exc))
     result["wall_time_s"] = time.perf_counter() - start
     return result
+
+
+def _steady_figures(params, min_duration_s: float) -> dict:
+    """The run of :func:`evaluate_gait`: its status, error, figures and (twin) motor saturation and tracking."""
+    cycles = max(params.gait.cycles, math.ceil(min_duration_s / params.gait.period_s - 1e-9))
+    summary = commands.evaluate("gait", config.apply(params, dotted={"gait.cycles": cycles}))
+    steady = summary["steady"]
+    if summary["status"] != "completed" or steady is None:
+        return {"status": "failed", "error": summary["status"]}
+    motors, tracking = summary.get("motors"), summary.get("joint_tracking")
+    figures = {
+        "speed_mps": steady["speed_mps"],
+        "cost_of_transport": steady["cost_of_transport"],
+        "mechanical_cost_of_transport": steady["mechanical_cost_of_transport"],
+        "distance_per_cycle_m": steady["speed_mps"] * params.gait.period_s,
+        "net_rotation_per_cycle_rad": steady["dtheta_per_cycle_rad"],
+    }
+    return {
+        "figures": figures,
+        "saturated_fraction": None if motors is None else motors["saturated_fraction"],
+        "tracking_rms_rad": None if tracking is None else tracking["rms_error_rad"],
+    }
+
+
+def refused_violation(result: dict) -> float:
+    """How far a gait refused before its run is outside the family: the turns beyond one of a loop that winds
+    more than once per cycle (0 for a gait that ran)."""
+    return abs(result.get("turns", 1)) - 1.0
 
 
 def objective_value(objective: str, figures: dict) -> float | None:
@@ -89,6 +114,8 @@ def penalised(spec: OptimiseSpec, result: dict) -> float:
     """What the search minimises: the objective (speed and distance negated) inside the limits, above every
     value inside them outside (the farther outside the larger), and larger still for a failed run."""
     figures = result["figures"]
+    if result["status"] == "refused":
+        return INFEASIBLE * (1.0 + refused_violation(result))
     value = None if figures is None else objective_value(spec.objective, figures)
     if value is None or not math.isfinite(value):
         return FAILED

@@ -55,6 +55,7 @@ def _check(search: Search, best: dict, plant: str | None = None) -> dict:
     return {
         "figures": at_step["figures"],
         "saturated_fraction": at_step["saturated_fraction"],
+        "tracking_rms_rad": at_step["tracking_rms_rad"],
         "status": at_step["status"],
         "error": at_step["error"],
         "finer_timestep": {
