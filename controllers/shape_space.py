@@ -96,6 +96,6 @@ def check_gait_shape(
     if peak > limit_rad + 1e-12:
         field = {"polygon": "gait.corners", "fourier": "gait.fourier"}.get(kind, "gait.amplitude_rad")
         raise ConfigError(
-            f"{field}: the gait reaches |alpha| = {peak:.4f} rad, beyond the joint range "
+            f"{field}: the gait reaches |alpha| = {peak:.4g} rad, beyond the joint range "
             f"+-{limit_rad:.4f} rad (geometry.joint_limit_rad less the joint zero offsets)"
         )

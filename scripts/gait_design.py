@@ -1,5 +1,6 @@
 """Gait design on the twin, with ``purcell-twin optimise``: the fastest gait (examples/optimise/fastest/), the
 most efficient at least as fast as the follower's translation primitive (examples/optimise/efficient/), the
+fastest at the follower's period found on the analytic model and re-run on the twin (examples/optimise/analytic/), the
 front of cost of transport against speed for the Fourier, square and circle families
 (examples/optimise/front/), and the follower's steering family (examples/steering/: family.toml, the gaits
 that turn -0.3 .. 0.3 rad per cycle, each the fastest that turns so much). With ``--write README.md`` the
@@ -18,7 +19,7 @@ import tomli_w
 from readme_block import add_write_option, replace_block
 
 from purcell_twin import cli
-from purcell_twin.optimise.search import evaluate_gait
+from purcell_twin.optimise.search import cycles_for, evaluate_gait
 from purcell_twin.optimise.spec import load_spec
 from purcell_twin.optimise.study import optimise
 from purcell_twin.output import figures, outputs
@@ -33,7 +34,7 @@ FRONT_FAMILIES = ("fourier", "circle")  # each run's baseline is the square's po
 BUDGET = {"fourier": 1200, "circle": 300}  # evaluations per point of the front and of the steering family
 HARMONICS = 3  # two harmonics could not match the square's speed (0.98x in 2000 evaluations); three pass it
 ROTATION_TOLERANCE_RAD = 0.01
-PARTS = ("fastest", "efficient", "front", "steering")
+PARTS = ("fastest", "efficient", "analytic", "front", "steering")
 # every search's physics step: at the default 2.5 ms a fast gait's speed is 2 % short, and a slow gait's cost of
 # transport 1.9 %, of their values at a five times finer step; at 1 ms both agree within 1 %
 FIXED = {"sim.timestep_s": 0.001}
@@ -43,7 +44,8 @@ def translation_speed_mps() -> float:
     """The follower's translation primitive on the twin: the square of follow.amplitude_rad at follow.period_s."""
     f = config.load().follow
     dotted = {"gait.plant": "twin", "gait.kind": "square", "gait.amplitude_rad": f.amplitude_rad}
-    result = evaluate_gait(config.DEFAULT_PRESET, {**dotted, "gait.period_s": f.period_s}, 10.0)
+    dotted |= {"gait.period_s": f.period_s, "gait.cycles": cycles_for(f.period_s, 10.0, config.load().gait.cycles)}
+    result = evaluate_gait(config.DEFAULT_PRESET, dotted)
     return result["figures"]["speed_mps"]
 
 
@@ -125,7 +127,8 @@ def steering(workers: int) -> dict:
                 "fourier": s["optimum"]["overrides"]["gait.fourier"],
                 "feasible": s["optimum"]["feasible"],
                 "twin": s["twin"],
-                "twin_default_step": evaluate_gait(config.DEFAULT_PRESET, as_run, 10.0)["figures"],
+                "cycles": as_run["gait.cycles"],
+                "twin_default_step": evaluate_gait(config.DEFAULT_PRESET, as_run)["figures"],
                 "finer_timestep_change": s["checks"]["optimum"]["finer_timestep"]["relative_change"],
                 "offset_square": {
                     k: s["baseline"][k]
@@ -148,6 +151,7 @@ def family_toml(result: dict) -> str:
         {
             "turn_per_cycle_rad": g["turn_per_cycle_rad"],
             "period_s": g["period_s"],
+            "cycles": g["cycles"],
             "fourier": g["fourier"],
             "speed_mps": g["twin_default_step"]["speed_mps"],
             "net_rotation_per_cycle_rad": g["twin_default_step"]["net_rotation_per_cycle_rad"],
@@ -157,10 +161,15 @@ def family_toml(result: dict) -> str:
     return head + tomli_w.dumps({"gait": gaits})
 
 
-def write_steering(result: dict) -> None:
-    STEERING.mkdir(exist_ok=True)
-    outputs.write_json(STEERING / "family.json", result)
-    (STEERING / "family.toml").write_text(family_toml(result))
+def folder_for(path: Path, part: str) -> outputs.RunFolder:
+    """The part's output folder, checked before its searches start: new, or holding only what an earlier run of
+    this script wrote (as its manifest lists it), which is replaced."""
+    return outputs.prepare(path.relative_to(ROOT), True, ["scripts/gait_design.py", part])
+
+
+def write_steering(result: dict, folder: outputs.RunFolder) -> None:
+    folder.write_json("family.json", result)
+    folder.write_text("family.toml", family_toml(result))
     points = {
         "fourier (optimised)": [
             (g["twin"]["net_rotation_per_cycle_rad"], g["twin"]["speed_mps"]) for g in result["gaits"]
@@ -169,15 +178,12 @@ def write_steering(result: dict) -> None:
             (g["offset_square"]["net_rotation_per_cycle_rad"], g["offset_square"]["speed_mps"]) for g in result["gaits"]
         ],
     }
-    path = STEERING / "speed_against_turn.png"
-    path.unlink(missing_ok=True)
-    figures.points(points, "net rotation per cycle (rad)", "speed (m/s)", path)
+    path = folder.file("speed_against_turn.png")
+    folder.record(figures.points(points, "net rotation per cycle (rad)", "speed (m/s)", path))
 
 
-def write_front(result: dict) -> None:
-    folder = OPTIMISE / "front"
-    folder.mkdir(exist_ok=True)
-    outputs.write_json(folder / "front.json", result)
+def write_front(result: dict, folder: outputs.RunFolder) -> None:
+    folder.write_json("front.json", result)
     points = {
         fam: [
             (r["speed_mps"], r["cost_of_transport"])
@@ -186,9 +192,8 @@ def write_front(result: dict) -> None:
         ]
         for fam in ("fourier", "square", "circle")
     }
-    path = folder / "front.png"
-    path.unlink(missing_ok=True)
-    figures.points(points, "speed (m/s)", "cost of transport (electrical)", path)
+    path = folder.file("front.png")
+    folder.record(figures.points(points, "speed (m/s)", "cost of transport (electrical)", path))
 
 
 def _num(value, digits: int = 3) -> str:
@@ -217,11 +222,12 @@ def steering_table() -> str:
 
 def optimum_table() -> str:
     lines = [
-        "| SPEC | objective | optimum: speed (cm/s) | cost of transport | period (s) | best square: speed (cm/s) | "
-        "cost of transport | amplitude (rad) | period (s) | ratio | 5x finer step: largest change |",
-        "|---|---|---|---|---|---|---|---|---|---|---|",
+        "| SPEC | searched on | objective | optimum on the twin: speed (cm/s) | cost of transport | period (s) | "
+        "predicted speed (cm/s) | best square: speed (cm/s) | cost of transport | half-side (rad) | period (s) | "
+        "ratio | 5x finer step: largest change |",
+        "|---|---|---|---|---|---|---|---|---|---|---|---|---|",
     ]
-    for name in ("fastest", "efficient"):
+    for name in ("fastest", "efficient", "analytic"):
         s = json.loads((OPTIMISE / name / "optimisation.json").read_text())
         t, b = s["twin"], s["baseline"]
         key = "speed_mps" if s["objective"] == "speed" else "cost_of_transport"
@@ -233,8 +239,9 @@ def optimum_table() -> str:
             if v is not None
         ]
         lines.append(
-            f"| `examples/optimise/{name}.toml` | {s['objective']} | {100 * t['speed_mps']:.2f} | "
-            f"{_num(t['cost_of_transport'])} | {s['optimum']['period_s']:.3g} | {100 * b['speed_mps']:.2f} | "
+            f"| `examples/optimise/{name}.toml` | {s['plant']} | {s['objective']} | {100 * t['speed_mps']:.2f} | "
+            f"{_num(t['cost_of_transport'])} | {s['optimum']['period_s']:.3g} | "
+            f"{100 * s['optimum']['figures']['speed_mps']:.2f} | {100 * b['speed_mps']:.2f} | "
             f"{_num(b['cost_of_transport'])} | {b['amplitude_rad']:.3g} | {b['period_s']:.3g} | "
             f"{t[key] / b[key]:.2f}x | {max(changes):.2%} |"
         )
@@ -264,19 +271,22 @@ def main() -> None:
     parser.add_argument("--tables-only", action="store_true", help="only rewrite the README's tables")
     add_write_option(parser)
     args = parser.parse_args()
+    os.chdir(ROOT)
     unknown = sorted(set(args.parts) - set(PARTS))
     if unknown:
         parser.error(f"no part {unknown[0]!r} (of {', '.join(PARTS)})")
     if not args.tables_only:
         for part in args.parts or PARTS:
-            if part in ("fastest", "efficient"):
+            if part in ("fastest", "efficient", "analytic"):
                 if part == "efficient":
                     write_efficient_spec()
                 run_command(part, args.workers)
             elif part == "front":
-                write_front(front(args.workers))
+                folder = folder_for(OPTIMISE / "front", part)
+                write_front(front(args.workers), folder)
             else:
-                write_steering(steering(args.workers))
+                folder = folder_for(STEERING, part)
+                write_steering(steering(args.workers), folder)
     if args.write is not None:
         replace_block(args.write, "optimise", optimum_table())
         replace_block(args.write, "front", front_table())

@@ -47,21 +47,32 @@ def _spec(tmp_path, text: str, name: str = "spec.toml"):
         ('family = "square"\nharmonics = 2', "harmonics: applies to the fourier family"),
         ("harmonics = 0", "harmonics: 0: a whole number from 1 to 8"),
         ('plant = "analytic"\nobjective = "cost_of_transport"', "objective: cost_of_transport needs the motors"),
-        ("max_evaluations = 5", "max_evaluations: 5: a whole number from 20"),
+        ("max_evaluations = 5", "max_evaluations: 5: at least 40 for 10 coordinates"),
+        ("max_evaluations = 0", "max_evaluations: 0: a whole number from 1"),
+        ('objective = "distance_per_cycle"\n[free.period_s]\nlow = 1\nhigh = 2', "objective: distance_per_cycle with"),
+        ('[fixed.gait]\nkind = "circle"', "fixed.gait.kind: is chosen by the family searched"),
+        ('[fixed]\n"gait.direction" = "cw"', "fixed.gait.direction: is chosen by the family"),
+        ('[fixed]\n"gait.cycles" = 3', "fixed.gait.cycles: is chosen by min_duration_s"),
+        ("[limits]\nspeed_min_mps = 5", "limits.speed_min_mps: 5: at most 1 m/s"),
+        ("[limits]\namplitude_max_rad = 1e-9", "limits.amplitude_max_rad: 1e-09 rad: within [0.05, "),
         ("speed = 1", "speed: unknown entry"),
         ('[fixed]\n"hydro.C_X" = 1', "fixed.hydro.C_X: unknown parameter 'hydro.C_X'"),
         ('[fixed]\n"gait.kind" = "circle"', "fixed.gait.kind: is chosen by the family searched"),
         ('[fixed]\n"gait.plant" = "twin"', "fixed.gait.plant: is chosen by the top-level `plant`"),
-        ('[fixed]\n"gait.period_s" = -1.0', "fixed: gait.period_s"),
+        ('[fixed]\n"gait.period_s" = -1.0', "fixed.gait.period_s: gait.period_s = -1.0 is out of range"),
         ('[fixed]\n"gait.period_s" = 1.0\n[free.period_s]\nlow = 0.5\nhigh = 2', "free.period_s: the period is fixed"),
         ("[free.period_s]\nlow = 2.0\nhigh = 1.0", "free.period_s: [2, 1] s: needs low < high"),
         ("[free.period_s]\nlow = 0.5", "free.period_s.high: missing"),
         ("[free.amplitude]\nlow = 0.5", "free.amplitude: unknown entry"),
         ("[limits]\nspeed_min_mps = -0.1", "limits.speed_min_mps: -0.1: a speed"),
         ('[limits]\nnet_rotation_per_cycle_rad = "any"\nrotation_tolerance_rad = 0.1', "tolerance_rad: applies to"),
-        ('[limits]\nnet_rotation_per_cycle_rad = "some"', "net_rotation_per_cycle_rad: 'some' is not a number"),
-        ("[limits]\nnet_rotation_per_cycle_rad = 0.1\nrotation_tolerance_rad = 0", "tolerance_rad: 0: must be > 0"),
-        ("[limits]\namplitude_max_rad = 3.0", "limits.amplitude_max_rad: 3 rad: within the joint range"),
+        ('[limits]\nnet_rotation_per_cycle_rad = "some"', "net_rotation_per_cycle_rad: 'some': a number in [-3, 3]"),
+        (
+            "[limits]\nnet_rotation_per_cycle_rad = 0.1\nrotation_tolerance_rad = 0",
+            "tolerance_rad: 0 rad: within [1e-05",
+        ),
+        ("[limits]\nrotation_tolerance_rad = 5e-324", "tolerance_rad: 4.94066e-324 rad: within [1e-05, 1] rad"),
+        ("[limits]\namplitude_max_rad = 3.0", "limits.amplitude_max_rad: 3 rad: within [0.05, 1.5358] rad, the joint"),
         ("[limits]\nturn = 0.1", "limits.turn: unknown entry"),
         ("limits = 3", "limits: expected a table"),
         ("seed = true", "seed: True: a whole number"),
@@ -134,7 +145,7 @@ def test_a_gait_that_turns_more_than_once_is_refused_without_a_run():
     from purcell_twin.optimise.search import INFEASIBLE, evaluate_gait, penalised
 
     twice = {"gait.kind": "fourier", "gait.fourier": [[0, 0], [0, 0], [0, 0], [0.5, 0], [0, 0.5]]}
-    result = evaluate_gait(config.DEFAULT_PRESET, {**twice, "gait.plant": "analytic"}, 10.0)
+    result = evaluate_gait(config.DEFAULT_PRESET, {**twice, "gait.plant": "analytic"})
     assert result["status"] == "refused" and result["figures"] is None and result["wall_time_s"] < 0.5
     assert "turns 2 times per cycle" in result["error"]
     spec = load_spec(_write(SQUARE_AT_ONE_SECOND))
@@ -219,7 +230,7 @@ def test_optimise_writes_its_outputs_and_the_optimum_runs_with_params(tmp_path):
     again = _cli("gait", "--params", str(out / "optimum.toml"), "--json", "-")
     assert again.returncode == 0, again.stderr
     steady = json.loads(again.stdout)["steady"]
-    assert steady["speed_mps"] == pytest.approx(summary["twin"]["speed_mps"], rel=0.05)
+    assert steady["speed_mps"] == summary["twin"]["speed_mps"]  # the same run: the same cycles, the same bits
     assert "x the best square's" in (out / "report.md").read_text()
 
 
@@ -235,11 +246,17 @@ def _pool_started(pid: int) -> bool:
     return len(first & set(_children(pid))) >= 2
 
 
-@pytest.mark.parametrize("sig, code", [(signal.SIGINT, 130), (signal.SIGTERM, 143)])
-def test_a_stopped_optimisation_reports_its_best_point(tmp_path, sig, code):
+@pytest.mark.parametrize(
+    "family, sig, code",
+    [("square", signal.SIGINT, 130), ("square", signal.SIGTERM, 143), ("fourier", signal.SIGTERM, 143)],
+)
+def test_a_stopped_optimisation_reports_its_best_point(tmp_path, family, sig, code):
     """Ctrl-C or SIGTERM mid-search: the exit code says which, and the outputs hold the best point reached
-    (its figures as evaluated, and its optimum.toml), with no worker left behind."""
-    spec = _spec(tmp_path, SQUARE_AT_ONE_SECOND.replace("max_evaluations = 150", "max_evaluations = 100000"))
+    (its figures as evaluated, and its optimum.toml), with no worker left behind. A fourier search stopped
+    while its baseline (the square's search, 120 runs first) is still running has no optimum yet: its report
+    gives the best square so far and says so, and writes no optimum.toml."""
+    text = SQUARE_AT_ONE_SECOND.replace("max_evaluations = 150", "max_evaluations = 100000")
+    spec = _spec(tmp_path, text.replace('family = "square"', f'family = "{family}"'))
     out = tmp_path / "out"
     proc = subprocess.Popen(
         [sys.executable, "-m", "purcell_twin.cli", "optimise", str(spec), "--out", str(out), "--workers", "2"],
@@ -261,9 +278,15 @@ def test_a_stopped_optimisation_reports_its_best_point(tmp_path, sig, code):
     assert proc.returncode == code, err
     summary = json.loads((out / "optimisation.json").read_text())
     assert summary["status"] == ("interrupted" if sig == signal.SIGINT else "terminated")
-    assert summary["optimum"]["value"] > 0 and summary["evaluations"] > 0
-    assert len(history.read_text().splitlines()) == summary["evaluations"] + 1
-    assert (out / "optimum.toml").is_file()
+    rows = history.read_text().splitlines()[1:]
+    assert "**Stopped**" in (out / "report.md").read_text()
+    if family == "square":
+        assert summary["optimum"]["value"] > 0 and summary["evaluations"] == len(rows) > 0
+        assert (out / "optimum.toml").is_file()
+    else:
+        assert summary["optimum"] is None and not (out / "optimum.toml").exists()
+        assert summary["baseline"]["value"] > 0 and summary["baseline"]["evaluations"] == len(rows) > 0
+        assert "the optimum was not found yet" in (out / "report.md").read_text()
     leftover = subprocess.run(["pgrep", "-g", str(proc.pid)], capture_output=True, text=True)
     assert leftover.stdout.strip() == "", "workers left behind"
 
@@ -281,7 +304,8 @@ def test_the_shipped_steering_family_turns_and_swims_as_it_says():
     turns = []
     for gait in shipped["gait"]:
         dotted = {"gait.plant": "twin", "gait.kind": "fourier", "gait.fourier": gait["fourier"]}
-        figures = evaluate_gait(config.DEFAULT_PRESET, {**dotted, "gait.period_s": gait["period_s"]}, 10.0)["figures"]
+        dotted |= {"gait.period_s": gait["period_s"], "gait.cycles": gait["cycles"]}
+        figures = evaluate_gait(config.DEFAULT_PRESET, dotted)["figures"]
         assert figures["speed_mps"] == pytest.approx(gait["speed_mps"], rel=0.01)
         assert figures["net_rotation_per_cycle_rad"] == pytest.approx(gait["net_rotation_per_cycle_rad"], abs=0.005)
         assert abs(figures["net_rotation_per_cycle_rad"] - gait["turn_per_cycle_rad"]) <= 0.01 + 0.005

@@ -6,15 +6,16 @@ from __future__ import annotations
 
 import csv
 import io
+import json
 from pathlib import Path
 
 import numpy as np
 import tomli_w
 
 from controllers.gaits import gait_from_params
-from purcell_twin.optimise.search import FIGURES
+from purcell_twin.optimise.search import FIGURES, misses
 from purcell_twin.optimise.spec import OptimiseSpec
-from purcell_twin.optimise.study import STEP_TOLERANCE, TWIN_TOLERANCE, relative_changes
+from purcell_twin.optimise.study import FINER_STEP, STEP_TOLERANCE, TWIN_TOLERANCE, relative_changes
 from purcell_twin.output import figures, outputs
 from purcell_twin.runs import commands
 from purcell_twin.settings import config
@@ -30,7 +31,8 @@ UNITS = {
 
 
 def optimum_text(spec: OptimiseSpec, summary: dict) -> str:
-    """The optimum as a parameter file: the SPEC's fixed overrides and the gait, on the twin."""
+    """The optimum as a parameter file: the SPEC's fixed overrides and the gait (with the cycles its evaluation
+    ran), on the twin."""
     point = summary["optimum"]
     table = config.nest({**point["overrides"], "gait.plant": "twin"})
     head = [
@@ -44,12 +46,14 @@ def history_csv(history: list[dict]) -> str:
     """Every evaluation: its search, number, penalised objective, whether it met the limits, its figures."""
     out = io.StringIO()
     writer = csv.writer(out, lineterminator="\n")
-    writer.writerow(["search", "evaluation", "status", "feasible", "penalised", "period_s", *FIGURES])
+    writer.writerow(["search", "evaluation", "status", "feasible", "penalised", "period_s", *FIGURES, "gait"])
     for e in history:
         f = e["figures"] or {}
+        gait = json.dumps(e["coordinates"], separators=(",", ":"))  # the family's coordinates (rad), after repair
         writer.writerow(
             [e["search"], e["evaluation"], e["status"], e["feasible"], repr(e["penalised"]), repr(e["period_s"])]
             + ["" if f.get(k) is None else repr(f[k]) for k in FIGURES]
+            + [gait]
         )
     return out.getvalue()
 
@@ -58,11 +62,33 @@ def _num(value, digits: int = 4) -> str:
     return "-" if value is None else f"{value:.{digits}g}"
 
 
-def verdicts(summary: dict) -> list[str]:
-    """Conclusions computed from the figures: the optimum against the best square, the finer step, and (for
-    an analytic search) the twin against the prediction."""
+def verdicts(spec: OptimiseSpec, summary: dict) -> list[str]:
+    """Conclusions computed from the figures: what a stopped search did not check, the limits as the twin
+    measures both gaits, the optimum against the best square, the finer step, and (for an analytic search)
+    the twin against the prediction."""
     lines = []
     twin, base = summary["twin"], summary["baseline"]
+    if summary["status"] != "completed":
+        unchecked = "the optimum was not found yet" if summary["optimum"] is None else "the best point reached"
+        lines.append(
+            f"- **Stopped** ({summary['status']}): {unchecked}; the figures are the search's own, not re-run on the "
+            "twin nor at the finer step."
+        )
+    for name, measured in (("optimum", twin), ("baseline", base)):
+        if measured is None or measured.get("speed_mps") is None:
+            continue
+        missed = misses(spec, measured)
+        if missed:
+            limits = summary["limits"]
+            said = []
+            if "speed" in missed:
+                said.append(f"speed {_num(measured['speed_mps'])} m/s below the floor {limits['speed_min_mps']:g}")
+            if "turn" in missed:
+                said.append(
+                    f"turn {measured['net_rotation_per_cycle_rad']:+.4f} rad per cycle outside "
+                    f"{limits['net_rotation_per_cycle_rad']:g} +- {limits['rotation_tolerance_rad']:g}"
+                )
+            lines.append(f"- **The {name} misses the limits on the twin**: {'; '.join(said)}.")
     key = {"speed": "speed_mps", "distance_per_cycle": "distance_per_cycle_m"}.get(
         summary["objective"], summary["objective"]
     )
@@ -80,7 +106,8 @@ def verdicts(summary: dict) -> list[str]:
         worst = max(changes, key=lambda k: abs(changes[k]))
         met = all(abs(v) <= STEP_TOLERANCE for v in changes.values())
         lines.append(
-            f"- The {name}'s figures at a 5x finer physics step ({check['finer_timestep']['timestep_s']:g} s) "
+            f"- The {name}'s figures at a {FINER_STEP}x finer physics step "
+            f"({check['finer_timestep']['timestep_s']:g} s) "
             f"{'hold' if met else 'do not hold'} within {STEP_TOLERANCE:.0%}: the largest change is "
             f"{changes[worst]:+.2%} ({UNITS[worst][0]})."
         )
@@ -125,7 +152,7 @@ def markdown(spec: OptimiseSpec, summary: dict) -> str:
         )
         + f", |alpha| at most {limits['amplitude_max_rad']:.4g} rad.",
         "",
-        *verdicts(summary),
+        *verdicts(spec, summary),
         "",
         "## Figures on the twin",
         "",
@@ -175,8 +202,9 @@ def write_report(spec: OptimiseSpec, result: dict, folder: outputs.RunFolder) ->
     folder.write_json(SUMMARY, summary)
     folder.write_text(HISTORY, history_csv(result["history"]))
     points = {name: summary[name] for name in ("optimum", "baseline") if summary[name] is not None}
-    if points:
+    if summary["optimum"] is not None:
         folder.write_text(OPTIMUM, optimum_text(spec, summary))
+    if points:
         loops = {name: _loop(p["overrides"], spec.preset) for name, p in points.items()}
         folder.record(figures.shape_loops(loops, spec.bound_rad, folder.file("figures/loops.png")))
         poses = {}
@@ -184,7 +212,11 @@ def write_report(spec: OptimiseSpec, result: dict, folder: outputs.RunFolder) ->
             params = config.load(spec.preset, dotted={**p["overrides"], "gait.plant": "twin"})
             poses[name] = commands.run("gait", params)[1].pose
         folder.record(figures.trajectories(poses, folder.file("figures/trajectories.png"), "on the twin"))
-    folder.record(figures.optimisation_history(result["history"], folder.file("figures/history.png")))
+    label = {"speed": "speed, negated (m/s)", "distance_per_cycle": "distance per cycle, negated (m)"}.get(
+        spec.objective, "cost of transport (-)"
+    )
+    history_png = folder.file("figures/history.png")
+    folder.record(figures.optimisation_history(result["history"], f"{label}, within the limits", history_png))
     return folder.write_text(REPORT, markdown(spec, summary))
 
 

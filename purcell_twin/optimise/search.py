@@ -19,13 +19,15 @@ from controllers.shape_space import turning_number
 from purcell_twin.optimise.families import Family
 from purcell_twin.optimise.spec import OptimiseSpec
 from purcell_twin.runs import commands
+from purcell_twin.runs.plants import plant_kind
 from purcell_twin.runs.pool import WorkerPool
 from purcell_twin.settings import config
 from twin.errors import ConfigError, SimulationDiverged
 from twin.stop import StopToken
 
 INFEASIBLE = 1e6  # the penalised objective of a gait outside the limits: 1e6 (1 + its relative violation)
-FAILED = 1e9  # of a run that diverged or failed
+LARGEST_VIOLATION = 999.0  # beyond it gaits outside the limits rank alike, and all before a failed run
+FAILED = 2e9  # of a run that diverged or failed
 GLOBAL_SHARE = 0.75  # of the budget for differential evolution; the rest polishes with Nelder-Mead
 POPULATION = 40  # about this many points per generation (at least 5 per coordinate)
 TURN_SAMPLES = 720  # joint velocities per period for the turning number: half a degree of phase apart
@@ -38,24 +40,26 @@ FIGURES = (
 )
 
 
-def evaluate_gait(preset: str, dotted: dict, min_duration_s: float) -> dict:
-    """One gait run (in a worker) of at least ``min_duration_s`` (whole cycles, at least gait.cycles), its
-    steady figures: speed (m/s), costs of transport, distance (m) and rotation (rad) per cycle, and on the twin
-    each motor's fraction of the time at its supply voltage and the joints' RMS tracking error (rad). Refused
-    without a run (``status`` refused) where its loop turns more than once per cycle: at a given period, a loop
-    traversed twice, or with an inner loop of the same sense, is a faster gait in disguise (docs/design.md
-    §9.2). A diverged or failed run is a result with its error, not an exception."""
+def cycles_for(period_s: float, min_duration_s: float, least: int) -> int:
+    """Whole cycles of ``period_s`` lasting at least ``min_duration_s``, and at least ``least``."""
+    return max(least, math.ceil(min_duration_s / period_s - 1e-9))
+
+
+def evaluate_gait(preset: str, dotted: dict) -> dict:
+    """One gait run (in a worker), its steady figures: speed (m/s), costs of transport, distance (m) and rotation
+    (rad) per cycle, and on the twin each motor's fraction of the time at its supply voltage and the joints' RMS
+    tracking error (rad). A gait :func:`refused` is a result without a run (``status`` refused, ``violation``),
+    a diverged or failed run a result with its error: not an exception."""
     start = time.perf_counter()
     result: dict = {"status": "completed", "error": None, "figures": None}
     result.update(saturated_fraction=None, tracking_rms_rad=None)
     try:
         params = config.load(preset, dotted=dotted)
-        gait = gait_from_params(params)
-        turns = turning_number(gait(np.arange(TURN_SAMPLES) * gait.period_s / TURN_SAMPLES)[1])
-        if abs(turns) > 1:
-            result.update(status="refused", error=f"its loop turns {turns} times per cycle", turns=turns)
+        refusal = refused(params)
+        if refusal is not None:
+            result.update(status="refused", error=refusal[0], violation=refusal[1])
         else:
-            result.update(_steady_figures(params, min_duration_s))
+            result.update(_steady_figures(params))
     except SimulationDiverged as exc:
         result.update(status="diverged", error=str(exc))
     except ConfigError as exc:
@@ -64,10 +68,28 @@ def evaluate_gait(preset: str, dotted: dict, min_duration_s: float) -> dict:
     return result
 
 
-def _steady_figures(params, min_duration_s: float) -> dict:
+def refused(params) -> tuple[str, float] | None:
+    """Why a gait is not one of the search's, before any run, and how far from it (relative); None if it is.
+    Its loop must turn once per cycle at most: at a given period, a loop traversed twice, or with an inner loop
+    of the same sense, is a faster gait in disguise. On a plant without motors (the analytic model's joints
+    follow any reference) its joints may not be asked to move faster than the motors' no-load speed, which no
+    motor of the robot exceeds (docs/design.md §9.2)."""
+    gait = gait_from_params(params)
+    alpha_dot = gait(np.arange(TURN_SAMPLES) * gait.period_s / TURN_SAMPLES)[1]
+    turns = turning_number(alpha_dot)
+    if abs(turns) > 1:
+        return f"its loop turns {turns} times per cycle", abs(turns) - 1.0
+    fastest = float(np.max(np.abs(alpha_dot)))
+    limit = params.motor.no_load_speed_rad_s
+    if not plant_kind(params.gait.plant).motors and fastest > limit:
+        why = f"it asks a joint for {fastest:.3g} rad/s, beyond the motors' no-load {limit:.3g} rad/s"
+        return why, fastest / limit - 1
+    return None
+
+
+def _steady_figures(params) -> dict:
     """The run of :func:`evaluate_gait`: its status, error, figures and (twin) motor saturation and tracking."""
-    cycles = max(params.gait.cycles, math.ceil(min_duration_s / params.gait.period_s - 1e-9))
-    summary = commands.evaluate("gait", config.apply(params, dotted={"gait.cycles": cycles}))
+    summary = commands.evaluate("gait", params)
     steady = summary["steady"]
     if summary["status"] != "completed" or steady is None:
         return {"status": "failed", "error": summary["status"]}
@@ -86,28 +108,29 @@ def _steady_figures(params, min_duration_s: float) -> dict:
     }
 
 
-def refused_violation(result: dict) -> float:
-    """How far a gait refused before its run is outside the family: the turns beyond one of a loop that winds
-    more than once per cycle (0 for a gait that ran)."""
-    return abs(result.get("turns", 1)) - 1.0
-
-
 def objective_value(objective: str, figures: dict) -> float | None:
     """The objective's own value: speed (m/s), cost of transport (-) or distance per cycle (m)."""
     key = {"speed": "speed_mps", "distance_per_cycle": "distance_per_cycle_m"}.get(objective, objective)
     return figures[key]
 
 
-def violation(spec: OptimiseSpec, figures: dict) -> float:
-    """How far the gait is outside the limits, relative to each (0 inside): too slow, or turning too much or
-    too little per cycle."""
-    v = 0.0
-    if spec.speed_min_mps > 0:
-        v += max(0.0, spec.speed_min_mps - figures["speed_mps"]) / spec.speed_min_mps
+def misses(spec: OptimiseSpec, figures: dict) -> dict[str, float]:
+    """Each limit the gait misses (``speed``: slower than the floor; ``turn``: turning too much or too little
+    per cycle), by how far relative to it (to the floor, to the tolerance)."""
+    out = {}
+    if spec.speed_min_mps > 0 and figures["speed_mps"] < spec.speed_min_mps:
+        out["speed"] = (spec.speed_min_mps - figures["speed_mps"]) / spec.speed_min_mps
     if spec.rotation is not None:
         turn, tol = spec.rotation
-        v += max(0.0, abs(figures["net_rotation_per_cycle_rad"] - turn) - tol) / tol
-    return v
+        beyond = abs(figures["net_rotation_per_cycle_rad"] - turn) - tol
+        if beyond > 0:
+            out["turn"] = beyond / tol
+    return out
+
+
+def violation(spec: OptimiseSpec, figures: dict) -> float:
+    """How far the gait is outside the limits, the sum of its :func:`misses` (0 inside)."""
+    return sum(misses(spec, figures).values())
 
 
 def penalised(spec: OptimiseSpec, result: dict) -> float:
@@ -115,14 +138,19 @@ def penalised(spec: OptimiseSpec, result: dict) -> float:
     value inside them outside (the farther outside the larger), and larger still for a failed run."""
     figures = result["figures"]
     if result["status"] == "refused":
-        return INFEASIBLE * (1.0 + refused_violation(result))
+        return outside(result["violation"])
     value = None if figures is None else objective_value(spec.objective, figures)
     if value is None or not math.isfinite(value):
         return FAILED
     v = violation(spec, figures)
     if v > 0:
-        return INFEASIBLE * (1.0 + v)
+        return outside(v)
     return value if spec.objective == "cost_of_transport" else -value
+
+
+def outside(v: float) -> float:
+    """The penalised objective of a gait ``v`` (relative) outside the limits or its family."""
+    return INFEASIBLE * (1.0 + min(v, LARGEST_VIOLATION))
 
 
 @dataclass
@@ -154,16 +182,21 @@ class Search:
             return x, self.spec.fixed_period_s
         low, high = self.spec.period
         step = self.spec.control_period_s
-        return x, round((low + u[n] * (high - low)) / step) * step
+        periods = min(max(round((low + u[n] * (high - low)) / step), math.ceil(low / step)), math.floor(high / step))
+        return x, periods * step
 
     def dotted(self, x: np.ndarray, period_s: float, plant: str | None = None) -> dict:
-        return {**self.spec.base(plant), **self.family.overrides(x), "gait.period_s": period_s}
+        """The overrides of the gait at x and ``period_s``, on ``plant`` (else the SPEC's), for whole cycles that
+        last at least min_duration_s (so that its steady half is past the start from rest)."""
+        cycles = cycles_for(period_s, self.spec.min_duration_s, self.spec.least_cycles)
+        gait = {**self.family.overrides(x), "gait.period_s": period_s, "gait.cycles": cycles}
+        return {**self.spec.base(plant), **gait}
 
     def evaluate(self, points: list) -> list[float]:
         """The penalised objective at each u of ``points``, all at once on the pool, in their order. Stopped
         (Ctrl-C, SIGTERM), the points whose runs had finished are kept, in their order, and the stop goes on."""
         gaits = [self.point(u) for u in points]
-        runs = [(self.spec.preset, self.dotted(x, period), self.spec.min_duration_s) for x, period in gaits]
+        runs = [(self.spec.preset, self.dotted(x, period)) for x, period in gaits]
         results: dict[int, dict] = {}
 
         def arrived(key: int, result: dict) -> None:

@@ -7,6 +7,7 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from controllers.shape_space import commandable_limit
+from purcell_twin.optimise.families import family as gait_family
 from purcell_twin.runs.plants import PLANTS
 from purcell_twin.settings import config
 from purcell_twin.settings.input_files import read_toml_input
@@ -39,7 +40,20 @@ TOP_LEVEL = {
 }
 LIMITS = {"speed_min_mps", "net_rotation_per_cycle_rad", "rotation_tolerance_rad", "amplitude_max_rad"}
 # the gait the family and the plant choose: a [fixed] override of one of them would be overwritten
-CHOSEN = ("gait.kind", "gait.fourier", "gait.corners", "gait.amplitude_rad", "gait.ellipse_ratio", "gait.plant")
+CHOSEN = (
+    "gait.kind",
+    "gait.fourier",
+    "gait.corners",
+    "gait.amplitude_rad",
+    "gait.ellipse_ratio",
+    "gait.direction",
+    "gait.cycles",
+    "gait.plant",
+)
+MIN_TOLERANCE_RAD, MAX_TOLERANCE_RAD = 1e-5, 1.0  # of the turn per cycle
+MIN_AMPLITUDE_RAD = 0.05  # limits.amplitude_max_rad: below it no gait swims measurably
+MAX_SPEED_MPS = 1.0  # limits.speed_min_mps: ten times the fastest gait the motors drive
+EVALUATIONS_PER_COORDINATE = 4  # the least budget: a first generation and a Nelder-Mead simplex
 MAX_HARMONICS = 8
 DEFAULT_ROTATION_TOLERANCE_RAD = 0.01
 
@@ -64,6 +78,7 @@ class OptimiseSpec:
     period: tuple[float, float] | None
     fixed_period_s: float
     control_period_s: float  # the twin runs whole control periods: a free period is a whole number of them
+    least_cycles: int  # gait.cycles of the preset: every evaluation runs at least these
     speed_min_mps: float
     rotation: tuple[float, float] | None
     bound_rad: float
@@ -78,16 +93,24 @@ class OptimiseSpec:
 
 
 def _fixed(file: str, entries: dict, preset: str) -> dict:
-    for path in entries:
+    """The [fixed] overrides as dotted paths (a nested table such as [fixed.gait] flattened), each checked."""
+    dotted = config.flatten(entries)
+    for path, value in dotted.items():
         parameter_meta(file, f"fixed.{path}", path)
         if path in CHOSEN:
             why = "the top-level `plant`" if path == "gait.plant" else "the family searched"
+            if path == "gait.cycles":
+                why = "min_duration_s"
             raise entry_error(file, f"fixed.{path}", f"is chosen by {why}, not fixed")
+        try:
+            config.load(preset, dotted={path: value})
+        except ConfigError as exc:
+            raise entry_error(file, f"fixed.{path}", str(exc)) from None
     try:
-        config.load(preset, dotted=entries)
+        config.load(preset, dotted=dotted)
     except ConfigError as exc:
         raise entry_error(file, "fixed", str(exc)) from None
-    return dict(entries)
+    return dotted
 
 
 def _period(file: str, free: dict, fixed: dict) -> tuple[float, float] | None:
@@ -118,28 +141,36 @@ def _limits(file: str, limits: dict, joint_range_rad: float) -> tuple[float, tup
     speed_min = number(file, "limits.speed_min_mps", limits.get("speed_min_mps", 0.0))
     if speed_min < 0:
         raise entry_error(file, "limits.speed_min_mps", f"{speed_min:g}: a speed, >= 0 m/s")
+    if speed_min > MAX_SPEED_MPS:
+        raise entry_error(file, "limits.speed_min_mps", f"{speed_min:g}: at most {MAX_SPEED_MPS:g} m/s")
     rotation = None
     turn_entry = limits.get("net_rotation_per_cycle_rad", 0.0)
     if turn_entry != "any":
-        turn = number(file, "limits.net_rotation_per_cycle_rad", turn_entry)
+        entry = "limits.net_rotation_per_cycle_rad"
+        if isinstance(turn_entry, str):
+            raise entry_error(file, entry, f'{turn_entry!r}: a number in [-3, 3] rad per cycle, or "any"')
+        turn = number(file, entry, turn_entry)
         tol = number(
-            file,
-            "limits.rotation_tolerance_rad",
-            limits.get("rotation_tolerance_rad", DEFAULT_ROTATION_TOLERANCE_RAD),
-            positive=True,
+            file, "limits.rotation_tolerance_rad", limits.get("rotation_tolerance_rad", DEFAULT_ROTATION_TOLERANCE_RAD)
         )
+        if not MIN_TOLERANCE_RAD <= tol <= MAX_TOLERANCE_RAD:
+            raise entry_error(
+                file,
+                "limits.rotation_tolerance_rad",
+                f"{tol:g} rad: within [{MIN_TOLERANCE_RAD:g}, {MAX_TOLERANCE_RAD:g}] rad per cycle",
+            )
         if abs(turn) > 3.0:
-            raise entry_error(file, "limits.net_rotation_per_cycle_rad", f"{turn:g} rad: within [-3, 3] per cycle")
+            raise entry_error(file, entry, f"{turn:g} rad: within [-3, 3] per cycle")
         rotation = (turn, tol)
     elif "rotation_tolerance_rad" in limits:
         raise entry_error(file, "limits.rotation_tolerance_rad", 'applies to a turn, not net_rotation = "any"')
-    bound = number(file, "limits.amplitude_max_rad", limits.get("amplitude_max_rad", joint_range_rad), positive=True)
-    if bound > joint_range_rad + 1e-12:
+    bound = number(file, "limits.amplitude_max_rad", limits.get("amplitude_max_rad", joint_range_rad))
+    if not MIN_AMPLITUDE_RAD <= bound <= joint_range_rad + 1e-12:
         raise entry_error(
             file,
             "limits.amplitude_max_rad",
-            f"{bound:g} rad: within the joint range, (0, {joint_range_rad:.4f}] rad (geometry.joint_limit_rad less the "
-            "joint zero offsets)",
+            f"{bound:g} rad: within [{MIN_AMPLITUDE_RAD:g}, {joint_range_rad:.4f}] rad, the joint range "
+            "(geometry.joint_limit_rad less the joint zero offsets)",
         )
     return speed_min, rotation, bound
 
@@ -161,13 +192,29 @@ def load_spec(file: str | Path) -> OptimiseSpec:
     if "harmonics" in top and family != "fourier":
         raise entry_error(name, "harmonics", f"applies to the fourier family, and the family is {family}")
     harmonics = whole_number(name, "harmonics", top.get("harmonics", 2), 1, MAX_HARMONICS)
-    max_evaluations = whole_number(name, "max_evaluations", top.get("max_evaluations", 2000), 20, 1_000_000)
+    max_evaluations = whole_number(name, "max_evaluations", top.get("max_evaluations", 2000), 1, 1_000_000)
     seed = whole_number(name, "seed", top.get("seed", 0), 0)
     min_duration_s = number(name, "min_duration_s", top.get("min_duration_s", 10.0), positive=True)
     if min_duration_s > 600:
         raise entry_error(name, "min_duration_s", f"{min_duration_s:g} s: at most 600 s per evaluation")
     fixed = _fixed(name, table(name, "fixed", top.get("fixed", {})), preset)
     period = _period(name, table(name, "free", top.get("free", {})), fixed)
+    if objective == "distance_per_cycle" and period is not None:
+        raise entry_error(
+            name,
+            "objective",
+            "distance_per_cycle with the period free: a longer period is not a better gait; fix the period "
+            '([fixed] "gait.period_s"), or use speed',
+        )
+    dimension = len(gait_family(family, 1.0, harmonics).coordinates) + (period is not None)
+    least = EVALUATIONS_PER_COORDINATE * dimension
+    if max_evaluations < least:
+        raise entry_error(
+            name,
+            "max_evaluations",
+            f"{max_evaluations}: at least {least} for {dimension} coordinates ({EVALUATIONS_PER_COORDINATE} each: "
+            "a first generation and a Nelder-Mead simplex)",
+        )
     params = config.load(preset, dotted=fixed)
     speed_min, rotation, bound = _limits(name, table(name, "limits", top.get("limits", {})), commandable_limit(params))
     return OptimiseSpec(
@@ -184,6 +231,7 @@ def load_spec(file: str | Path) -> OptimiseSpec:
         period=period,
         fixed_period_s=params.gait.period_s,
         control_period_s=params.pd.period_s,
+        least_cycles=params.gait.cycles,
         speed_min_mps=speed_min,
         rotation=rotation,
         bound_rad=bound,

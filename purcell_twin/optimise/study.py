@@ -50,8 +50,8 @@ def _check(search: Search, best: dict, plant: str | None = None) -> dict:
     dotted = search.dotted(x, period, plant)
     params = config.load(search.spec.preset, dotted=dotted)
     finer = {**dotted, "sim.timestep_s": params.sim.timestep_s / FINER_STEP}
-    at_step = evaluate_gait(search.spec.preset, dotted, search.spec.min_duration_s)
-    at_finer = evaluate_gait(search.spec.preset, finer, search.spec.min_duration_s)
+    at_step = evaluate_gait(search.spec.preset, dotted)
+    at_finer = evaluate_gait(search.spec.preset, finer)
     return {
         "figures": at_step["figures"],
         "saturated_fraction": at_step["saturated_fraction"],
@@ -68,15 +68,17 @@ def _check(search: Search, best: dict, plant: str | None = None) -> dict:
 
 def _seeds(spec: OptimiseSpec, baseline: Search, main: Search) -> tuple:
     """The best square as points of the main family, so that its search starts near the baseline's gait: for
-    a Fourier family the square's series and its first harmonic alone (the ellipse it rounds to, enlarged to
-    the bound where it fits inside it), for the circle family that ellipse's semi-axes and offset."""
+    a Fourier family the square's series and its first harmonic alone (the ellipse it rounds to, about the
+    same mean, scaled to reach the bound), for the circle family that ellipse's semi-axes and offset."""
     best = baseline.best
     if best is None or best["figures"] is None:
         return ()
     rows = fourier_of(gait_loop(spec.preset, baseline.dotted(best["x"], best["period_s"])), spec.harmonics)
     ellipse = rows.copy()
     ellipse[3:] = 0.0
-    ellipse *= spec.bound_rad / fourier_peak(ellipse)
+    harmonic = ellipse.copy()
+    harmonic[0] = 0.0  # the ellipse about the origin: its size, the mean (the offset, which steers) kept
+    ellipse[1:3] *= (spec.bound_rad - np.max(np.abs(ellipse[0]))) / fourier_peak(harmonic)
     if main.family.name == "fourier":
         points = [rows.T.reshape(-1), ellipse.T.reshape(-1)]
     else:  # circle: the semi-axes and offset of the first harmonic's ellipse
@@ -156,6 +158,14 @@ class OptimisationSummary(TypedDict):
     twin: TwinFigures | None
     checks: dict[str, dict | None]
     baseline: Baseline | None
+
+
+def _square_seeds(square: Search) -> tuple:
+    """Centred squares of the whole, three quarters and half the bound, mid-period: the offset steers about 0.7 rad
+    per cycle per rad, so a straight limit leaves a sliver of the box's offsets feasible, which these lie in."""
+    spec = square.spec
+    period = spec.fixed_period_s if spec.period is None else sum(spec.period) / 2
+    return tuple(square.unit(np.array([share * spec.bound_rad, 0.0]), period) for share in (1.0, 0.75, 0.5))
 
 
 def _point(search: Search) -> Point | None:
@@ -239,10 +249,11 @@ def optimise(spec: OptimiseSpec, workers: int, stop: StopToken | None = None) ->
         try:
             seeds: tuple = ()
             if square is not main:
-                messages["baseline"] = square.run(
-                    min(spec.max_evaluations, BASELINE_BUDGET_PER_COORDINATE * square.dimension)
-                )
+                budget = min(spec.max_evaluations, BASELINE_BUDGET_PER_COORDINATE * square.dimension)
+                messages["baseline"] = square.run(budget, _square_seeds(square))
                 seeds = _seeds(spec, square, main)
+            else:
+                seeds = _square_seeds(main)
             messages["optimum"] = main.run(spec.max_evaluations, seeds)
             for search in searches:
                 if search.best is not None:

@@ -292,8 +292,9 @@ def shape_loops(loops: dict[str, np.ndarray], bound_rad: float, path: Path) -> P
     return _save(fig, path)
 
 
-def optimisation_history(history: list[dict], path: Path) -> Path:
-    """Each search's penalised objective per evaluation (the gaits within the limits) and its best so far."""
+def optimisation_history(history: list[dict], label: str, path: Path) -> Path:
+    """Each search's penalised objective per evaluation (the gaits within the limits) and its best so far;
+    ``label`` names what is plotted (the objective, negated where it is maximised)."""
     fig, ax = plt.subplots(figsize=(7, 4))
     for search in dict.fromkeys(e["search"] for e in history):
         values = np.array([e["penalised"] for e in history if e["search"] == search])
@@ -304,7 +305,7 @@ def optimisation_history(history: list[dict], path: Path) -> Path:
         shown = np.isfinite(best)
         ax.plot(k[shown], best[shown], color=line[0].get_color(), linewidth=1.5, label=f"{search}: best so far")
     ax.set_xlabel("evaluation")
-    ax.set_ylabel("objective (speed negated; within the limits)")
+    ax.set_ylabel(label)
     ax.grid(alpha=0.3)
     _legend(ax)
     return _save(fig, path)
