@@ -335,3 +335,11 @@ def test_a_shipped_preset_reproduces_its_fit_report(preset):
         for target, r in zip(reported[experiment.name]["targets"], residuals(experiment, result)):
             assert r == pytest.approx(target["residual_after"], rel=0, abs=1e-4), target
             assert abs(r) <= 2.0 or f"{experiment.name} {target['metric']} ({r:+.1f} sigma)" in report
+
+
+def test_a_value_the_fit_left_just_inside_its_bound_is_at_it():
+    """paper-sim's link height ended 2e-6 m below its 0.10 m bound: at it; 1 % of the range inside is not."""
+    from purcell_twin.calibration.fit import at_bound
+
+    assert at_bound(0.099998, 0.005, 0.10) and at_bound(0.005001, 0.005, 0.10)
+    assert not at_bound(0.099, 0.005, 0.10) and not at_bound(0.05, 0.005, 0.10)

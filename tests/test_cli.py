@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import itertools
 import json
 import math
 
@@ -72,6 +73,8 @@ def test_follow_with_no_arguments_runs_the_combined_path_on_the_twin(tmp_path, c
     names = list(series["primitive_name"])
     assert summary["n_translation_primitives"] == names.count("translate")
     assert summary["n_rotation_primitives"] == names.count("rotate_left") + names.count("rotate_right")
+    turning = [name != "translate" for name in names]  # a correction: rotation primitives between translations
+    assert summary["n_correction_episodes"] == sum(1 for turn, _ in itertools.groupby(turning) if turn) >= 1
     assert summary["sim_time_s"] == pytest.approx(t[-1]) and summary["time_to_end_s"] == pytest.approx(t[-1])
     past_end = float(xy[-1, 0] - points[2, 0])  # along the last segment, world x
     assert 0.0 < past_end < 0.06, past_end
@@ -158,3 +161,11 @@ def test_a_headless_run_loads_neither_the_viewer_nor_the_plotting_library(tmp_pa
     )
     done = subprocess.run([sys.executable, "-c", script], cwd=tmp_path, capture_output=True, text=True, check=True)
     assert done.stdout.split("\n")[-2] == "0 []", done.stdout
+
+
+def test_a_correction_is_an_unbroken_run_of_rotation_primitives():
+    from purcell_twin.runs.follow_run import correction_episodes
+
+    names = ["rotate_left", "rotate_left", "translate", "rotate_right", "rotate_left", "translate", "translate"]
+    assert correction_episodes(names) == 2
+    assert correction_episodes([*names, "rotate_right"]) == 3 and correction_episodes(["translate"]) == 0

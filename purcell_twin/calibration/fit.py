@@ -28,6 +28,9 @@ from twin.stop import StopToken
 # sqrt(1 +- c)), whose uncertainties the targets amplify a hundredfold
 WEAK_SINGULAR_VALUE = 1e-2
 WEAK_COMPONENT = 0.3  # a parameter takes part in a weak direction with at least this share of it
+# of a parameter's range: a fitted value this close to a bound is at it. The trust-region fit approaches an active
+# bound without landing on it: paper-sim's geometry.link_height_m ended 2e-6 m (2e-5 of its range) below 0.10 m
+AT_BOUND = 1e-4
 
 
 @dataclass
@@ -314,6 +317,12 @@ def _cost(r: np.ndarray) -> float:
     return 0.5 * float(r @ r)
 
 
+def at_bound(value: float, low: float, high: float) -> bool:
+    """Whether a fitted value ended at one of its bounds: within ``AT_BOUND`` of the range from it."""
+    edge = AT_BOUND * (high - low)
+    return value - low <= edge or high - value <= edge
+
+
 def describe_fit(spec: TargetsSpec, fitted: np.ndarray, jac_u: np.ndarray | None, r, span: np.ndarray) -> dict:
     """The fitted values with their uncertainties, correlations and identifiability (none without a Jacobian)."""
     names = [f.path for f in spec.free]
@@ -321,7 +330,6 @@ def describe_fit(spec: TargetsSpec, fitted: np.ndarray, jac_u: np.ndarray | None
     unc = uncertainties(jac_u / span, r, set(ident["unidentified"]), names) if ident is not None else None
     free = []
     for k, (f, v) in enumerate(zip(spec.free, fitted)):
-        edge = 1e-6 * (f.high - f.low)
         free.append(
             {
                 "path": f.path,
@@ -331,7 +339,7 @@ def describe_fit(spec: TargetsSpec, fitted: np.ndarray, jac_u: np.ndarray | None
                 "start": f.start,
                 "fitted": float(v),
                 **sd_entry(f.path, None if unc is None else float(unc["sd"][k]), ident),
-                "at_bound": bool(v - f.low <= edge or f.high - v <= edge),
+                "at_bound": at_bound(float(v), f.low, f.high),
             }
         )
     out: dict = {"free": free, "fitted_overrides": {f.path: float(v) for f, v in zip(spec.free, fitted)}}

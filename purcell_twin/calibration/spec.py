@@ -72,6 +72,7 @@ METRICS = {
         *(f"events_by_kind.{kind}" for kind in EVENT_KINDS),
         "n_translation_primitives",
         "n_rotation_primitives",
+        "n_correction_episodes",
         "distance_to_end_m",
         *_PRIMITIVE_METRICS,
     ),

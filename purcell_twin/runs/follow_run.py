@@ -110,6 +110,7 @@ class FollowSummary(Score, HydroModel):
     evaluations: list[EvaluationRecord]
     n_translation_primitives: int
     n_rotation_primitives: int
+    n_correction_episodes: int
     reached_end: bool
     final_pose: list[float]
     distance_to_end_m: float | None
@@ -119,6 +120,13 @@ class FollowSummary(Score, HydroModel):
     characterisation_sim_time_s: float
     wall_time_s: float
     params: dict
+
+
+def correction_episodes(names: list[str]) -> int:
+    """The corrections of a run as the paper counts its "rotations": each unbroken run of rotation primitives
+    between translations (an event's correction, with as many primitives as it took, or the initial
+    alignment), from the primitives' names in order."""
+    return sum(1 for k, name in enumerate(names) if name != "translate" and (k == 0 or names[k - 1] == "translate"))
 
 
 def run_follow(
@@ -186,6 +194,7 @@ def run_follow(
         "evaluations": log.evaluations,
         "n_translation_primitives": names.count("translate"),
         "n_rotation_primitives": len(names) - names.count("translate"),
+        "n_correction_episodes": correction_episodes(names),
         "reached_end": log.reached_end,
         "final_pose": traj.pose[-1].tolist(),
         "distance_to_end_m": path.distance_to_end(traj.pose[-1, :2]) if follower is not None else None,
