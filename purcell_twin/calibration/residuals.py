@@ -3,8 +3,6 @@ series' after placing the model in the measurement's frame, in units of their un
 
 from __future__ import annotations
 
-import time
-
 import numpy as np
 from scipy.optimize import minimize_scalar
 
@@ -14,7 +12,6 @@ from purcell_twin.runs.commands import metrics
 from purcell_twin.runs.gait_runs import energy_reason, swimmer_length, total_mass
 from purcell_twin.settings import config
 from twin.analytic import AnalyticModel
-from twin.errors import ConfigError, SimulationDiverged
 from twin.joint_motion import ReplayedJoints
 from twin.sensors import joint_zeros
 from twin.trajectory import Trajectory, gait_summary
@@ -37,25 +34,21 @@ def evaluate(command: str, preset: str, dotted: dict, want_series: bool, encoder
     """One model evaluation (in a worker): its status, error, scalar metrics and, on request, the pose series;
     ``encoders`` = (t, angles) drive the joints instead of the gait. A diverged or failed run is a result with
     its error, not an exception."""
-    start = time.perf_counter()
-    result: dict = {"status": "completed", "error": None}
-    try:
+
+    def run() -> dict:
         params = config.load(preset, dotted=dotted)
         if encoders is not None:
             summary, traj = replay_encoders(params, *encoders)
         else:
             summary, traj = commands.run(command, params)
+        result: dict = {"metrics": metrics(summary)}
         if want_series:
             result.update(t=traj.t, pose=traj.pose)
-        result["metrics"] = metrics(summary)
         if summary["status"].startswith("diverged"):
             result.update(status="diverged", error=summary["status"])
-    except SimulationDiverged as exc:
-        result.update(status="diverged", error=str(exc))
-    except ConfigError as exc:
-        result.update(status="failed", error=str(exc))
-    result["wall_time_s"] = time.perf_counter() - start
-    return result
+        return result
+
+    return commands.guarded(run)
 
 
 def model_values(experiment: Experiment, result: dict) -> list[float | None]:

@@ -6,7 +6,6 @@ feasible gait before every infeasible one."""
 from __future__ import annotations
 
 import math
-import time
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -22,7 +21,6 @@ from purcell_twin.runs import commands
 from purcell_twin.runs.plants import plant_kind
 from purcell_twin.runs.pool import WorkerPool
 from purcell_twin.settings import config
-from twin.errors import ConfigError, SimulationDiverged
 from twin.stop import StopToken
 
 INFEASIBLE = 1e6  # the penalised objective of a gait outside the limits: 1e6 (1 + its relative violation)
@@ -50,22 +48,15 @@ def evaluate_gait(preset: str, dotted: dict) -> dict:
     (rad) per cycle, and on the twin each motor's fraction of the time at its supply voltage and the joints' RMS
     tracking error (rad). A gait :func:`refused` is a result without a run (``status`` refused, ``violation``),
     a diverged or failed run a result with its error: not an exception."""
-    start = time.perf_counter()
-    result: dict = {"status": "completed", "error": None, "figures": None}
-    result.update(saturated_fraction=None, tracking_rms_rad=None)
-    try:
+
+    def run() -> dict:
         params = config.load(preset, dotted=dotted)
         refusal = refused(params)
         if refusal is not None:
-            result.update(status="refused", error=refusal[0], violation=refusal[1])
-        else:
-            result.update(_steady_figures(params))
-    except SimulationDiverged as exc:
-        result.update(status="diverged", error=str(exc))
-    except ConfigError as exc:
-        result.update(status="failed", error=str(exc))
-    result["wall_time_s"] = time.perf_counter() - start
-    return result
+            return {"status": "refused", "error": refusal[0], "violation": refusal[1]}
+        return _steady_figures(params)
+
+    return {"figures": None, "saturated_fraction": None, "tracking_rms_rad": None, **commands.guarded(run)}
 
 
 def refused(params) -> tuple[str, float] | None:

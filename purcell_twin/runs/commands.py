@@ -4,12 +4,13 @@ returns what it recorded. The CLI, sweep, calibrate and reproduce run commands t
 
 from __future__ import annotations
 
+import time
 from collections.abc import Callable
 from dataclasses import dataclass
 from typing import TYPE_CHECKING, Any, Literal, overload
 
 from purcell_twin.settings.params import Params
-from twin.errors import ConfigError
+from twin.errors import ConfigError, SimulationDiverged
 
 if TYPE_CHECKING:  # each command's module loads only when it runs
     from purcell_twin.runs.compare import CompareSummary
@@ -88,6 +89,24 @@ def run(name: str, params: Params, **options) -> tuple[Any, Any]:
     """Run the command ``name`` on ``params``: its typed JSON summary (a dict of the keys its type names)
     and what it recorded."""
     return command(name).run(params, **options)
+
+
+def guarded(run: Callable[[], dict]) -> dict:
+    """``run()``'s entries under a status and an error, timed (``wall_time_s``): ``completed`` (or the status
+    ``run`` gives), or ``diverged`` or ``failed`` with the error. A run that fails is a result, not an exception,
+    so that a sweep, a fit or a search goes on; Ctrl-C and SIGTERM still stop it."""
+    start = time.perf_counter()
+    result: dict = {"status": "completed", "error": None}
+    try:
+        result.update(run())
+    except SimulationDiverged as exc:
+        result.update(status="diverged", error=str(exc))
+    except ConfigError as exc:
+        result.update(status="failed", error=str(exc))
+    except Exception as exc:  # whatever failed in one run is recorded with it
+        result.update(status="failed", error=f"{type(exc).__name__}: {exc}")
+    result["wall_time_s"] = time.perf_counter() - start
+    return result
 
 
 def evaluate(name: str, params: Params) -> dict:

@@ -15,11 +15,11 @@ import pyarrow.parquet as pq
 from tqdm import tqdm
 
 from purcell_twin.output import outputs
-from purcell_twin.runs.commands import evaluate, metrics
+from purcell_twin.runs.commands import evaluate, guarded, metrics
 from purcell_twin.runs.pool import run_pool
 from purcell_twin.settings import config
 from purcell_twin.sweep.spec import Run, SweepSpec
-from twin.errors import ConfigError, SimulationDiverged, stop_status
+from twin.errors import ConfigError, stop_status
 from twin.stop import StopToken
 
 TABLE, SPEC = "sweep.parquet", "sweep.toml"
@@ -30,17 +30,7 @@ SAVE_EVERY_S = 1.0  # the table is rewritten at most this often while runs finis
 def execute(command: str, preset: str, dotted: dict) -> dict:
     """One run, in a worker: its row. A run that fails or diverges is a row with its status and error; it
     does not stop the sweep."""
-    start = time.perf_counter()
-    row: dict = {"status": "completed", "error": None}
-    try:
-        summary = evaluate(command, config.load(preset, dotted=dotted))
-        row.update(metrics(summary))
-    except (ConfigError, SimulationDiverged) as exc:
-        row.update(status="diverged" if isinstance(exc, SimulationDiverged) else "failed", error=str(exc))
-    except Exception as exc:  # a failed run is recorded, whatever failed in it
-        row.update(status="failed", error=f"{type(exc).__name__}: {exc}")
-    row["wall_time_s"] = time.perf_counter() - start
-    return row
+    return guarded(lambda: metrics(evaluate(command, config.load(preset, dotted=dotted))))
 
 
 class Table:
