@@ -29,9 +29,9 @@ ROOT = Path(__file__).parents[1]
 OPTIMISE = ROOT / "examples" / "optimise"
 STEERING = ROOT / "examples" / "steering"
 TURNS_RAD = (-0.3, -0.2, -0.1, -0.05, 0.0, 0.05, 0.1, 0.2, 0.3)  # per cycle
-FRONT_SPEEDS_MPS = (0.02, 0.03, 0.045, 0.06, 0.08, 0.10)  # the speed_min_mps of the front's points
+FRONT_SPEEDS_MPS = (0.02, 0.03, 0.06, 0.10)  # the speed_min_mps of the front's points
 FRONT_FAMILIES = ("fourier", "circle")  # each run's baseline is the square's point
-BUDGET = {"fourier": 1200, "circle": 300}  # evaluations per point of the front and of the steering family
+BUDGET = {"fourier": 1000, "circle": 300}  # evaluations per point of the front and of the steering family
 HARMONICS = 3  # two harmonics could not match the square's speed (0.98x in 2000 evaluations); three pass it
 ROTATION_TOLERANCE_RAD = 0.01
 PARTS = ("fastest", "efficient", "analytic", "front", "steering")
@@ -77,11 +77,11 @@ def run_command(name: str, workers: int | None) -> None:
         raise SystemExit(f"optimise {name} failed")
 
 
-def _optimise(text: str, workers: int) -> dict:
+def _optimise(text: str, workers: int, baseline: bool = True) -> dict:
     with tempfile.TemporaryDirectory() as folder:
         path = Path(folder) / "spec.toml"
         path.write_text(text)
-        return optimise(load_spec(path), workers)["summary"]
+        return optimise(load_spec(path), workers, baseline=baseline)["summary"]
 
 
 def front(workers: int) -> dict:
@@ -94,7 +94,8 @@ def front(workers: int) -> dict:
                 top["harmonics"] = HARMONICS
             top |= {"max_evaluations": BUDGET[name], "seed": 0}
             sections = {"fixed": FIXED, "free": {"period_s": {"low": 0.3, "high": 4.0}}}
-            s = _optimise(spec_text(top, {**sections, "limits": {"speed_min_mps": speed}}), workers)
+            limits = {"speed_min_mps": speed}
+            s = _optimise(spec_text(top, {**sections, "limits": limits}), workers, baseline=name == "fourier")
             families = {name: (s["twin"], s["optimum"])}
             if name == "fourier":
                 families["square"] = (s["baseline"], s["baseline"])

@@ -23,7 +23,7 @@ from twin.stop import StopToken
 FINER_STEP = 5  # the physics step divided by this checks that no optimum wins by the integrator's error
 STEP_TOLERANCE = 0.02  # the figures at the finer step agree within this (relative)
 TWIN_TOLERANCE = 0.10  # an analytic search's optimum: the twin within this of the prediction
-BASELINE_BUDGET_PER_COORDINATE = 60  # the baseline's (square's) search: evaluations per coordinate, at most the SPEC's
+BASELINE_BUDGET_PER_COORDINATE = 150  # the baseline's (square's) search: evaluations per coordinate, at most the SPEC's
 
 
 ROTATION_SCALE_RAD = 0.1  # a change of the turn per cycle is relative to |turn|, or to this where it is smaller
@@ -160,12 +160,20 @@ class OptimisationSummary(TypedDict):
     baseline: Baseline | None
 
 
+SEED_OFFSETS_RAD = (-0.06, -0.03, 0.0, 0.03, 0.06)
+
+
 def _square_seeds(square: Search) -> tuple:
-    """Centred squares of the whole, three quarters and half the bound, mid-period: the offset steers about 0.7 rad
-    per cycle per rad, so a straight limit leaves a sliver of the box's offsets feasible, which these lie in."""
+    """Squares of the whole and three quarters of the bound at small diagonal offsets (rad), mid-period: the
+    offset steers about 0.7 rad per cycle per rad, and the imperfections turn a centred square about 0.02 rad
+    per cycle, so a straight limit leaves only a sliver of the box's offsets feasible, which these span."""
     spec = square.spec
     period = spec.fixed_period_s if spec.period is None else sum(spec.period) / 2
-    return tuple(square.unit(np.array([share * spec.bound_rad, 0.0]), period) for share in (1.0, 0.75, 0.5))
+    return tuple(
+        square.unit(square.family.repaired(np.array([share * spec.bound_rad, c])), period)
+        for share in (1.0, 0.75)
+        for c in SEED_OFFSETS_RAD
+    )
 
 
 def _point(search: Search) -> Point | None:
@@ -227,9 +235,11 @@ def _period(spec: OptimiseSpec) -> Period:
     return {"free": spec.period is not None, "low_s": low, "high_s": high, "fixed_s": fixed}
 
 
-def optimise(spec: OptimiseSpec, workers: int, stop: StopToken | None = None) -> dict:
+def optimise(spec: OptimiseSpec, workers: int, stop: StopToken | None = None, baseline: bool = True) -> dict:
     """The optimisation's summary (``summary``, optimisation.json) and every evaluation (``history``). The
-    square's search runs first (a square SPEC's is its own baseline) and seeds the family's. Status
+    square's search runs first (a square SPEC's is its own baseline; ``baseline`` false: none, the family's
+    search starts from its Latin hypercube alone, and the summary has no ``baseline``) and seeds the
+    family's. Status
     ``completed``, or ``interrupted`` / ``terminated`` (Ctrl-C, SIGTERM) with the best point reached,
     unchecked."""
     started = time.perf_counter()
@@ -243,7 +253,7 @@ def optimise(spec: OptimiseSpec, workers: int, stop: StopToken | None = None) ->
     ):
         main = Search(spec, family(spec.family, spec.bound_rad, spec.harmonics), "optimum", pool, bar, stop)
         square = main
-        if spec.family != "square":
+        if spec.family != "square" and baseline:
             square = Search(spec, family("square", spec.bound_rad), "baseline", pool, bar, stop)
         searches = [main] if square is main else [square, main]
         try:
@@ -252,7 +262,7 @@ def optimise(spec: OptimiseSpec, workers: int, stop: StopToken | None = None) ->
                 budget = min(spec.max_evaluations, BASELINE_BUDGET_PER_COORDINATE * square.dimension)
                 messages["baseline"] = square.run(budget, _square_seeds(square))
                 seeds = _seeds(spec, square, main)
-            else:
+            elif spec.family == "square":
                 seeds = _square_seeds(main)
             messages["optimum"] = main.run(spec.max_evaluations, seeds)
             for search in searches:
@@ -262,6 +272,7 @@ def optimise(spec: OptimiseSpec, workers: int, stop: StopToken | None = None) ->
         except KeyboardInterrupt as exc:
             status = stop_status(exc)
     optimum = _point(main)
+    squared = square.family.name == "square"  # a search without a baseline has none
     summary: OptimisationSummary = {
         "status": status,
         "message": "; ".join(f"{k}: {v}" for k, v in messages.items()) or "stopped before a search ended",
@@ -279,8 +290,8 @@ def optimise(spec: OptimiseSpec, workers: int, stop: StopToken | None = None) ->
         "value": None if optimum is None else optimum["value"],
         "optimum": optimum,
         "twin": None if "optimum" not in checks else _twin_figures(checks["optimum"]),
-        "checks": {"optimum": checks.get("optimum"), "baseline": checks.get(square.label)},
-        "baseline": _baseline(square, checks.get(square.label)),
+        "checks": {"optimum": checks.get("optimum"), "baseline": checks.get(square.label) if squared else None},
+        "baseline": _baseline(square, checks.get(square.label)) if squared else None,
     }
     history = [entry for search in searches for entry in search.history]
     return {"summary": summary, "history": history}
