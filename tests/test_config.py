@@ -73,7 +73,7 @@ REJECTIONS = [
     ({"gait.kind": "polygon", "gait.corners": [[0.1, 0.2]]}, "gait.corners: a polygon gait needs at least 3"),
     (
         {"gait.kind": "polygon", "gait.corners": [[0.1, 0.2], [2.0, 0.0], [0, 1]]},
-        "gait.corners: the gait reaches |alpha| = 2.0000 rad, beyond the joint range",
+        "gait.corners: the gait reaches |alpha| = 2 rad, beyond the joint range",
     ),
     ({"gait.corners": "0.1,0.2"}, "gait.corners = '0.1,0.2': expected a list of [alpha1, alpha2] pairs"),
     ({"geometry.joint_limit_rad": 0.5}, "gait.amplitude_rad: the gait reaches |alpha| = 0.7854 rad"),
