@@ -22,14 +22,23 @@ def fourier_angle(coefficients: np.ndarray, joint: int, phase_rad):
     return c[0] + np.cos(angles) @ c[1::2] + np.sin(angles) @ c[2::2]
 
 
-def turning_number(alpha_dot: np.ndarray) -> int:
-    """How many times the direction of motion in shape space turns over one period, from the joint velocities
-    ``alpha_dot`` ((N, 2) rad/s, sampled evenly over the period, densely enough that the direction changes by
-    less than half a turn between samples): +1 for a loop traversed once counter-clockwise, -1 clockwise, 0 for a
-    figure-eight, 2 for a loop traversed twice or one with an inner loop of the same sense."""
-    heading = np.arctan2(alpha_dot[:, 1], alpha_dot[:, 0])
-    steps = np.diff(np.append(heading, heading[0]))
-    return round(float(np.sum((steps + math.pi) % (2 * math.pi) - math.pi)) / (2 * math.pi))
+WINDING_SAMPLES = 360  # of the loop, at most: its points a degree of phase apart
+WINDING_GRID = 25  # test points per side of the loop's bounding box (a region narrower than 1/24 of it is missed)
+
+
+def largest_winding(alpha: np.ndarray) -> int:
+    """The most times a closed loop in shape space winds around any point it encloses: the largest |winding
+    number| of a grid of points over its bounding box, from the loop's samples ``alpha`` ((N, 2) rad, evenly over
+    the period). 1 for a loop traversed once, and for a figure-eight; 2 inside a loop traversed twice, or inside an
+    inner loop of the same sense (which a curl of the other sense elsewhere cannot hide)."""
+    alpha = alpha[:: max(1, len(alpha) // WINDING_SAMPLES)]
+    low, high = alpha.min(axis=0), alpha.max(axis=0)
+    grid = np.stack(np.meshgrid(*(np.linspace(a, b, WINDING_GRID) for a, b in zip(low, high))), axis=-1).reshape(-1, 2)
+    rel = alpha[None, :, :] - grid[:, None, :]
+    angle = np.arctan2(rel[..., 1], rel[..., 0])
+    steps = np.diff(np.concatenate([angle, angle[:, :1]], axis=1), axis=1)
+    windings = np.sum((steps + math.pi) % (2 * math.pi) - math.pi, axis=1) / (2 * math.pi)
+    return int(np.max(np.abs(np.round(windings))))
 
 
 def fourier_peak(coefficients) -> float:

@@ -119,24 +119,43 @@ def test_every_point_of_a_family_box_is_a_gait_within_the_bound():
 
 
 @pytest.mark.parametrize(
-    "kind, rows, direction, turns",
+    "kind, rows, direction, winds",
     [
         ("square", (), "ccw", 1),
-        ("square", (), "cw", -1),
-        ("bisquare", (), "ccw", 0),
+        ("square", (), "cw", 1),
+        ("bisquare", (), "ccw", 1),  # a figure-eight: once around each lobe, in opposite senses
         ("fourier", [[0, 0], [0.5, 0], [0, 0.5], [0, 0], [0, 0]], "ccw", 1),
         ("fourier", [[0, 0], [0, 0], [0, 0], [0.5, 0], [0, 0.5]], "ccw", 2),  # a circle traversed twice
         ("fourier", [[0, 0], [0.5, 0], [0, 0.5], [0.4, 0], [0, 0.4]], "ccw", 2),  # a loop with an inner loop
         ("fourier", [[0, 0], [0.5, 0], [0, 0.5], [0.1, 0], [0, 0.1]], "ccw", 1),  # a dented circle: once
-        ("fourier", [[0, 0], [0.5, 0], [0, 0], [0, 0], [0, 0.5]], "ccw", 0),  # sin 2 phi against cos phi: an eight
+        ("fourier", [[0, 0], [0.5, 0], [0, 0], [0, 0], [0, 0.5]], "ccw", 1),  # sin 2 phi against cos phi: an eight
     ],
 )
-def test_the_turning_number_counts_how_often_a_loop_is_traversed(kind, rows, direction, turns):
+def test_the_winding_number_counts_how_often_a_loop_goes_around(kind, rows, direction, winds):
     from controllers.gaits import make_gait
-    from controllers.shape_space import turning_number
+    from controllers.shape_space import largest_winding
 
     gait = make_gait(kind, 0.6, 2.0, direction, fourier=rows)
-    assert turning_number(gait(np.arange(720) * 2.0 / 720)[1]) == turns
+    assert largest_winding(gait(np.arange(720) * 2.0 / 720)[0]) == winds
+
+
+def test_a_curl_of_the_other_sense_does_not_hide_an_inner_loop():
+    """The analytic search at 2 s found such a loop once the turning number was the criterion: the direction of
+    motion turns once over its cycle (the inner loop's turn cancelled by a small curl the other way), but inside
+    its inner loop it winds twice."""
+    import json
+    from pathlib import Path
+
+    from controllers.gaits import make_gait
+    from controllers.shape_space import largest_winding
+
+    found = Path(__file__).parent / "data" / "hidden_inner_loop.json"
+    rows = json.loads(found.read_text())["gait.fourier"]
+    gait = make_gait("fourier", 0.0, 2.0, fourier=rows)
+    alpha, alpha_dot, _ = gait(np.arange(720) * 2.0 / 720)
+    heading = np.unwrap(np.arctan2(alpha_dot[:, 1], alpha_dot[:, 0]))
+    assert round((heading[-1] - heading[0]) / (2 * np.pi)) == 1  # the tangent turns once
+    assert largest_winding(alpha) == 2
 
 
 def test_a_gait_that_turns_more_than_once_is_refused_without_a_run():
@@ -147,7 +166,7 @@ def test_a_gait_that_turns_more_than_once_is_refused_without_a_run():
     twice = {"gait.kind": "fourier", "gait.fourier": [[0, 0], [0, 0], [0, 0], [0.5, 0], [0, 0.5]]}
     result = evaluate_gait(config.DEFAULT_PRESET, {**twice, "gait.plant": "analytic"})
     assert result["status"] == "refused" and result["figures"] is None and result["wall_time_s"] < 0.5
-    assert "turns 2 times per cycle" in result["error"]
+    assert "winds 2 times around a part of shape space" in result["error"]
     spec = load_spec(_write(SQUARE_AT_ONE_SECOND))
     assert penalised(spec, result) == INFEASIBLE * 2
 

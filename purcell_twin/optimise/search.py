@@ -14,7 +14,7 @@ from scipy.stats import qmc
 from tqdm import tqdm
 
 from controllers.gaits import gait_from_params
-from controllers.shape_space import turning_number
+from controllers.shape_space import largest_winding
 from purcell_twin.optimise.families import Family
 from purcell_twin.optimise.spec import OptimiseSpec
 from purcell_twin.runs import commands
@@ -28,7 +28,7 @@ LARGEST_VIOLATION = 999.0  # beyond it gaits outside the limits rank alike, and 
 FAILED = 2e9  # of a run that diverged or failed
 GLOBAL_SHARE = 0.75  # of the budget for differential evolution; the rest polishes with Nelder-Mead
 POPULATION = 40  # about this many points per generation (at least 5 per coordinate)
-TURN_SAMPLES = 720  # joint velocities per period for the turning number: half a degree of phase apart
+TURN_SAMPLES = 720  # joint angles per period for the winding number: half a degree of phase apart
 FIGURES = (
     "speed_mps",
     "cost_of_transport",
@@ -61,15 +61,15 @@ def evaluate_gait(preset: str, dotted: dict) -> dict:
 
 def refused(params) -> tuple[str, float] | None:
     """Why a gait is not one of the search's, before any run, and how far from it (relative); None if it is.
-    Its loop must turn once per cycle at most: at a given period, a loop traversed twice, or with an inner loop
-    of the same sense, is a faster gait in disguise. On a plant without motors (the analytic model's joints
-    follow any reference) its joints may not be asked to move faster than the motors' no-load speed, which no
-    motor of the robot exceeds (docs/design.md §9.2)."""
+    Its loop may wind around no part of shape space more than once per cycle: at a given period, a loop
+    traversed twice, or with an inner loop of the same sense, is a faster gait in disguise. On a plant without
+    motors (the analytic model's joints follow any reference) its joints may not be asked to move faster than
+    the motors' no-load speed, which no motor of the robot exceeds (docs/design.md §9.2)."""
     gait = gait_from_params(params)
-    alpha_dot = gait(np.arange(TURN_SAMPLES) * gait.period_s / TURN_SAMPLES)[1]
-    turns = turning_number(alpha_dot)
-    if abs(turns) > 1:
-        return f"its loop turns {turns} times per cycle", abs(turns) - 1.0
+    alpha, alpha_dot, _ = gait(np.arange(TURN_SAMPLES) * gait.period_s / TURN_SAMPLES)
+    winds = largest_winding(alpha)
+    if winds > 1:
+        return f"its loop winds {winds} times around a part of shape space per cycle", winds - 1.0
     fastest = float(np.max(np.abs(alpha_dot)))
     limit = params.motor.no_load_speed_rad_s
     if not plant_kind(params.gait.plant).motors and fastest > limit:
