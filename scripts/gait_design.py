@@ -121,15 +121,16 @@ def steering(workers: int) -> dict:
         s = _optimise(spec_text(top, {"fixed": {**FIXED, "gait.period_s": f.period_s}, "limits": limits}), workers)
         print(f"steering {turn:+.2f}: {s['twin']} (offset square {s['baseline']})", flush=True)
         as_run = {k: v for k, v in s["optimum"]["overrides"].items() if k not in FIXED}
+        found = s["optimum"]["feasible"] and s["twin"]["speed_mps"] is not None  # a gait of the family, in the limits
         gaits.append(
             {
                 "turn_per_cycle_rad": turn,
                 "period_s": f.period_s,
                 "fourier": s["optimum"]["overrides"]["gait.fourier"],
-                "feasible": s["optimum"]["feasible"],
+                "feasible": found,
                 "twin": s["twin"],
                 "cycles": as_run["gait.cycles"],
-                "twin_default_step": evaluate_gait(config.DEFAULT_PRESET, as_run)["figures"],
+                "twin_default_step": evaluate_gait(config.DEFAULT_PRESET, as_run)["figures"] if found else None,
                 "finer_timestep_change": s["checks"]["optimum"]["finer_timestep"]["relative_change"],
                 "offset_square": {
                     k: s["baseline"][k]
@@ -158,7 +159,11 @@ def family_toml(result: dict) -> str:
             "net_rotation_per_cycle_rad": g["twin_default_step"]["net_rotation_per_cycle_rad"],
         }
         for g in result["gaits"]
+        if g["feasible"]
     ]
+    missing = [f"{g['turn_per_cycle_rad']:+g}" for g in result["gaits"] if not g["feasible"]]
+    if missing:
+        head += f"# No gait of the family was found turning {', '.join(missing)} rad per cycle.\n"
     return head + tomli_w.dumps({"gait": gaits})
 
 
@@ -173,10 +178,12 @@ def write_steering(result: dict, folder: outputs.RunFolder) -> None:
     folder.write_text("family.toml", family_toml(result))
     points = {
         "fourier (optimised)": [
-            (g["twin"]["net_rotation_per_cycle_rad"], g["twin"]["speed_mps"]) for g in result["gaits"]
+            (g["twin"]["net_rotation_per_cycle_rad"], g["twin"]["speed_mps"]) for g in result["gaits"] if g["feasible"]
         ],
         "offset square": [
-            (g["offset_square"]["net_rotation_per_cycle_rad"], g["offset_square"]["speed_mps"]) for g in result["gaits"]
+            (g["offset_square"]["net_rotation_per_cycle_rad"], g["offset_square"]["speed_mps"])
+            for g in result["gaits"]
+            if g["offset_square"]["feasible"] and g["offset_square"]["speed_mps"] is not None
         ],
     }
     path = folder.file("speed_against_turn.png")
@@ -211,13 +218,15 @@ def steering_table() -> str:
     ]
     for g in result["gaits"]:
         t, s = g["twin"], g["offset_square"]
-        ratio = t["speed_mps"] / s["speed_mps"] if s["feasible"] and s["speed_mps"] else None
-        lines.append(
-            f"| {g['turn_per_cycle_rad']:+.2f} | {t['net_rotation_per_cycle_rad']:+.3f} | {100 * t['speed_mps']:.2f} | "
-            f"{t['speed_mps'] / straight:.0%} | "
-            + (f"{s['net_rotation_per_cycle_rad']:+.3f} | {100 * s['speed_mps']:.2f}" if s["feasible"] else "none | -")
-            + f" | {_num(ratio)} |"
+        square = s["feasible"] and s["speed_mps"] is not None
+        ratio = t["speed_mps"] / s["speed_mps"] if g["feasible"] and square else None
+        found = (
+            f"{t['net_rotation_per_cycle_rad']:+.3f} | {100 * t['speed_mps']:.2f} | {t['speed_mps'] / straight:.0%}"
+            if g["feasible"]
+            else "none found | - | -"
         )
+        shown = f"{s['net_rotation_per_cycle_rad']:+.3f} | {100 * s['speed_mps']:.2f}" if square else "none found | -"
+        lines.append(f"| {g['turn_per_cycle_rad']:+.2f} | {found} | {shown} | {_num(ratio)} |")
     return "\n".join(lines)
 
 
