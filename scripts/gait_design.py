@@ -29,15 +29,17 @@ ROOT = Path(__file__).parents[1]
 OPTIMISE = ROOT / "examples" / "optimise"
 STEERING = ROOT / "examples" / "steering"
 TURNS_RAD = (-0.3, -0.2, -0.1, -0.05, 0.0, 0.05, 0.1, 0.2, 0.3)  # per cycle
-FRONT_SPEEDS_MPS = (0.02, 0.03, 0.06, 0.10)  # the speed_min_mps of the front's points
+FRONT_SPEEDS_MPS = (0.02, 0.05, 0.10)  # the speed_min_mps of the front's points
 FRONT_FAMILIES = ("fourier", "circle")  # each run's baseline is the square's point
-BUDGET = {"fourier": 1000, "circle": 300}  # evaluations per point of the front and of the steering family
+BUDGET = {"fourier": 500, "circle": 200}  # evaluations per point of the front and of the steering family
 HARMONICS = 3  # two harmonics could not match the square's speed (0.98x in 2000 evaluations); three pass it
 ROTATION_TOLERANCE_RAD = 0.01
 PARTS = ("fastest", "efficient", "analytic", "front", "steering")
-# every search's physics step: at the default 2.5 ms a fast gait's speed is 2 % short, and a slow gait's cost of
-# transport 1.9 %, of their values at a five times finer step; at 1 ms both agree within 1 %
-FIXED = {"sim.timestep_s": 0.001}
+# the fastest and the most efficient gaits' physics step (in their SPECs): at the default 2.5 ms a fast gait's speed
+# is 2 % short, and a slow gait's cost of transport 1.9 %, of their values at a five times finer step; at 1 ms both
+# agree within 1 %. The front and the steering family run at the default step (each check says how far it holds).
+FINE_STEP = {"sim.timestep_s": 0.001}
+FIXED: dict = {}
 
 
 def translation_speed_mps() -> float:
@@ -63,7 +65,7 @@ def write_efficient_spec() -> None:
     )
     top = {"plant": "twin", "objective": "cost_of_transport", "family": "fourier", "harmonics": HARMONICS}
     top |= {"max_evaluations": 2000, "seed": 0}
-    sections = {"fixed": FIXED, "free": {"period_s": {"low": 0.3, "high": 4.0}}}
+    sections = {"fixed": FINE_STEP, "free": {"period_s": {"low": 0.3, "high": 4.0}}}
     sections["limits"] = {"speed_min_mps": round(speed, 4)}
     (OPTIMISE / "efficient.toml").write_text(head + spec_text(top, sections))
 
