@@ -149,7 +149,7 @@ def family_toml(result: dict) -> str:
         "# The follower's steering family, made by scripts/gait_design.py steering: per turn per cycle, the fastest\n"
         f"# {HARMONICS}-harmonic Fourier gait at follow.period_s within follow.amplitude_rad (gait.kind =\n"
         "# fourier with this gait.fourier and gait.period_s selects one), its speed and turn measured on the twin\n"
-        "# at its default physics step, as the follower runs it (found at 1 ms).\n"
+        "# at its default physics step, as the follower runs it.\n"
     )
     gaits = [
         {
@@ -240,7 +240,11 @@ def optimum_table() -> str:
         "|---|---|---|---|---|---|---|---|---|---|---|---|---|",
     ]
     for name in ("fastest", "efficient", "analytic"):
-        s = json.loads((OPTIMISE / name / "optimisation.json").read_text())
+        path = OPTIMISE / name / "optimisation.json"
+        if not path.is_file():
+            lines.append(f"| `examples/optimise/{name}.toml` | not run yet |" + " |" * 11)
+            continue
+        s = json.loads(path.read_text())
         t, b = s["twin"], s["baseline"]
         key = "speed_mps" if s["objective"] == "speed" else "cost_of_transport"
         changes = [
@@ -261,7 +265,10 @@ def optimum_table() -> str:
 
 
 def front_table() -> str:
-    rows = json.loads((OPTIMISE / "front" / "front.json").read_text())["rows"]
+    path = OPTIMISE / "front" / "front.json"
+    if not path.is_file():
+        return "Not measured yet: `python scripts/gait_design.py front` measures it."
+    rows = json.loads(path.read_text())["rows"]
     lines = [
         "| speed at least (cm/s) | fourier: CoT | speed | square: CoT | speed | circle: CoT | speed |",
         "|---|---|---|---|---|---|---|",
