@@ -19,7 +19,7 @@ import tomli_w
 from readme_block import add_write_option, replace_block
 
 from purcell_twin import cli
-from purcell_twin.optimise.search import cycles_for, evaluate_gait
+from purcell_twin.optimise.search import cycles_for, evaluate_gait, objective_figure
 from purcell_twin.optimise.spec import load_spec
 from purcell_twin.optimise.study import optimise
 from purcell_twin.output import figures, outputs
@@ -246,7 +246,7 @@ def optimum_table() -> str:
             continue
         s = json.loads(path.read_text())
         t, b = s["twin"], s["baseline"]
-        key = "speed_mps" if s["objective"] == "speed" else "cost_of_transport"
+        key = objective_figure(s["objective"])
         changes = [
             abs(v)
             for check in s["checks"].values()

@@ -13,7 +13,7 @@ import numpy as np
 import tomli_w
 
 from controllers.gaits import gait_from_params
-from purcell_twin.optimise.search import FIGURES, misses
+from purcell_twin.optimise.search import FIGURES, misses, objective_figure
 from purcell_twin.optimise.spec import OptimiseSpec
 from purcell_twin.optimise.study import FINER_STEP, STEP_TOLERANCE, TWIN_TOLERANCE, relative_changes
 from purcell_twin.output import figures, outputs
@@ -89,9 +89,7 @@ def verdicts(spec: OptimiseSpec, summary: dict) -> list[str]:
                     f"{limits['net_rotation_per_cycle_rad']:g} +- {limits['rotation_tolerance_rad']:g}"
                 )
             lines.append(f"- **The {name} misses the limits on the twin**: {'; '.join(said)}.")
-    key = {"speed": "speed_mps", "distance_per_cycle": "distance_per_cycle_m"}.get(
-        summary["objective"], summary["objective"]
-    )
+    key = objective_figure(summary["objective"])
     if twin is not None and base is not None and base.get(key) and twin.get(key) is not None:
         ratio = twin[key] / base[key]
         what = "lower" if summary["objective"] == "cost_of_transport" else "higher"

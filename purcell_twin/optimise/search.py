@@ -99,10 +99,14 @@ def _steady_figures(params) -> dict:
     }
 
 
+def objective_figure(objective: str) -> str:
+    """The figure an objective reads: speed_mps, cost_of_transport or distance_per_cycle_m."""
+    return {"speed": "speed_mps", "distance_per_cycle": "distance_per_cycle_m"}.get(objective, objective)
+
+
 def objective_value(objective: str, figures: dict) -> float | None:
     """The objective's own value: speed (m/s), cost of transport (-) or distance per cycle (m)."""
-    key = {"speed": "speed_mps", "distance_per_cycle": "distance_per_cycle_m"}.get(objective, objective)
-    return figures[key]
+    return figures[objective_figure(objective)]
 
 
 def misses(spec: OptimiseSpec, figures: dict) -> dict[str, float]:
