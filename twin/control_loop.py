@@ -24,8 +24,13 @@ def loop_to_run(requested: str) -> str:
 
 @njit(nogil=True, cache=True)
 def _command(qpos, ctrl, ref, first, pd_state, constants):
-    """The encoders' readings (twin.sensors), the PD's voltages into data.ctrl."""
-    qpos_adr, act, zero, resolution, kp, kd, tf, h, v_max = constants
+    """The encoders' readings (twin.sensors), the PD's voltages into data.ctrl; or, with open-loop voltages
+    (the last constant, (2,) V, empty when the PD drives: TwinPlant.set_voltage), those, the PD bypassed."""
+    qpos_adr, act, zero, resolution, kp, kd, tf, h, v_max, open_loop = constants
+    if open_loop.shape[0] > 0:
+        for j in range(2):
+            ctrl[act[j]] = open_loop[j]
+        return
     last_error, d_state = pd_state
     angles = np.empty(2)
     for j in range(2):

@@ -45,16 +45,14 @@ class AddedMassHook:
         self.half = np.array([g.central_length_m, g.rear_length_m, g.front_length_m]) / 2
         self.body = ELEMENT_BODY.astype(np.int64)
         self.offset = np.zeros((len(ELEMENTS), 2))
-        if params.hydro.model == "morison":
-            co = element_coefficients(params)
-            self.table = co.table.copy()
-            self.form = int(FORMS[params.hydro.added_mass_form])  # a plain int: numba dispatches an enum slowly
-        else:
-            self.table = native_added_mass(model, params.fluid.density_kg_m3)
-            self.form = int(Form.COMPLETION)
-        self.inertia = self.table[[MU_T, MU_N, LAMBDA1]]
+        morison = params.hydro.model == "morison"
+        # a plain int: numba dispatches an enum slowly
+        self.form = int(FORMS[params.hydro.added_mass_form] if morison else Form.COMPLETION)
+        self.table = np.empty((len(COEFFICIENTS), len(ELEMENTS)))
+        self.inertia = np.empty((3, len(ELEMENTS)))
+        self.current = np.empty(2)
+        self.write_water(model, params)
         self.loaded = np.ones(len(ELEMENTS), dtype=bool)
-        self.current = np.array([params.fluid.current_x_mps, params.fluid.current_y_mps])
         where = Addresses(model)
         self.q_qpos, self.q_dof = where.qpos, where.dof  # q = (x, y, theta, alpha1, alpha2)
         # CSR lower-triangle entries of data.M, as (row, col) indices of the 5x5 matrix in q order
@@ -62,6 +60,17 @@ class AddedMassHook:
         rows = np.repeat(np.arange(model.nv), model.M_rownnz)
         cols = model.M_colind[np.concatenate([np.arange(a, a + n) for a, n in zip(model.M_rowadr, model.M_rownnz)])]
         self.m_rows, self.m_cols = dof_to_q[rows], dof_to_q[cols]
+
+    def write_water(self, model: mujoco.MjModel, params: Robot) -> None:
+        """The coefficient table, the added inertias and the current of ``params`` written in place, where
+        the compiled steps read them: a new hydrodynamics or current without a new hook or model (the
+        model's, the added-mass form and the element layout stay those the hook was made with)."""
+        if params.hydro.model == "morison":
+            self.table[:] = element_coefficients(params).table
+        else:
+            self.table[:] = native_added_mass(model, params.fluid.density_kg_m3)
+        self.inertia[:] = self.table[[MU_T, MU_N, LAMBDA1]]
+        self.current[:] = (params.fluid.current_x_mps, params.fluid.current_y_mps)
 
     def bind(self, data: mujoco.MjData) -> None:
         """Keep views of the arrays the hook reads and writes (they live as long as ``data``)."""
@@ -95,11 +104,6 @@ class AddedMassHook:
     def compiled_arguments(self) -> tuple:
         """The arguments of :func:`_steps` after the pointers and the step count."""
         return self._views, self._constants
-
-    def steps(self, model: mujoco.MjModel, data: mujoco.MjData, n: int) -> None:
-        """``n`` physics steps in one compiled loop (:func:`_steps`); the same trajectory as ``n`` calls of
-        :meth:`step`, the reference."""
-        _steps(model._address, data._address, n, self._views, self._constants)
 
     def step(self, model: mujoco.MjModel, data: mujoco.MjData) -> None:
         """One physics step with the added mass inside the mass matrix."""

@@ -201,6 +201,15 @@ def _actuators_and_sensors(spec: mujoco.MjSpec, p: Robot) -> None:
         spec.add_sensor(name=f"float_{kind}", type=sensor, objname="mocap", objtype=mujoco.mjtObj.mjOBJ_SITE)
 
 
+def medium(p: Robot) -> tuple[float, float, list[float]]:
+    """MuJoCo's medium: its density (kg/m^3), viscosity (Pa s) and wind (the current, m/s, world frame);
+    for ``morison`` MuJoCo's fluid is off (density and viscosity 0), every fluid force is the twin's own."""
+    native = p.hydro.model != "morison"
+    density = p.fluid.density_kg_m3 if native else 0.0
+    viscosity = p.fluid.viscosity_pa_s if native else 0.0
+    return density, viscosity, [p.fluid.current_x_mps, p.fluid.current_y_mps, 0.0]
+
+
 def scene_spec(p: Robot, with_robot: bool) -> mujoco.MjSpec:
     """The pool and its medium; with the robot attached (run time) or without (for ``scene.xml``)."""
     spec = robot_spec(p) if with_robot else mujoco.MjSpec()
@@ -209,10 +218,7 @@ def scene_spec(p: Robot, with_robot: bool) -> mujoco.MjSpec:
     o.timestep = p.sim.timestep_s
     o.integrator = INTEGRATORS[p.sim.integrator]
     o.gravity = [0, 0, 0]  # weight balanced by buoyancy; the planar joints hold the depth anyway
-    native = p.hydro.model != "morison"  # morison: MuJoCo's fluid off, every fluid force is ours
-    o.density = p.fluid.density_kg_m3 if native else 0.0
-    o.viscosity = p.fluid.viscosity_pa_s if native else 0.0
-    o.wind = [p.fluid.current_x_mps, p.fluid.current_y_mps, 0]
+    o.density, o.viscosity, o.wind = medium(p)
     spec.worldbody.add_light(name="sun", pos=[0, 0, 2], dir=[0, 0, -1], type=mujoco.mjtLightType.mjLIGHT_DIRECTIONAL)
     spec.worldbody.add_camera(name="top", pos=[0, 0, 1.6])
     spec.worldbody.add_geom(

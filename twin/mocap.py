@@ -4,6 +4,7 @@ the central link's origin, so the float's (x, y, yaw) is the central link's pose
 
 from __future__ import annotations
 
+import bisect
 from collections.abc import Callable
 
 import numpy as np
@@ -54,11 +55,12 @@ class MotionCapture:
     def received(self, now_s: float, since_s: float = -np.inf) -> tuple[np.ndarray, np.ndarray]:
         """Samples captured at or after ``since_s`` that have reached the controller by ``now_s``: capture
         times (s) and poses (x m, y m, yaw rad)."""
-        t = np.asarray(self.capture_t)
+        first = bisect.bisect_left(self.capture_t, since_s - 1e-9)  # capture times ascend: only those since
+        t = np.asarray(self.capture_t[first:])
         if t.size == 0:
             return t, np.zeros((0, 3))
-        ok = np.asarray(self.arrived) & (t + self.settings.delay_s <= now_s + 1e-9) & (t >= since_s - 1e-9)
-        return t[ok], np.asarray(self.pose)[ok]
+        ok = np.asarray(self.arrived[first:]) & (t + self.settings.delay_s <= now_s + 1e-9)
+        return t[ok], np.asarray(self.pose[first:])[ok]
 
     def statistics(self) -> dict:
         return {"captured": len(self.capture_t), "lost": int(len(self.arrived) - sum(self.arrived))}

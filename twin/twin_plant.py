@@ -12,7 +12,7 @@ from twin import control_loop, hydro, mujoco_c
 from twin.errors import ConfigError, SimulationDiverged, stop_status
 from twin.firmware import JointPD
 from twin.joint_motion import JointReference
-from twin.mjcf import JOINTS, Addresses, compile_model
+from twin.mjcf import JOINTS, Addresses, compile_model, medium
 from twin.params import Robot, steps_per_control
 from twin.plant import whole_periods
 from twin.sensors import Encoder, joint_zeros
@@ -34,6 +34,7 @@ RECORD_WIDTHS = {
     "current": 2,
     "energy": 4,  # since the reset, J: electrical drawn rear, front; positive mechanical work rear, front
 }
+CLOSED_LOOP = np.empty(0)  # no open-loop voltages: the compiled loop's PD drives the motors
 COMPILED_BATCH = 100  # control periods per compiled call (0.5 s at 200 Hz): a stop is seen within one batch
 
 
@@ -100,6 +101,19 @@ class TwinPlant:
         self._record_into(first, 0)
         self._chunks.append(first)
 
+    def write_water(self, params: Robot) -> None:
+        """The water of ``params`` written into this plant in place, no model compiled: MuJoCo's medium
+        (twin.mjcf.medium: density, viscosity, the current as its wind) and the hook's coefficients and
+        current (AddedMassHook.write_water); ``params`` becomes the plant's. Only the hydrodynamic
+        coefficients and the water may differ from the plant's parameters (the caller checks it): whatever
+        else the compiled model or the firmware holds stays as it was built."""
+        check_regime(params)
+        o = self.model.opt
+        o.density, o.viscosity, o.wind[:] = medium(params)
+        if self.hook is not None:
+            self.hook.write_water(self.model, params)
+        self.params = params
+
     def set_reference(self, reference: JointReference, t0: float | None = None) -> None:
         """Joint references: a callable of time since ``t0`` (default: now) giving alpha, alpha_dot, ..."""
         self.reference = reference
@@ -117,13 +131,13 @@ class TwinPlant:
         """Advance by a whole number of control periods; records a sample every ``record_every`` periods
         into a preallocated chunk (kept, up to the last sample, if the run diverges or is interrupted).
         With ``sim.loop = compiled`` (where it can run: :attr:`loop`) the periods run in compiled batches
-        (twin.control_loop), checking for a stop between batches; with a voltage override, or ``python``,
-        one period at a time."""
+        (twin.control_loop), checking for a stop between batches, open-loop voltages included; with
+        ``python``, one period at a time."""
         n = whole_periods(duration_s, self.control_period_s)
         every = record_every or max(1, round(self.params.pd.rate_hz / self.params.sim.sample_rate_hz))
         chunk, filled = self._empty_chunk(n // every), 0
         try:
-            if self.loop == "compiled" and self.voltage_override is None:
+            if self.loop == "compiled":
                 for k0 in range(0, n, COMPILED_BATCH):
                     self.stop.check()
                     filled = self._compiled_periods(k0, min(COMPILED_BATCH, n - k0), every, chunk, filled)
@@ -170,6 +184,11 @@ class TwinPlant:
                 "positive_work_j": log["energy"][:, 2:],
             },
         )
+
+    def energies_j(self) -> np.ndarray:
+        """The motors' energies since the reset, J (4,): the electrical energy drawn, rear then front, and the
+        joints' positive mechanical work, rear then front (the record's ``energy``, as it stands now)."""
+        return self._energy.copy()
 
     def encoder_readings(self) -> np.ndarray:
         """What the encoders read at every recorded sample since the last reset (n, 2) rad: the robot's own
@@ -263,7 +282,9 @@ class TwinPlant:
         refs = np.empty((m + 1, 2))
         refs[0] = self._ref
         refs[1:] = self._ref if self.reference is None else self.reference(times - self.time_offset)[0]
-        first, last_error, d_state = pd.loop_state()
+        open_loop = self.voltage_override is not None
+        # open loop, the PD is bypassed and its state left as it is (as the Python loop leaves it)
+        first, last_error, d_state = (False, np.zeros(2), np.zeros(2)) if open_loop else pd.loop_state()
         t_start = d.time
         periods, pointers = self._periods
         done, row = periods(  # type: ignore[call-arg]  # numba's stubs see a Dispatcher
@@ -271,7 +292,7 @@ class TwinPlant:
             refs,
             times,
             first,
-            self.reference is not None,
+            self.reference is not None and not open_loop,
             k0,
             every,
             row,
@@ -282,7 +303,7 @@ class TwinPlant:
                 d.warning.number,
                 self._watched,
             ),
-            self._command_constants,
+            (*self._command_constants, self.voltage_override if open_loop else CLOSED_LOOP),
             tuple(chunk[key] for key in RECORD_WIDTHS),
             self._record_constants,
             self._metered,
@@ -300,15 +321,9 @@ class TwinPlant:
             voltage = self.pd.update(self._ref, self.encoder.read(d.qpos[self.qpos_adr]))
         d.ctrl[self.act] = voltage
         t_start = d.time
-        if self.loop == "compiled":
-            if self.hook is None:
-                mujoco_c.steps(*self._pointers, self.steps_per_control)
-            else:
-                self.hook.steps(self.model, d, self.steps_per_control)
-        else:
-            step = mujoco.mj_step if self.hook is None else self.hook.step
-            for _ in range(self.steps_per_control):
-                step(self.model, d)
+        step = mujoco.mj_step if self.hook is None else self.hook.step
+        for _ in range(self.steps_per_control):
+            step(self.model, d)
         if self._instability_warnings():  # zero since reset(); MuJoCo has also reset the state
             raise self._divergence(t_start + self.control_period_s)
         control_loop.accumulate_energy(self._energy, self._omega, d.ctrl, d.qvel, *self._metered)
