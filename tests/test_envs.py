@@ -47,6 +47,7 @@ def test_gymnasiums_checker_passes(env_id):
     env = gym.make(env_id)
     check_env(env.unwrapped, skip_render_check=True)
     assert env.unwrapped.dt == pytest.approx(0.1)
+    assert len(env.unwrapped.observation_names) == env.observation_space.shape[0]
     env.close()
 
 
@@ -68,7 +69,9 @@ def test_the_motion_capture_part_is_the_truth_delayed_by_the_configured_delay():
     obs, rewards, poses = episode(env, 0, 12)
     lag = 3
     for k in range(lag + 1, len(obs)):
-        x, y, c, s, vx, vy, w = obs[k, 7:14].astype(float)
+        named = dict(zip(env.unwrapped.observation_names, obs[k].astype(float)))
+        x, y, c, s = (named[f"float_{n}"] for n in ("x_m", "y_m", "cos_yaw", "sin_yaw"))
+        vx, vy = named["float_vx_mps"], named["float_vy_mps"]
         truth = poses[k - lag]
         np.testing.assert_allclose([x, y, c, s], [*truth[:2], np.cos(truth[2]), np.sin(truth[2])], atol=1e-6)
         np.testing.assert_allclose([vx, vy], (truth[:2] - poses[k - lag - 1][:2]) / 0.1, rtol=1e-5, atol=1e-6)

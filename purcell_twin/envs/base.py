@@ -48,7 +48,16 @@ OWN_KEYWORDS = (
     "render_mode",
     "start_pose",
 )
-N_SENSORS = 7  # the observation's shared part: two encoders, their rates, the clock's sin and cos, the mocap's age
+SENSOR_NAMES = (  # the observation's shared part, in its order (TwinEnv.observation_names: the whole)
+    "encoder_rear_rad",
+    "encoder_front_rad",
+    "encoder_rear_rate_rad_s",
+    "encoder_front_rate_rad_s",
+    "clock_sin",
+    "clock_cos",
+    "mocap_age_s",
+)
+N_SENSORS = len(SENSOR_NAMES)
 FRAME_SIZE = (480, 480)  # width, height of a rendered frame, px
 
 
@@ -106,6 +115,7 @@ class TwinEnv(gym.Env):
 
     metadata: dict[str, Any] = {"render_modes": ["rgb_array"], "render_fps": round(1 / CONTROL_STEP_S)}
     TASK_KEYWORDS: tuple[str, ...] = ()  # a task's own keyword arguments
+    TASK_NAMES: tuple[str, ...] = ()  # the names of the task's part of the observation, in its order
 
     def __init__(
         self,
@@ -164,6 +174,7 @@ class TwinEnv(gym.Env):
         self.observation_space: gym.spaces.Box = gym.spaces.Box(
             low.astype(np.float32), high.astype(np.float32), dtype=np.float32
         )
+        self.observation_names = (*SENSOR_NAMES, *self.TASK_NAMES)  # each entry's name, unit in its suffix
         self._buffer = np.zeros(len(low))  # the observation, built in place at every step
         self._last_readings = np.zeros(2)  # the encoders at the last step's end, rad
         self._view: TopView | None = None
@@ -241,7 +252,7 @@ class TwinEnv(gym.Env):
         self.plant.reset(pose=pose, shape=shape)
         self._steps, self._last_readings, self._over = 0, np.zeros(2), False
         self._reset_task()
-        return self._observation(), self._info(np.zeros(2), 0.0, {})
+        return self._observation(), self._info(self.plant.pose(), 0.0, 0.0, {})
 
     def _reset_task(self) -> None:
         """The task's state at the start of an episode (none by default)."""
@@ -262,8 +273,8 @@ class TwinEnv(gym.Env):
         except SimulationDiverged as exc:
             ended["diverged"] = str(exc)
         self._steps += 1
-        pose1 = plant.pose()
-        power = float((plant.energies_j() - energy0)[:2].sum()) / self.dt
+        pose1, energy1 = plant.pose(), plant.energies_j()
+        power = float(energy1[0] + energy1[1] - energy0[0] - energy0[1]) / self.dt
         if "diverged" in ended:  # MuJoCo has reset the state: nothing of it is the swimmer's
             reward, terms = 0.0, {}
         else:
@@ -276,21 +287,25 @@ class TwinEnv(gym.Env):
         terminated = bool(ended)
         truncated = not terminated and self._steps >= self.max_steps
         self._over = terminated or truncated
-        return self._observation(), reward, terminated, truncated, self._info(action, power, {**terms, **ended})
+        info = self._info(pose1, power, float(energy1[0] + energy1[1]), {**terms, **ended})
+        return self._observation(), reward, terminated, truncated, info
 
-    def _info(self, action: np.ndarray, power_w: float, extra: dict[str, Any]) -> dict[str, Any]:
-        """The truth, which the observation does not show, and the step's figures."""
+    def _info(self, pose: np.ndarray, power_w: float, energy_j: float, extra: dict[str, Any]) -> dict[str, Any]:
+        """The truth, which the observation does not show, and the step's figures: the time (s), the central
+        link's pose (x m, y m, heading rad) and world velocity (m/s, m/s, rad/s), the true joint angles (rad),
+        the motors' voltages (V), their electrical power over the step (W) and energy since the reset (J), the
+        capture time of the newest motion-capture sample received (s) and the parameters drawn at the reset;
+        every array and dict new (Gymnasium's rule: a caller may keep them)."""
         plant, d = self.plant, self.plant.data
-        captured, _, _ = self.mocap.newest()
         return {
             "time_s": plant.time_s(),
-            "pose": plant.pose(),
-            "velocity": d.qvel[plant.pose_dof].copy(),
+            "pose": pose,
+            "velocity": d.qvel[plant.pose_dof],
             "joint_angles_rad": plant.joint_angles(),
-            "voltage_v": d.ctrl[plant.act].copy(),
+            "voltage_v": d.ctrl[plant.act],
             "electrical_power_w": power_w,
-            "electrical_energy_j": float(plant.energies_j()[:2].sum()),
-            "mocap_capture_t_s": captured,
+            "electrical_energy_j": energy_j,
+            "mocap_capture_t_s": self.mocap.newest()[0],
             "randomized": dict(self._drawn),
             **extra,
         }

@@ -50,6 +50,16 @@ class PurcellPathFollowEnv(TwinEnv):
     swimmer starts at the first waypoint heading along world +x, as the follower puts it."""
 
     TASK_KEYWORDS = ("path", "progress_weight", "error_cost_per_s")
+    TASK_NAMES = (
+        "path_error_m",
+        "heading_cos",
+        "heading_sin",
+        "velocity_along_mps",
+        "velocity_across_mps",
+        "yaw_rate_rad_s",
+        "cycle_mean_error_m",
+        "to_go_m",
+    )
 
     def __init__(
         self,

@@ -20,6 +20,16 @@ class PurcellSwimmerEnv(TwinEnv):
     Keyword arguments: those of :class:`TwinEnv`, and ``start_pose`` (x m, y m, heading rad; default
     (-1.5, 0, 0))."""
 
+    TASK_NAMES = (
+        "float_x_m",
+        "float_y_m",
+        "float_cos_yaw",
+        "float_sin_yaw",
+        "float_vx_mps",
+        "float_vy_mps",
+        "float_yaw_rate_rad_s",
+    )
+
     def __init__(self, *, start_pose: tuple[float, float, float] = START_POSE, **kwargs):
         super().__init__(start_pose=start_pose, **kwargs)
 
