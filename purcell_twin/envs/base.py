@@ -161,7 +161,8 @@ class TwinEnv(gym.Env):
         self.plant = TwinPlant(p)
         self.pool_half_m = self.plant.model.geom(POOL_FLOOR).size[:2].copy()
         g = p.geometry
-        self.margin_m = (g.central_length_m + g.rear_length_m + g.front_length_m) / 2  # the whole swimmer inside
+        margin_m = (g.central_length_m + g.rear_length_m + g.front_length_m) / 2  # the whole swimmer inside
+        self._inside_m = (self.pool_half_m - margin_m).tolist()  # where the central link may go, m (x, y)
         self.limit_rad = commandable_limit(p)
         if action_mode == "voltage":
             v = p.motor.voltage_v
@@ -281,7 +282,7 @@ class TwinEnv(gym.Env):
             self.mocap.feed(t0, pose0, plant.time_s(), pose1)
             task, terms = self._task_reward(pose0, pose1)
             reward = task - self.energy_cost_mps_per_w * power
-            if np.any(np.abs(pose1[:2]) > self.pool_half_m - self.margin_m):
+            if abs(pose1[0]) > self._inside_m[0] or abs(pose1[1]) > self._inside_m[1]:
                 ended["left_pool"] = True
             ended.update(self._task_terminated())
         terminated = bool(ended)

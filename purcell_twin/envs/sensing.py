@@ -23,25 +23,30 @@ class MocapFeed:
         self.start_pose = np.asarray(start_pose, dtype=float)
         self._times = [-np.inf, -np.inf]  # the two newest samples received so far: capture times (s) and poses
         self._poses = [self.start_pose, self.start_pose]
+        self._newest: tuple[float, np.ndarray, np.ndarray] = (-np.inf, self.start_pose, np.zeros(3))
 
     def feed(self, t0: float, pose0: np.ndarray, t1: float, pose1: np.ndarray) -> None:
         """The truth over one control step, from its start (t0 s, pose0) to its end (t1 s, pose1), and the
         samples that have arrived by its end taken in (frames arrive in the order they were captured)."""
-        self.capture.observe(np.array([t0, t1]), np.stack([pose0, pose1]))
+        self.capture.observe(np.array((t0, t1)), np.array((pose0, pose1)))
         t, pose = self.receiver.received(t1, since_s=self._times[-1] + 1e-6)
+        if len(t) == 0:
+            return
         for k in range(max(0, len(t) - 2), len(t)):
             self._times, self._poses = [self._times[-1], float(t[k])], [self._poses[-1], pose[k]]
+        (c0, c1), (p0, p1) = self._times, self._poses
+        if c0 == -np.inf:
+            self._newest = (c1, p1, np.zeros(3))
+            return
+        step = p1 - p0
+        step[2] = wrap(step[2])
+        self._newest = (c1, p1, step / (c1 - c0))
 
     def newest(self) -> tuple[float, np.ndarray, np.ndarray]:
         """The newest sample received: its capture time (s; -inf before the first), its pose (x m, y m, yaw
         rad; the start pose, where the swimmer was put, before the first) and the velocity from it and the
-        one before (m/s, m/s, rad/s; zero before two have arrived)."""
-        (t0, t1), (p0, p1) = self._times, self._poses
-        if not np.isfinite(t0):
-            return t1, p1, np.zeros(3)
-        step = p1 - p0
-        step[2] = wrap(step[2])
-        return t1, p1, step / (t1 - t0)
+        one before (m/s, m/s, rad/s; zero before two have arrived). Read, not to be written into."""
+        return self._newest
 
     def window_mean(self, now_s: float, window_s: float) -> np.ndarray:
         """The mean position (x, y, m) of the samples captured within ``window_s`` up to the newest received by
