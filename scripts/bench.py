@@ -115,6 +115,65 @@ def gym_rows(repeats: int) -> list[tuple]:
     ]
 
 
+ENV_ID = "purcell_twin.envs:PurcellSwimmer-v0"
+ENV_STEPS = 800  # 80 s simulated at the default 0.1 s control step, as Swimmer-v5's 2000 steps of 0.04 s
+VECTOR_ENVS = 2
+RANDOMIZED = {"hydro.C_D": (1.5, 2.5), "fluid.current_x_mps": (-0.01, 0.01)}
+RESETS = 200
+
+
+def env_rows(repeats: int) -> tuple[list[tuple], float]:
+    """PurcellSwimmer-v0 (``gymnasium.make``) stepped with random voltages at its default control step, alone and
+    as VECTOR_ENVS twins in Gymnasium's sync vector environment (``make_vec``), like Swimmer-v5's row; and its
+    reset with randomised hydrodynamics and current (ms, the median of RESETS); none without gymnasium."""
+    try:
+        import gymnasium as gym
+
+        import purcell_twin.envs  # noqa: F401  (registers the environments)
+    except ImportError:
+        return [], float("nan")
+    env = gym.make(ENV_ID)
+    vector = gym.make_vec(ENV_ID, num_envs=VECTOR_ENVS, vectorization_mode="sync")
+    env.reset(seed=0)
+    vector.reset(seed=0)
+    env.action_space.seed(0)
+    vector.action_space.seed(0)
+
+    def single():
+        for _ in range(ENV_STEPS):
+            *_, terminated, truncated, _ = env.step(env.action_space.sample())
+            if terminated or truncated:
+                env.reset()
+
+    def vectorised():  # the vector environment resets its own ended episodes
+        for _ in range(ENV_STEPS // VECTOR_ENVS):
+            vector.step(vector.action_space.sample())
+
+    single()  # warm up
+    vectorised()
+    dt, step = env.unwrapped.dt, env.unwrapped.params.sim.timestep_s
+    simulated = ENV_STEPS * dt  # the vector environment's steps advance VECTOR_ENVS twins each
+    rows = [
+        ("env_swimmer_rtf", "PurcellSwimmer-v0, random voltages", simulated, best_of(single, repeats), step),
+        (
+            "env_swimmer_sync_rtf",
+            f"PurcellSwimmer-v0, {VECTOR_ENVS} in Gymnasium's sync vector env",
+            simulated,
+            best_of(vectorised, repeats),
+            step,
+        ),
+    ]
+    randomized = gym.make(ENV_ID, randomize=RANDOMIZED)
+    resets = []
+    for seed in range(RESETS):
+        start = time.perf_counter()
+        randomized.reset(seed=seed)
+        resets.append(time.perf_counter() - start)
+    for e in (env, vector, randomized):
+        e.close()
+    return rows, 1e3 * float(sorted(resets)[RESETS // 2])
+
+
 def follow_rows(repeats: int) -> list[tuple]:
     """The main job, ``purcell-twin follow`` on the defaults, characterisation included; headless, and
     recorded to an .rrd file (the cost of rerun logging)."""
@@ -213,7 +272,9 @@ TARGETS = (
     ("follow_rtf", 300.0, "the main job, characterisation included, x real time"),
     ("analytic_rtf", 500.0, "the analytic model, x real time"),
     ("parallel_speedup_2_workers", 1.8, "2 worker processes against one"),
+    ("env_swimmer_vs_gym", 0.8, "PurcellSwimmer-v0 (default control step) against Swimmer-v5, simulated s per wall s"),
 )
+AT_MOST = (("env_reset_randomized_ms", 10.0, "PurcellSwimmer-v0's reset with randomised hydrodynamics, ms"),)
 
 
 def target_lines(figures: dict) -> list[str]:
@@ -222,6 +283,9 @@ def target_lines(figures: dict) -> list[str]:
     for key, bound, what in TARGETS:
         value = figures[key]
         lines.append(f"| {what} | {bound:g} | {value:.2f} | {'yes' if value >= bound else 'no'} |")
+    for key, bound, what in AT_MOST:
+        value = figures[key]
+        lines.append(f"| {what} | at most {bound:g} | {value:.2f} | {'yes' if value <= bound else 'no'} |")
     bare, twin = figures["bare_mj_step_rtf"], figures["twin_morison_rtf"]
     lines.append(
         f"\nAt the default step a bare `mj_step` loop on the twin's model (MuJoCo's fluid on) runs at {bare:.0f}x "
@@ -237,14 +301,21 @@ def main() -> None:
     parser.add_argument("--json", type=Path, help="also write the figures to this JSON file")
     parser.add_argument("--write", type=Path, help="replace the benchmark block between the markers in this file")
     args = parser.parse_args()
-    rows = analytic_rows(args.repeats) + twin_rows(args.repeats) + gym_rows(args.repeats) + follow_rows(args.repeats)
+    envs, reset_ms = env_rows(args.repeats)
+    rows = (
+        analytic_rows(args.repeats)
+        + twin_rows(args.repeats)
+        + gym_rows(args.repeats)
+        + envs
+        + follow_rows(args.repeats)
+    )
     rtf = {key: sim / wall for key, _, sim, wall, _ in rows}
     lines = [
         "| run | step (ms) | simulated (s) | wall (s) | x real time | vs bare mj_step | vs Swimmer-v5 |",
         "|---|---|---|---|---|---|---|",
     ]
     for key, name, sim, wall, step in rows:
-        bare = f"{rtf[key] / rtf['bare_mj_step_rtf']:.2f}" if key.startswith(("twin", "follow", "bare")) else "-"
+        bare = f"{rtf[key] / rtf['bare_mj_step_rtf']:.2f}" if key.startswith(("twin", "env", "follow", "bare")) else "-"
         gym = f"{rtf[key] / rtf['gym_swimmer_rtf']:.2f}" if "gym_swimmer_rtf" in rtf else "(gymnasium not installed)"
         shown = "-" if step is None else f"{step * 1e3:g}"
         lines.append(f"| {name} | {shown} | {sim:.0f} | {wall:.3f} | {rtf[key]:.0f} | {bare} | {gym} |")
@@ -257,6 +328,8 @@ def main() -> None:
         "rrd_overhead": rtf["follow_rtf"] / rtf["follow_rrd_rtf"] - 1,
         "twin_morison_vs_gym": rtf["twin_morison_rtf"] / rtf.get("gym_swimmer_rtf", float("nan")),
         "twin_native_vs_bare": rtf["twin_native_rtf"] / rtf["bare_mj_step_rtf"],
+        "env_swimmer_vs_gym": rtf.get("env_swimmer_rtf", float("nan")) / rtf.get("gym_swimmer_rtf", float("nan")),
+        "env_reset_randomized_ms": reset_ms,
     }
     figures["startup_cold_s"], figures["startup_warm_s"] = startup_s(args.repeats)
     lines += [
@@ -267,6 +340,13 @@ def main() -> None:
         f"{figures['sweep_speedup_2_workers']:.2f}x on a sweep. `purcell-twin follow` in a new process takes "
         f"{figures['startup_cold_s']:.1f} s with an empty numba cache (as after an install) and "
         f"{figures['startup_warm_s']:.1f} s after.",
+        "",
+        f"The Gymnasium environment PurcellSwimmer-v0 runs at {figures['env_swimmer_vs_gym']:.2f}x Swimmer-v5's "
+        f"simulated time per wall second at its default 0.1 s control step ({figures['env_swimmer_rtf']:.0f}x real "
+        f"time against the gait runs' {figures['twin_morison_rtf']:.0f}x: each step is one compiled call of 20 PD "
+        f"periods, the policy's Python between them), {VECTOR_ENVS} in Gymnasium's sync vector environment at "
+        f"{figures['env_swimmer_sync_rtf'] / figures['env_swimmer_rtf']:.2f}x one, and resets with randomised "
+        f"hydrodynamics and current (no model compiled) in {figures['env_reset_randomized_ms']:.1f} ms.",
     ]
     lines += ["", *target_lines(figures)]
     block = "\n".join(lines)
