@@ -17,7 +17,9 @@ import pytest
 from gymnasium.utils.env_checker import check_env
 
 import purcell_twin.envs  # noqa: F401  (registers the environments)
+from controllers.gaits import gait_from_params
 from purcell_twin.envs.render import NoOpenGL
+from purcell_twin.settings import config
 from twin import twin_plant
 from twin.coefficients import element_coefficients
 from twin.errors import ConfigError
@@ -162,6 +164,25 @@ def test_joint_targets_are_tracked_by_the_pd_and_a_path_is_followed_from_its_fir
         *_, info = env.step(target)
     encoders = env.unwrapped.plant.encoder.read(info["joint_angles_rad"])
     np.testing.assert_allclose(encoders, target, atol=0.01)
+    env.close()
+
+
+def test_the_squares_joint_targets_swim_a_short_path_to_its_end():
+    """The follower's translation square (1.4 rad, 2 s, cw: towards +x) as joint targets, the clock (the cycle
+    mean's window) at its period: the cycle mean makes progress along a 0.3 m path, within 3 cm of it (the
+    prototype veers), until it passes the end (terminated, reached_end)."""
+    square = config.load(dotted={"gait.amplitude_rad": 1.4, "gait.period_s": 2.0, "gait.direction": "cw"})
+    gait = gait_from_params(square)
+    path = [[0.0, 0.0], [0.3, 0.0]]
+    env = gym.make(PATH_FOLLOW, path=path, action_mode="joint_target", reset_noise=0.0, clock_period_s=2.0)
+    _, info = env.reset(seed=0)
+    terminated = truncated = False
+    while not (terminated or truncated):
+        target = gait(np.array(info["time_s"] + env.unwrapped.dt))[0].astype(np.float32)
+        _, _, terminated, truncated, info = env.step(target)
+        assert abs(info["cycle_mean_error_m"]) < 0.03
+    assert terminated and info.get("reached_end") and info["progress_m"] == pytest.approx(0.3)
+    assert 8.0 < info["time_s"] < 16.0  # 0.3 m at about 3 cm/s
     env.close()
 
 
