@@ -48,7 +48,8 @@ FEATURES = (
     "float_sin_yaw",
 )
 EVAL_SEED_BASE = 2**31  # evaluation episodes are seeded from here up; training seeds are drawn below it
-SQUARE = {"gait.kind": "square", "gait.amplitude_rad": 1.4, "gait.period_s": 2.0}  # the follower's translation
+# the follower's translation: its square at its amplitude and period, in the sense that swims towards +x
+SQUARE = {"gait.kind": "square", "gait.amplitude_rad": 1.4, "gait.period_s": 2.0, "gait.direction": "cw"}
 SQUARE_CYCLES = 10
 EXIT_CODES = {"interrupted": 130, "terminated": 143}
 
@@ -132,8 +133,8 @@ def train(args, env, policy: LinearPolicy, weights: np.ndarray, token: stop.Stop
 
 
 def square_loop(params) -> tuple[np.ndarray, float]:
-    """The follower's square (A = 1.4 rad, T = 2 s) run on the twin: its true joint loop over the last cycle and
-    its forward speed over the second half of the cycles (m/s), measured as the policy's is."""
+    """The follower's square (A = 1.4 rad, T = 2 s, towards +x) run on the twin: its true joint loop over the last
+    cycle and its forward speed over the second half of the cycles (m/s), measured as the policy's is."""
     square = config.apply(params, dotted={**SQUARE, "gait.cycles": SQUARE_CYCLES})
     gait = gait_from_params(square)
     traj = TwinPlant(square).run_gait(gait, SQUARE_CYCLES)
@@ -159,9 +160,9 @@ def draw_loops(trace: dict, clock_period_s: float, square_alpha: np.ndarray, lim
     last = trace["t_s"] >= trace["t_s"][-1] - 2 * clock_period_s - 1e-9
     fig, axes = plt.subplots(1, 2, figsize=(9, 4.5), sharex=True, sharey=True)
     axes[0].plot(*trace["alpha_rad"][last].T, color="tab:blue")
-    axes[0].set_title(f"learned gait, last {2 * clock_period_s:g} s")
+    axes[0].set_title(f"learned gait, last {2 * clock_period_s:g} s (at the step ends)")
     axes[1].plot(*square_alpha.T, color="tab:orange")
-    axes[1].set_title("the follower's square (1.4 rad, 2 s), last cycle")
+    axes[1].set_title("the follower's square (1.4 rad, 2 s, cw), last cycle")
     for ax in axes:
         ax.set_xlabel("alpha1, rear (rad)")
         ax.set_xlim(-limit, limit)

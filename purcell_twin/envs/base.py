@@ -32,7 +32,7 @@ CLOCK_PERIOD_S = 1.0
 ENERGY_COST_MPS_PER_W = 0.02  # 1 W of electrical power costs as much reward as 2 cm/s of speed
 RESET_NOISE = 0.1  # rad: the start shape's and heading's spread at every reset (Swimmer-v5's 0.1)
 RATE_BOUND = 2.0  # the joint rates' bound, in the motors' no-load speeds (the water can drive a joint past it)
-SPEED_BOUND_MPS = 1.0  # the float's speed bound: ten times the fastest gait found (12 cm/s)
+SPEED_BOUND_MPS = 1.0  # the float's speed bound, m/s: eight times the fastest gait found (12 cm/s)
 POOL_FLOOR = "pool_floor"  # twin.mjcf's pool: its plane's half-sizes are the pool's
 OWN_KEYWORDS = (
     "control_step_s",
