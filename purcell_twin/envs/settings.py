@@ -60,7 +60,7 @@ class Randomisation:
     def _checked(self, path: str, bounds: Any) -> tuple[float, float]:
         kind = config.field_meta(path)["kind"]  # an unknown path: ConfigError naming it
         if kind not in NUMERIC_KINDS:
-            raise ConfigError(f"randomize[{path!r}]: a {kind} setting; only numbers are drawn")
+            raise ConfigError(f"randomize[{path!r}]: not a real number (its kind: {kind}); only real numbers are drawn")
         if not _in_place(path):
             raise ConfigError(
                 f"randomize[{path!r}]: held by the compiled model, the firmware or the added-mass hook, so drawing "
