@@ -22,7 +22,7 @@ from purcell_twin.envs.render import NoOpenGL
 from purcell_twin.settings import config
 from twin import twin_plant
 from twin.coefficients import element_coefficients
-from twin.errors import ConfigError
+from twin.errors import ConfigError, SimulationDiverged
 
 SWIMMER, PATH_FOLLOW = "purcell_twin.envs:PurcellSwimmer-v0", "purcell_twin.envs:PurcellPathFollow-v0"
 ROOT = Path(__file__).resolve().parents[1]
@@ -184,6 +184,27 @@ def test_the_squares_joint_targets_swim_a_short_path_to_its_end():
     assert terminated and info.get("reached_end") and info["progress_m"] == pytest.approx(0.3)
     assert 8.0 < info["time_s"] < 16.0  # 0.3 m at about 3 cm/s
     env.close()
+
+
+def test_leaving_the_pool_or_diverging_terminates_and_the_time_limit_truncates(monkeypatch):
+    env = gym.make(SWIMMER, start_pose=(1.85, 0.0, 0.0), reset_noise=0.0, episode_s=0.3)
+    env.reset(seed=0)
+    *_, terminated, truncated, info = env.step(np.zeros(2, dtype=np.float32))
+    assert terminated and not truncated and info["left_pool"]  # 1.85 m: within half the swimmer of the wall
+    with pytest.raises(RuntimeError, match="call reset"):
+        env.step(np.zeros(2, dtype=np.float32))
+    env = gym.make(SWIMMER, episode_s=0.3)
+    env.reset(seed=0)
+    ends = [env.step(np.zeros(2, dtype=np.float32))[2:4] for _ in range(3)]
+    assert ends == [(False, False), (False, False), (False, True)]
+    env.reset(seed=0)
+
+    def diverge(*_, **__):
+        raise SimulationDiverged("twin diverged", 0.1)
+
+    monkeypatch.setattr(env.unwrapped.plant, "advance", diverge)
+    _, reward, terminated, truncated, info = env.step(np.zeros(2, dtype=np.float32))
+    assert terminated and not truncated and reward == 0.0 and "twin diverged" in info["diverged"]
 
 
 def test_without_an_opengl_context_rendering_is_one_clear_error(monkeypatch):
