@@ -32,6 +32,14 @@ def fit(name: str, workers: int | None) -> None:
     shutil.copyfile(out / "fitted.toml", PRESETS / f"{name}.toml")
 
 
+def _miss(target: dict) -> str:
+    """By how much a target beyond 2 sigma is missed, as a share of its measurement."""
+    if abs(target["residual_after"]) <= 2.0 or target["measured"] == 0:
+        return ""
+    share = target["after"] / target["measured"] - 1.0
+    return f", {abs(share):.0%} {'above' if share > 0 else 'below'}"
+
+
 def summary_lines(name: str) -> list[str]:
     """One preset's fit: status, cost, fitted values, unidentified parameters, targets and held-out met."""
     s = json.loads((EXAMPLES / name / "calibration.json").read_text())
@@ -43,6 +51,22 @@ def summary_lines(name: str) -> list[str]:
         f"{s['wall_time_s']:.0f} s on {s['workers']} workers, cost {s['cost_start']:.3g} → {s['cost_fitted']:.3g}): "
         f"{values}."
     ]
+    comparison = s.get("comparison")
+    if comparison:
+        ranked = ", ".join(
+            f"{r['name']} {r['bic']:.3g}" if "bic" in r else f"{r['name']} ({r['status']})"
+            for r in comparison["hypotheses"]
+        )
+        line = f"  Hypotheses compared by BIC: {ranked}; the data support `{comparison['supported']}`"
+        if comparison["delta_bic_to_next"] is not None:
+            line += f" by {comparison['delta_bic_to_next']:.3g} ({comparison['evidence']} evidence)"
+        held = [r for r in comparison["hypotheses"] if r.get("held_out_chi2") is not None]
+        if held:
+            best = min(held, key=lambda r: r["held_out_chi2"])["name"]
+            line += "; the held-out predictions " + (
+                "agree." if best == comparison["supported"] else f"favour `{best}`."
+            )
+        lines.append(line if line.endswith(".") else line + ".")
     unidentified = (s.get("identifiability") or {}).get("unidentified", [])
     if unidentified:
         lines.append(f"  Not identified by its targets: {', '.join(f'`{n}`' for n in unidentified)}.")
@@ -54,7 +78,7 @@ def summary_lines(name: str) -> list[str]:
             f"{n} {t['metric']} not evaluated"
             if t["after"] is None
             else f"{n} {t['metric']} {t['after']:.3g} against {t['measured']:.3g} ± {t['sigma']:.2g} "
-            f"({t['residual_after']:+.1f} σ)"
+            f"({t['residual_after']:+.1f} σ{_miss(t)})"
             for n, t in rows
         )
         lines.append(f"  {'Held out, predicted' if held else 'Fitted'}: {shown}.")
@@ -66,9 +90,10 @@ def main() -> None:
     add_write_option(parser)
     parser.add_argument("--summary-only", action="store_true", help="only rewrite the summary from the reports")
     parser.add_argument("--workers", type=int, help="worker processes of each fit (default: one per core)")
+    parser.add_argument("names", nargs="*", choices=[[], *NAMES], help="the fits to make (default: all)")
     args = parser.parse_args()
     if not args.summary_only:
-        for name in NAMES:
+        for name in args.names or NAMES:
             fit(name, args.workers)
     block = "\n".join(line for name in NAMES for line in summary_lines(name))
     publish(block, args.write, "calibration")

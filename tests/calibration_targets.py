@@ -1,4 +1,5 @@
-"""The small TARGETS file the tests fit: one analytic gait's steady displacement, C_D free (about 0.2 s a fit)."""
+"""The small TARGETS file the tests fit: one analytic gait's displacement over two cycles (0.076 m at C_D = 2.4),
+C_D free (about 0.2 s a fit)."""
 
 ONE_PARAMETER = """preset = "symmetric"
 plant = "analytic"
@@ -10,5 +11,5 @@ high = 3.0
 start = 2.0
 [experiments.square]
 command = "gait"
-metrics."steady.dx_per_cycle_m" = { value = 0.05, sigma = 0.005, abs = true }
+metrics."total.dx_m" = { value = 0.076, sigma = 0.005, abs = true }
 """

@@ -142,7 +142,7 @@ PRODUCT_PAIR = """preset = "prototype"
 plant = "analytic"
 [base]
 "hydro.float_added_mass" = "none"
-"gait.cycles" = 3
+"gait.cycles" = 5
 "gait.period_s" = 2.0
 "gait.amplitude_rad" = 1.2
 [free."float.C_D"]
@@ -187,12 +187,13 @@ GOOD = ONE_PARAMETER
 
 BAD_TARGETS = [  # (what replaces what in GOOD, or the whole text; what the one line names)
     (('"hydro.C_D"]', '"hydro.C_X"]'), "free.hydro.C_X: unknown parameter 'hydro.C_X'"),
-    (("steady.dx_per_cycle_m", "steady.speed"), "experiments.square.metrics.steady.speed: a gait run does not"),
+    (("total.dx_m", "steady.speed"), "experiments.square.metrics.steady.speed: a gait run does not"),
+    (("total.dx_m", "steady.dx_per_cycle_m"), "steady.dx_per_cycle_m: a steady metric needs a run of at least 3"),
     (("low = 1.0", "low = -1.0"), "free.hydro.C_D.low: -1 is outside the parameter's range [0, 5]"),
     (("high = 3.0", "high = 9.0"), "free.hydro.C_D.high: 9 is outside the parameter's range [0, 5]"),
     (("start = 2.0", "start = 4.0"), "free.hydro.C_D.start: 4 is outside [low, high] = [1, 3]"),
-    ((", sigma = 0.005", ""), "experiments.square.metrics.steady.dx_per_cycle_m.sigma: missing"),
-    (("sigma = 0.005", "sigma = 0"), "metrics.steady.dx_per_cycle_m.sigma: 0: must be > 0"),
+    ((", sigma = 0.005", ""), "experiments.square.metrics.total.dx_m.sigma: missing"),
+    (("sigma = 0.005", "sigma = 0"), "metrics.total.dx_m.sigma: 0: must be > 0"),
     (("[base]", "[base\n"), "not valid TOML"),
     (('command = "gait"', 'command = "dance"'), "experiments.square.command: 'dance' is not one of gait, follow"),
     (('"gait.cycles" = 2', '"gait.cycles" = -2'), "gait.cycles"),
@@ -256,7 +257,7 @@ def test_a_folder_for_targets_and_a_foreign_out_folder_are_refused(tmp_path, cap
 
 def test_the_metric_names_are_those_the_runs_produce():
     """METRICS (checked against TARGETS before anything runs) are numbers in the commands' own summaries."""
-    gait, _ = run_gait(config.load(dotted={"gait.cycles": 2}))
+    gait, _ = run_gait(config.load(dotted={"gait.cycles": 6}))  # steady
     follow, _ = run_follow(config.load(dotted={"follow.plant": "analytic", "follow.path_length_m": 0.2}))
     for command, summary in (("gait", gait), ("follow", follow)):
         produced = metrics(summary)
@@ -331,10 +332,10 @@ def test_a_shipped_preset_reproduces_its_fit_report(preset):
     report = (folder / "calibration.md").read_text()
     for experiment in spec.fitted_on:
         dotted = {**experiment.dotted, **({PLANT_PATHS[experiment.command]: spec.plant} if spec.plant else {})}
-        result = evaluate(experiment.command, preset, dotted, experiment.series is not None)
+        result = evaluate(experiment.command, preset, dotted, experiment.series is not None, None, experiment.steady)
         for target, r in zip(reported[experiment.name]["targets"], residuals(experiment, result)):
             assert r == pytest.approx(target["residual_after"], rel=0, abs=1e-4), target
-            assert abs(r) <= 2.0 or f"{experiment.name} {target['metric']} ({r:+.1f} sigma)" in report
+            assert abs(r) <= 2.0 or f"{experiment.name} {target['metric']} ({r:+.1f} sigma" in report
 
 
 def test_a_value_the_fit_left_just_inside_its_bound_is_at_it():

@@ -18,7 +18,7 @@ from twin import control_loop
 from twin.trajectory import NO_HEADWAY, gait_summary, steady_energy, transport
 from twin.twin_plant import TwinPlant
 
-PERIOD_S, CYCLES = 1.0, 4  # short gait cycles; the steady ones are the last two
+PERIOD_S, CYCLES = 1.0, 6  # short gait cycles, the fewest steady ones (the last three)
 
 
 def twin_run(record_every: int | None = 1, cycles: int = CYCLES, **dotted) -> tuple[TwinPlant, object]:
@@ -211,7 +211,7 @@ def test_the_motors_energy_balance_holds_over_every_cycle():
 def test_the_analytic_plants_steady_block_has_no_energy_and_says_why():
     """The analytic plant prescribes its joints' motion and models no motor: its steady block gives the speed
     and distance, and no energy figures, with the reason; the twin's gives them."""
-    params = config.load(dotted={"gait.cycles": 2, "gait.period_s": PERIOD_S})
+    params = config.load(dotted={"gait.cycles": CYCLES, "gait.period_s": PERIOD_S})
     steady = run_gait(config.apply(params, dotted={"gait.plant": "analytic"}))[0]["steady"]
     assert steady is not None
     assert steady["electrical_energy_j"] is None

@@ -197,13 +197,13 @@ def test_twin_gait_json_has_the_common_schema_and_motor_statistics(tmp_path):
     """The twin's gait JSON has the analytic model's entries (the same per-cycle, steady and total keys) and
     the motors' statistics on top, and its numbers are those of the series the run writes, recomputed here:
     per cycle the displacement in the central link's frame at the cycle's start and the rotation, the totals
-    of 2 cycles of 2 s; each joint's tracking error and each motor's voltage and current, RMS and largest;
-    the voltage inside the 6 V supply."""
+    of 6 cycles of 2 s (the fewest steady ones); each joint's tracking error and each motor's voltage and
+    current, RMS and largest; the voltage inside the 6 V supply."""
     import json
 
     from purcell_twin import cli
 
-    gait = ["gait", "--cycles", "2", "--period", "2"]
+    gait = ["gait", "--cycles", "6", "--period", "2"]
     assert (
         cli.main([*gait, "--plant", "twin", "--json", str(tmp_path / "twin.json"), "--out", str(tmp_path / "t")]) == 0
     )
@@ -219,12 +219,12 @@ def test_twin_gait_json_has_the_common_schema_and_motor_statistics(tmp_path):
     assert (
         [set(row) for row in twin["per_cycle"]]
         == [set(row) for row in analytic["per_cycle"]]
-        == [{"dx_m", "dy_m", "dtheta_rad", "y_peak_to_peak_m"}] * 2
+        == [{"dx_m", "dy_m", "dtheta_rad", "y_peak_to_peak_m"}] * 6
     )
 
     series = np.load(tmp_path / "t" / "series.npz")
     t, pose = series["t"], series["pose"]
-    assert twin["sim_time_s"] == pytest.approx(4.0) and t[-1] == pytest.approx(4.0)
+    assert twin["sim_time_s"] == pytest.approx(12.0) and t[-1] == pytest.approx(12.0)
     for k, row in enumerate(twin["per_cycle"]):
         i0, i1 = np.argmin(np.abs(t - 2.0 * k)), np.argmin(np.abs(t - 2.0 * (k + 1)))
         c, s = np.cos(pose[i0, 2]), np.sin(pose[i0, 2])

@@ -11,6 +11,14 @@ from twin.se2 import in_frame
 
 STANDARD_GRAVITY_M_S2 = 9.80665  # g of the cost of transport E / (m g d)
 NO_HEADWAY = "the swimmer made no headway over the steady cycles, so it has no cost of transport"
+# A run is steady when its last STEADY_CYCLES cycles agree: their distances (chords, m) within STEADY_TOLERANCE of
+# their mean, and their turns (rad) too, each with a floor (1 mm, 0.05 rad per cycle) below which a cycle hardly
+# moves or turns and a relative spread means nothing. 5 % is the paper's Figure 8 read to its text's two digits;
+# a steady run's last cycles agree far closer (the follower's square on the twin: 1e-4 after ten cycles)
+STEADY_CYCLES = 3
+STEADY_TOLERANCE = 0.05
+STEADY_FLOOR_M = 1e-3
+STEADY_FLOOR_RAD = 0.05
 
 
 @dataclass
@@ -95,6 +103,7 @@ class GaitMetrics(TypedDict):
 
     per_cycle: list[CycleRow]
     steady: Steady | None
+    steady_reason: str | None  # why ``steady`` is None: too few cycles, or the last cycles still disagree
     total: Totals
     swimmer_length_m: float
     total_mass_kg: float
@@ -152,6 +161,26 @@ def steady(rows: list[CycleRow]) -> SteadyMeans | None:
     }
 
 
+def unsteadiness(rows: list[CycleRow]) -> str | None:
+    """Why the run is not steady (too few cycles, or its last STEADY_CYCLES cycles' distances or turns spread
+    beyond STEADY_TOLERANCE of their mean), else None."""
+    if len(rows) < STEADY_CYCLES:
+        return f"not steady: {len(rows)} whole cycle(s), and steadiness is judged on the last {STEADY_CYCLES}"
+    last = rows[-STEADY_CYCLES:]
+    for what, values, floor, unit in (
+        ("distances", [float(np.hypot(c["dx_m"], c["dy_m"])) for c in last], STEADY_FLOOR_M, "m"),
+        ("turns", [c["dtheta_rad"] for c in last], STEADY_FLOOR_RAD, "rad"),
+    ):
+        spread, scale = float(np.ptp(values)), max(abs(float(np.mean(values))), floor)
+        if spread > STEADY_TOLERANCE * scale:
+            shown = ", ".join(f"{v:.4g}" for v in values)
+            return (
+                f"not steady: the last {STEADY_CYCLES} cycles' {what} ({shown} {unit}) spread {spread / scale:.1%} "
+                f"of their mean, more than {STEADY_TOLERANCE:.0%}; run more cycles"
+            )
+    return None
+
+
 def steady_energy(traj: Trajectory) -> tuple[float, float]:
     """The electrical energy both motors drew and their joints' positive mechanical work over the steady
     cycles, J: the differences of the record's cumulative series (``extra`` ``electrical_energy_j`` and
@@ -195,12 +224,14 @@ def transport(
 def gait_summary(
     traj: Trajectory, swimmer_length_m: float, total_mass_kg: float, energy_reason: str | None
 ) -> GaitMetrics:
-    """The common gait JSON of both plants (per_cycle, steady, total, the swimmer's length and mass, times).
+    """The common gait JSON of both plants (per_cycle, steady, total, the swimmer's length and mass, times);
+    ``steady`` is None, with ``steady_reason``, unless the run is steady (:func:`unsteadiness`).
     ``energy_reason``: None where the run's record holds the motors' energies (the twin's: its steady block
     gives them), else why the plant has none (the steady block's energy figures are None and say so)."""
     start, end = traj.pose[0], traj.pose[-1]
     rows = per_cycle(traj)
-    means = steady(rows)
+    reason = unsteadiness(rows)
+    means = None if reason is not None else steady(rows)
     energy = steady_energy(traj) if means is not None and energy_reason is None else None
     cycles: Steady | None = (
         None
@@ -210,6 +241,7 @@ def gait_summary(
     return {
         "per_cycle": rows,
         "steady": cycles,
+        "steady_reason": reason,
         "total": {
             "dx_m": float(end[0] - start[0]),
             "dy_m": float(end[1] - start[1]),

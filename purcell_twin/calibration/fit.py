@@ -60,6 +60,7 @@ class Evaluator:
                 self.spec.dotted(e, self.values(u)),
                 e.series is not None,
                 None if e.series is None or e.series.encoders is None else (e.series.t, e.series.encoders),
+                e.steady,
             )
             for i, u in enumerate(points)
             for e in experiments

@@ -1,6 +1,7 @@
 """A calibration's outputs: calibration.json, calibration.md (every verdict computed from the fit), the
 residuals figure, fitted.toml (the fitted parameters, loadable with --params or as a preset) and a copy of
-the TARGETS file with its series, so that the folder holds all it takes to rerun the fit."""
+the TARGETS file with its series, so that the folder holds all it takes to rerun the fit. Hypotheses
+compared: each one's fit in hypotheses/NAME/, and at the top the comparison and the supported one's fit."""
 
 from __future__ import annotations
 
@@ -15,6 +16,7 @@ from purcell_twin.output import figures, outputs
 from purcell_twin.settings import config
 
 FITTED, REPORT, SUMMARY, TARGETS = "fitted.toml", "calibration.md", "calibration.json", "targets.toml"
+HYPOTHESES = "hypotheses"  # the folder of each hypothesis's own fit
 WITHIN_SIGMA = 2.0  # a prediction "agrees" with its measurement within this many uncertainties
 
 
@@ -27,7 +29,9 @@ def fitted_table(spec: TargetsSpec, overrides: dict) -> dict:
 
 def fitted_text(spec: TargetsSpec, summary: dict) -> str:
     lines = [
-        f"# Fitted by `purcell-twin calibrate {Path(spec.file).name}` (status {summary['status']}):",
+        f"# Fitted by `purcell-twin calibrate {Path(spec.file).name}` (status {summary['status']}"
+        + (f", hypothesis {summary['hypothesis']}" if "hypothesis" in summary else "")
+        + "):",
         f"# preset {spec.preset}, the base overrides and the fitted values. Use with --params FILE,",
         "# or copy into twin/presets/ as a preset of its own.",
     ]
@@ -70,7 +74,7 @@ def _verdicts(summary: dict) -> list[str]:
             )
     for held in (False, True):
         residuals = [
-            (row["name"], t["metric"], t["residual_after"])
+            (row["name"], t["metric"], t["residual_after"], _relative(t))
             for row in summary["experiments"]
             if row["held_out"] == held
             for t in row["targets"]
@@ -83,7 +87,7 @@ def _verdicts(summary: dict) -> list[str]:
         line = f"- {what}: {len(within)} of {len(residuals)} within {WITHIN_SIGMA:g} sigma of their measurement"
         missed = sorted((r for r in known if abs(r[2]) > WITHIN_SIGMA), key=lambda r: -abs(r[2]))
         if missed:
-            line += "; missed: " + ", ".join(f"{n} {m} ({r:+.1f} sigma)" for n, m, r in missed)
+            line += "; missed: " + ", ".join(f"{n} {m} ({r:+.1f} sigma{off})" for n, m, r, off in missed)
         if len(known) < len(residuals):
             line += f"; {len(residuals) - len(known)} not evaluated (run failed or fit stopped)"
         lines.append(line + ".")
@@ -94,6 +98,14 @@ def _verdicts(summary: dict) -> list[str]:
             f"residuals); the first: {first['experiment']} at {first['at']}: {first['error']}."
         )
     return lines
+
+
+def _relative(target: dict) -> str:
+    """How far the fitted model misses a measurement, as a share of it (``, 22 % below``), where it has one."""
+    if target["after"] is None or target["measured"] == 0:
+        return ""
+    share = target["after"] / target["measured"] - 1.0
+    return f", {abs(share):.0%} {'above' if share > 0 else 'below'}"
 
 
 def markdown(spec: TargetsSpec, summary: dict) -> str:
@@ -168,14 +180,155 @@ def copy_inputs(spec: TargetsSpec, folder: outputs.RunFolder) -> None:
     folder.write_text(TARGETS, header + tomli_w.dumps(table))
 
 
+def _write_fit(spec: TargetsSpec, summary: dict, folder: outputs.RunFolder, under: str = "", head: str = "") -> Path:
+    """One fit's fitted.toml, calibration.json, figure and calibration.md (after ``head``), in ``under``."""
+    folder.write_text(under + FITTED, fitted_text(spec, summary))
+    folder.write_json(under + SUMMARY, summary)
+    if summary["experiments"]:
+        path = folder.file(under + "figures/residuals.png")
+        folder.record(figures.calibration_residuals(summary["experiments"], path))
+    return folder.write_text(under + REPORT, head + markdown(spec, summary))
+
+
 def write_report(spec: TargetsSpec, summary: dict, folder: outputs.RunFolder) -> Path:
     """Every output of a calibration; the report's path."""
     copy_inputs(spec, folder)
-    folder.write_text(FITTED, fitted_text(spec, summary))
-    folder.write_json(SUMMARY, summary)
-    if summary["experiments"]:
-        folder.record(figures.calibration_residuals(summary["experiments"], folder.file("figures/residuals.png")))
-    return folder.write_text(REPORT, markdown(spec, summary))
+    return _write_fit(spec, summary, folder)
+
+
+def write_comparison(spec: TargetsSpec, comparison: dict, fits: dict, folder: outputs.RunFolder) -> Path:
+    """Every output of hypotheses compared: each fit in hypotheses/NAME/, and at the top the comparison with
+    the supported hypothesis's fit (or, none ranked, the first fitted), its fitted.toml the folder's."""
+    copy_inputs(spec, folder)
+    by_name = {h.name: h for h in spec.hypotheses}
+    for name, fit in fits.items():
+        _write_fit(spec.under(by_name[name]), fit, folder, f"{HYPOTHESES}/{name}/")
+    shown = comparison["supported"] or next(iter(fits))
+    summary = {**fits[shown], "comparison": comparison}
+    head = comparison_markdown(spec, comparison, fits)
+    body = markdown(spec.under(by_name[shown]), summary).replace("\n## ", "\n### ").partition("\n")[2]
+    title = "supported" if comparison["supported"] else "first fitted (none ranked)"
+    return _write_fit(
+        spec.under(by_name[shown]), summary, folder, "", head + f"\n## The {title} hypothesis: {shown}\n{body}"
+    )
+
+
+def comparison_markdown(spec: TargetsSpec, comparison: dict, fits: dict) -> str:
+    """The comparison's verdicts (computed) and its tables: the criteria, the fitted values, the predictions."""
+    rows = comparison["hypotheses"]
+    names = [r["name"] for r in rows]
+    fitted = [r for r in rows if "chi2" in r]
+    n = fitted[0]["residuals"] if fitted else 0
+    md = [
+        f"# Calibration: {Path(spec.file).name}, {len(rows)} hypotheses compared",
+        "",
+        f"Status **{comparison['status']}**; {sum(f['evaluations'] for f in fits.values())} model evaluations in "
+        f"{comparison['wall_time_s']:.0f} s. Each hypothesis (its free parameters added to the common ones) is "
+        f"fitted over the same experiments ({n} residuals) and ranked by BIC = chi2 + k ln n, k its free "
+        "parameters; a difference of BIC is read on Kass and Raftery's scale. Each fit's own report is in "
+        f"`{HYPOTHESES}/NAME/`.",
+        "",
+        *_comparison_verdicts(comparison),
+        "",
+        "| hypothesis | free parameters | k | chi2 | AIC | BIC | delta BIC | held-out chi2 | status |",
+        "|---|---|---|---|---|---|---|---|---|",
+    ]
+    for r in rows:
+        if "chi2" not in r:
+            md.append(f"| {r['name']} | {len(r['free'])} | | | | | | | {r['status']} |")
+            continue
+        held = "-" if r["held_out_chi2"] is None else f"{r['held_out_chi2']:.3g} ({r['held_out_evaluated']})"
+        md.append(
+            f"| {r['name']} | {', '.join(f'`{f}`' for f in r['free'])} | {r['parameters']} | {r['chi2']:.3g} | "
+            f"{r['aic']:.3g} | {r['bic']:.3g} | {_num(r.get('delta_bic'), 3)} | {held} | {r['status']} |"
+        )
+    paths = list(dict.fromkeys(p for r in rows for p in r["free"]))
+    md += ["", "Fitted values (standard deviation, or why it has none):", ""]
+    md += ["| parameter | " + " | ".join(names) + " |", "|---" * (len(names) + 1) + "|"]
+    for path in paths:
+        cells = []
+        for name in names:
+            entry = next((f for f in fits.get(name, {}).get("free", []) if f["path"] == path), None)
+            cells.append("-" if entry is None else f"{entry['fitted']:.4g} ({_sd(entry, 2)})")
+        md.append(f"| `{path}` | " + " | ".join(cells) + " |")
+    predictions = _predictions(fits, names)
+    if predictions:
+        md += ["", "Targets, measured and as each fit gives them (residual in sigma); held-out ones are predictions:"]
+        md += ["", "| experiment | metric | measured | " + " | ".join(names) + " |"]
+        md.append("|---" * (len(names) + 3) + "|")
+        md += predictions
+    return "\n".join(md) + "\n"
+
+
+def _predictions(fits: dict, names: list[str]) -> list[str]:
+    """One row per target of every experiment: the measurement and each fit's value with its residual."""
+    first = next(iter(fits.values()), None)
+    if first is None:
+        return []
+    lines = []
+    for k, row in enumerate(first["experiments"]):
+        for j, t in enumerate(row["targets"]):
+            cells = []
+            for name in names:
+                fit = fits.get(name)
+                other = None if fit is None else fit["experiments"][k]["targets"][j]
+                cells.append(
+                    "-"
+                    if other is None or other["after"] is None
+                    else f"{other['after']:.3g} ({other['residual_after']:+.1f})"
+                )
+            shown = f"{row['name']} (held out)" if row["held_out"] else row["name"]
+            lines.append(
+                f"| {shown} | {t['metric']} | {t['measured']:.3g} ± {t['sigma']:.2g} | " + " | ".join(cells) + " |"
+            )
+    return lines
+
+
+def _comparison_verdicts(comparison: dict) -> list[str]:
+    """Which hypothesis the data support and by how much, and whether the held-out predictions agree."""
+    rows = {r["name"]: r for r in comparison["hypotheses"]}
+    lines = []
+    supported = comparison["supported"]
+    if supported is None:
+        lines.append("- No hypothesis was fitted to the end: none is supported.")
+    elif comparison["delta_bic_to_next"] is None:
+        lines.append(f"- Only **{supported}** was fitted to the end: the data cannot be compared.")
+    else:
+        ranked = sorted((r for r in rows.values() if "delta_bic" in r), key=lambda r: r["bic"])
+        lines.append(
+            f"- The data support **{supported}** (BIC {ranked[0]['bic']:.3g}): {comparison['delta_bic_to_next']:.3g} "
+            f"below the next, {ranked[1]['name']}, which is {comparison['evidence']} evidence on Kass and Raftery's "
+            "scale."
+        )
+        held = [
+            r for r in ranked if r["held_out_chi2"] is not None and r["held_out_evaluated"] == r["held_out_targets"]
+        ]
+        if held:
+            best = min(held, key=lambda r: r["held_out_chi2"])
+            shown = ", ".join(f"{r['name']} {r['held_out_chi2']:.3g}" for r in held)
+            agree = "agree" if best["name"] == supported else f"disagree: they favour {best['name']}"
+            lines.append(
+                f"- The held-out predictions (chi2 over {held[0]['held_out_targets']} target(s): {shown}) {agree}."
+            )
+    if comparison["not_ranked"]:
+        shown = ", ".join(f"{n} ({rows[n]['status']})" for n in comparison["not_ranked"])
+        lines.append(f"- Not ranked (the fit did not end on its own terms): {shown}.")
+    return lines
+
+
+def describe_comparison(comparison: dict, report: Path) -> str:
+    """The result line of hypotheses compared."""
+    ranked = ", ".join(
+        f"{r['name']} (BIC {r['bic']:.3g})" if "delta_bic" in r else f"{r['name']} ({r['status']})"
+        for r in comparison["hypotheses"]
+    )
+    verdict = (
+        "none supported"
+        if comparison["supported"] is None
+        else f"the data support {comparison['supported']}"
+        + ("" if comparison["delta_bic_to_next"] is None else f" by {comparison['delta_bic_to_next']:.3g} of BIC")
+    )
+    return f"calibration {comparison['status']}: hypotheses {ranked}; {verdict}; report {report}"
 
 
 def describe(summary: dict, report: Path) -> str:

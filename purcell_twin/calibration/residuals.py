@@ -30,10 +30,13 @@ def replay_encoders(params, t: np.ndarray, encoders: np.ndarray) -> tuple[dict, 
     return summary, traj
 
 
-def evaluate(command: str, preset: str, dotted: dict, want_series: bool, encoders: tuple | None = None) -> dict:
+def evaluate(
+    command: str, preset: str, dotted: dict, want_series: bool, encoders: tuple | None = None, steady: bool = False
+) -> dict:
     """One model evaluation (in a worker): its status, error, scalar metrics and, on request, the pose series;
     ``encoders`` = (t, angles) drive the joints instead of the gait. A diverged or failed run is a result with
-    its error, not an exception."""
+    its error, not an exception; so is a run that never became steady where ``steady`` metrics are wanted
+    (status ``unsteady``, the summary's ``steady_reason`` as its error)."""
 
     def run() -> dict:
         params = config.load(preset, dotted=dotted)
@@ -46,6 +49,8 @@ def evaluate(command: str, preset: str, dotted: dict, want_series: bool, encoder
             result.update(t=traj.t, pose=traj.pose)
         if summary["status"].startswith("diverged"):
             result.update(status="diverged", error=summary["status"])
+        elif steady and summary["steady"] is None:
+            result.update(status="unsteady", error=summary["steady_reason"])
         return result
 
     return commands.guarded(run)
@@ -97,7 +102,8 @@ def series_residuals(experiment: Experiment, result: dict) -> np.ndarray:
 
 
 def residuals(experiment: Experiment, result: dict) -> np.ndarray:
-    """The experiment's residuals in units of their uncertainties; PENALTY_SIGMA each if the run failed."""
+    """The experiment's residuals in units of their uncertainties; PENALTY_SIGMA each if the run failed (or,
+    measured on the steady cycles, never became steady)."""
     if result["status"] != "completed":
         return np.full(experiment.residual_count, PENALTY_SIGMA)
     values = model_values(experiment, result)  # every one a number: the run completed

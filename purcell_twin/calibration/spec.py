@@ -1,6 +1,7 @@
 """A calibration's definition (TARGETS.toml): the experiments (a gait or a follow run, its measured metrics
 with their uncertainties, or a measured pose series), the free parameters by dotted path with bounds and
-a start, the held-out experiments and the fit's settings; validated before anything runs."""
+a start, the named hypotheses (sets of further free parameters, each fitted over the same experiments and
+compared), the held-out experiments and the fit's settings; validated before anything runs."""
 
 from __future__ import annotations
 
@@ -9,7 +10,7 @@ import io
 import json
 import math
 import re
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from pathlib import Path
 
 import numpy as np
@@ -30,6 +31,7 @@ from purcell_twin.settings.spec_entries import (
 )
 from purcell_twin.settings.spec_entries import table as _table
 from twin.errors import ConfigError
+from twin.trajectory import STEADY_CYCLES
 
 COMMANDS = ("gait", "follow")
 LOSSES = ("linear", "soft_l1", "huber", "cauchy", "arctan")  # scipy.optimize.least_squares's
@@ -44,8 +46,11 @@ TOP_LEVEL = {
     "seed",
     "base",
     "free",
+    "hypotheses",
     "experiments",
 }
+HYPOTHESIS_KEYS = {"free"}
+NAME = re.compile(r"[A-Za-z0-9_.-]+")  # an experiment's or a hypothesis's name: it names files
 EXPERIMENT_KEYS = {"command", "held_out", "set", "metrics", "series"}
 METRIC_KEYS = {"value", "sigma", "abs"}
 SERIES_KEYS = {"file", "sigma_m", "sigma_rad"}
@@ -130,9 +135,22 @@ class Experiment:
     series: Series | None
 
     @property
+    def steady(self) -> bool:
+        """Whether a target is measured on the steady cycles (the run must become steady)."""
+        return any(t.metric.startswith("steady.") for t in self.targets)
+
+    @property
     def residual_count(self) -> int:
         """One residual per measured metric, and three (x, y, theta) per sample of the series."""
         return len(self.targets) + (0 if self.series is None else 3 * len(self.series.t))
+
+
+@dataclass(frozen=True)
+class Hypothesis:
+    """A named explanation of the measurements: the free parameters it adds to the common ones."""
+
+    name: str
+    free: tuple[Free, ...]
 
 
 @dataclass(frozen=True)
@@ -150,6 +168,11 @@ class TargetsSpec:
     free: tuple[Free, ...]
     experiments: tuple[Experiment, ...]
     source: str
+    hypotheses: tuple[Hypothesis, ...] = ()  # none: one fit of ``free``; else one fit per hypothesis, compared
+
+    def under(self, hypothesis: Hypothesis) -> TargetsSpec:
+        """The fit of one hypothesis: the common free parameters and the hypothesis's, no hypotheses."""
+        return replace(self, free=self.free + hypothesis.free, hypotheses=())
 
     @property
     def fitted_on(self) -> tuple[Experiment, ...]:
@@ -181,8 +204,8 @@ def _overrides(file: str, entry: str, table: dict) -> dict:
     return dict(table)
 
 
-def _free(file: str, path: str, table) -> Free:
-    entry = f"free.{path}"
+def _free(file: str, path: str, table, entry: str | None = None) -> Free:
+    entry = entry or f"free.{path}"
     meta = parameter_meta(file, entry, path)
     table = _table(file, entry, table)
     refuse_unknown(file, f"{entry}.", table, {"low", "high", "start"})
@@ -282,7 +305,7 @@ def _series(file: str, folder: Path, entry: str, command: str, table) -> Series:
 
 def _experiment(file: str, folder: Path, name: str, table) -> Experiment:
     entry = f"experiments.{name}"
-    if not re.fullmatch(r"[A-Za-z0-9_.-]+", name) or name.startswith("."):
+    if not NAME.fullmatch(name) or name.startswith("."):
         raise entry_error(file, entry, "an experiment's name is letters, digits, '_', '-' and '.' (it names files)")
     table = _table(file, entry, table)
     refuse_unknown(file, f"{entry}.", table, EXPERIMENT_KEYS)
@@ -297,6 +320,59 @@ def _experiment(file: str, folder: Path, name: str, table) -> Experiment:
     if not targets and series is None:
         raise entry_error(file, entry, "has no measured metrics and no series")
     return Experiment(name, command, held_out, dotted, targets, series)
+
+
+def _hypothesis(file: str, name: str, table, common: tuple[Free, ...], base: dict) -> Hypothesis:
+    entry = f"hypotheses.{name}"
+    if not NAME.fullmatch(name) or name.startswith("."):
+        raise entry_error(file, entry, "a hypothesis's name is letters, digits, '_', '-' and '.' (it names a folder)")
+    table = _table(file, entry, table)
+    refuse_unknown(file, f"{entry}.", table, HYPOTHESIS_KEYS)
+    free_table = _table(file, f"{entry}.free", table.get("free", {}))
+    free = tuple(_free(file, path, v, f"{entry}.free.{path}") for path, v in free_table.items())
+    for f in free:
+        if f.path in base or f.path in {c.path for c in common}:
+            where = "base" if f.path in base else "the common free parameters"
+            raise entry_error(file, f"{entry}.free.{f.path}", f"is also in {where}")
+    if not common + free:
+        raise entry_error(file, f"{entry}.free", "the hypothesis and the common [free] name no free parameter")
+    return Hypothesis(name, free)
+
+
+def _check_points(spec: TargetsSpec) -> None:
+    """Every evaluation's parameters at the start and at both bounds resolve, and suit their experiment."""
+    name, free = spec.file, spec.free
+    for experiment in spec.experiments:
+        for point in ([f.start for f in free], [f.low for f in free], [f.high for f in free]):
+            try:
+                params = config.load(spec.preset, dotted=spec.dotted(experiment, point))
+            except ConfigError as exc:
+                at = json.dumps(dict(zip([f.path for f in free], point)))
+                raise ConfigError(f"{name}: experiments.{experiment.name} at {at}: {exc}") from None
+            if experiment.steady and params.gait.cycles < STEADY_CYCLES:
+                metric = next(t.metric for t in experiment.targets if t.metric.startswith("steady."))
+                raise entry_error(
+                    name,
+                    f"experiments.{experiment.name}.metrics.{metric}",
+                    f"a steady metric needs a run of at least {STEADY_CYCLES} cycles (steadiness is judged on the "
+                    f"last {STEADY_CYCLES}), and gait.cycles = {params.gait.cycles}",
+                )
+            series = experiment.series
+            duration = params.gait.cycles * params.gait.period_s
+            if series is not None and series.encoders is not None and plant_kind(params.gait.plant).motors:
+                raise entry_error(
+                    name,
+                    f"experiments.{experiment.name}.series",
+                    "encoder angles drive the analytic model's joints; the twin's joints are driven by its "
+                    'motors (plant = "analytic")',
+                )
+            if series is not None and series.encoders is None and series.t[-1] - series.t[0] > duration + 1e-9:
+                raise entry_error(
+                    name,
+                    f"experiments.{experiment.name}.series",
+                    f"spans {series.t[-1] - series.t[0]:g} s, but the gait runs {duration:g} s "
+                    "(gait.cycles x gait.period_s); set more cycles",
+                )
 
 
 def load_targets(file: str | Path, plant: str | None = None) -> TargetsSpec:
@@ -321,41 +397,37 @@ def load_targets(file: str | Path, plant: str | None = None) -> TargetsSpec:
     seed = whole_number(name, "seed", table.get("seed", 0), 0)
     base = _overrides(name, "base", _table(name, "base", table.get("base", {})))
     free_table = _table(name, "free", table.get("free", {}))
-    if not free_table:
+    hypotheses_table = _table(name, "hypotheses", table.get("hypotheses", {}))
+    if not free_table and not hypotheses_table:
         raise entry_error(name, "free", 'name at least one free parameter ([free."hydro.C_D"] low, high, start)')
     free = tuple(_free(name, path, v) for path, v in free_table.items())
     for f in free:
         if f.path in base:
             raise entry_error(name, f"free.{f.path}", "is also in base")
+    if len(hypotheses_table) == 1:
+        raise entry_error(name, "hypotheses", "name at least two hypotheses to compare (or put one's in [free])")
+    hypotheses = tuple(_hypothesis(name, n, v, free, base) for n, v in hypotheses_table.items())
     experiments_table = _table(name, "experiments", table.get("experiments", {}))
     folder = Path(file).parent
     experiments = tuple(_experiment(name, folder, n, v) for n, v in experiments_table.items())
     spec = TargetsSpec(
-        name, preset, plant, loss, f_scale, max_evaluations, diff_step, starts, seed, base, free, experiments, text
+        name,
+        preset,
+        plant,
+        loss,
+        f_scale,
+        max_evaluations,
+        diff_step,
+        starts,
+        seed,
+        base,
+        free,
+        experiments,
+        text,
+        hypotheses,
     )
     if not spec.fitted_on:
         raise entry_error(name, "experiments", "every experiment is held out; at least one must be fitted")
-    for experiment in spec.experiments:
-        for point in ([f.start for f in free], [f.low for f in free], [f.high for f in free]):
-            try:
-                params = config.load(preset, dotted=spec.dotted(experiment, point))
-            except ConfigError as exc:
-                at = json.dumps(dict(zip([f.path for f in free], point)))
-                raise ConfigError(f"{name}: experiments.{experiment.name} at {at}: {exc}") from None
-            series = experiment.series
-            duration = params.gait.cycles * params.gait.period_s
-            if series is not None and series.encoders is not None and plant_kind(params.gait.plant).motors:
-                raise entry_error(
-                    name,
-                    f"experiments.{experiment.name}.series",
-                    "encoder angles drive the analytic model's joints; the twin's joints are driven by its "
-                    'motors (plant = "analytic")',
-                )
-            if series is not None and series.encoders is None and series.t[-1] - series.t[0] > duration + 1e-9:
-                raise entry_error(
-                    name,
-                    f"experiments.{experiment.name}.series",
-                    f"spans {series.t[-1] - series.t[0]:g} s, but the gait runs {duration:g} s "
-                    "(gait.cycles x gait.period_s); set more cycles",
-                )
+    for fit in [spec.under(h) for h in hypotheses] or [spec]:
+        _check_points(fit)
     return spec

@@ -199,7 +199,7 @@ def cmd_gait(args) -> int:
         _say(
             args,
             f"{plant}: {len(summary['per_cycle'])} cycles of {params.gait.kind} ({params.gait.direction}), "
-            f"{_steady_line(summary['steady'])}, total ({summary['total']['dx_m']:.4f} m, "
+            f"{_steady_line(summary['steady'], summary['steady_reason'])}, total ({summary['total']['dx_m']:.4f} m, "
             f"{summary['total']['dy_m']:.4f} m, {summary['total']['dtheta_rad']:.4f} rad), "
             f"wall {summary['wall_time_s']:.2f} s for {summary['sim_time_s']:.1f} s simulated",
         )
@@ -421,13 +421,18 @@ def cmd_sweep(args) -> int:
 
 def cmd_calibrate(args) -> int:
     from purcell_twin.calibration.fit import calibrate  # lazy: scipy
-    from purcell_twin.calibration.report import describe, write_report  # lazy
+    from purcell_twin.calibration.hypotheses import compare  # lazy
+    from purcell_twin.calibration.report import describe, describe_comparison, write_comparison, write_report
     from purcell_twin.calibration.spec import load_targets  # lazy
 
     _check_workers(args.workers)
     workers = args.workers if args.workers is not None else os.cpu_count() or 1
     spec = load_targets(args.targets, args.plant)
     out = outputs.prepare(args.out, args.force, args.command_line)
+    if spec.hypotheses:
+        comparison, fits = compare(spec, workers, args.stop)
+        print(describe_comparison(comparison, write_comparison(spec, comparison, fits, out)))
+        return EXIT_CODES.get(comparison["status"], 0)
     summary = calibrate(spec, workers, args.stop)
     report = write_report(spec, summary, out)
     print(describe(summary, report))
@@ -471,18 +476,12 @@ def _emit(summary: Mapping[str, Any], path: str | None, files: _Outputs) -> None
         files.json.write_json(summary)
 
 
-def _steady_line(steady: Steady | None) -> str:
-    """The steady gait's figure for the result line, saying which cycles it is the mean of."""
+def _steady_line(steady: Steady | None, reason: str | None) -> str:
+    """The steady gait's figure for the result line, saying which cycles it is the mean of, or why it has none."""
     if steady is None:
-        return "no whole cycle"
-    first, last = steady["cycles"]
-    which = (
-        "cycle 1, the only one: the start from rest included"
-        if last == 1
-        else f"cycle {last}, past the start from rest"
-        if first == last
-        else f"mean of cycles {first}-{last}, past the start from rest"
-    )
+        return str(reason)
+    first, last = steady["cycles"]  # a steady run has at least STEADY_CYCLES cycles: first < last
+    which = f"mean of cycles {first}-{last}, past the start from rest"
     cost = steady["cost_of_transport"]
     energy = "" if cost is None else f", cost of transport {cost:.3g}"
     return (
