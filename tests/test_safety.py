@@ -93,6 +93,13 @@ BAD_INPUT = [  # (arguments, what the one line must say)
     ),
     (["gait", "--set", "sim.timestep_s=0.0015"], "sim.timestep_s = 0.0015 s must divide the PD period"),
     (["gait", "--cycles", "-3"], "gait.cycles = -3 is out of range: valid [1, 100000]"),
+    (["gait", "--set", "follow.threshold_m=0.3"], "--set follow.threshold_m does not apply here: gait does not"),
+    (["follow", "--set", "gait.period_s=3", "--out", "r"], "--set gait.period_s does not apply here: follow does not"),
+    (
+        ["gait", "--plant", "twin", "--period", "3.48608", "--out", "r"],
+        "gait.period_s = 3.48608 s is not a whole number of the twin's control periods (1/pd.rate_hz = 0.005 s): "
+        "3.485 s or 3.49 s",
+    ),
 ]
 
 

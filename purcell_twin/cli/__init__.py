@@ -64,6 +64,14 @@ def _add_param_args(parser: argparse.ArgumentParser) -> None:
 def _resolve(args, extra: dict | None = None):
     """The parameters: preset, --params files, --set, then every option given that sets a parameter."""
     dotted = dict(_parse_setting(s) for s in args.set)
+    if args.command in commands.COMMANDS:
+        for path in dotted:
+            section = path.partition(".")[0]
+            _refuse_unless(
+                section not in commands.COMMANDS[args.command].unread,
+                f"--set {path}",
+                f"{args.command} does not read the {section}.* parameters",
+            )
     given = {path: getattr(args, dest) for dest, path in getattr(args, "param_options", {}).items()}
     dotted.update({k: v for k, v in {**given, **(extra or {})}.items() if v is not None})
     return config.load(args.preset, args.params, dotted)
@@ -151,7 +159,7 @@ def _say(args, line: str) -> None:
 
 def cmd_gait(args) -> int:
     from controllers.gaits import gait_from_params  # lazy
-    from purcell_twin.runs.gait_runs import check_record_fits  # lazy
+    from purcell_twin.runs.gait_runs import check_gait_period, check_record_fits  # lazy
     from purcell_twin.runs.plants import plant_kind  # lazy: mujoco
 
     extra = {}
@@ -167,6 +175,7 @@ def cmd_gait(args) -> int:
         args.hydro is None or kind.hydro, "--hydro", f"it chooses the twin's fluid model, and the plant is {plant}"
     )
     kind.check(params)
+    check_gait_period(params)
     gait_from_params(params)
     check_record_fits(
         "gait.cycles", params.gait.cycles, params.gait.cycles * params.gait.period_s, params.sim.sample_rate_hz

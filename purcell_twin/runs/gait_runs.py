@@ -13,6 +13,7 @@ from purcell_twin.settings import config
 from purcell_twin.settings.params import Params
 from twin.errors import ConfigError
 from twin.mass_properties import planar_bodies
+from twin.plant import whole_periods
 from twin.stop import StopToken
 from twin.trajectory import GaitMetrics, Trajectory, gait_summary
 from twin.twin_plant import RECORD_WIDTHS, JointTracking, MotorStatistics
@@ -73,9 +74,16 @@ class GaitSummary(GaitMetrics, PlantModel, PlantStatistics):
     params: dict
 
 
+def check_gait_period(params: Params) -> None:
+    """Refuse a gait period the plant cannot run: the twin's cycle is a whole number of its control periods."""
+    if plant_kind(params.gait.plant).motors:
+        whole_periods(params.gait.period_s, params.pd.period_s, "gait.period_s")
+
+
 def run_gait(params: Params, stop: StopToken | None = None) -> tuple[GaitSummary, Trajectory]:
     """The gait JSON of one run on ``gait.plant`` (per-cycle metrics, totals, plant statistics, the resolved
     parameters) and its trajectory; a stopped or diverged run is summarised up to its last whole cycle."""
+    check_gait_period(params)
     plant = params.gait.plant
     kind = plant_kind(plant)
     traj = simulate_gait(params, plant, keep_partial=True, stop=stop)
