@@ -76,7 +76,7 @@ def test_the_hypothesis_that_made_the_data_is_supported(tmp_path, capsys):
     assert "## The supported hypothesis: drag" in report
 
 
-def test_a_stop_in_the_second_hypothesis_keeps_the_first_ranked(tmp_path, monkeypatch):
+def test_a_stop_in_the_second_hypothesis_keeps_the_first_ranked(tmp_path, monkeypatch, capsys):
     """Ctrl-C in added-mass's fit: exit 130; drag, fitted to the end, is the only one ranked and supported,
     with no comparison to make; added-mass is reported at its best point, not ranked, and says so."""
     real = calibration.least_squares
@@ -92,6 +92,7 @@ def test_a_stop_in_the_second_hypothesis_keeps_the_first_ranked(tmp_path, monkey
     monkeypatch.setattr(calibration, "least_squares", second_stopped)
     out = tmp_path / "out"
     assert cli.main(["calibrate", str(written(tmp_path)), "--out", str(out), "--workers", "1"]) == 130
+    assert "only drag ranked, nothing to compare it with" in capsys.readouterr().out
     comparison = json.loads((out / "calibration.json").read_text())["comparison"]
     assert comparison["status"] == "interrupted" and comparison["supported"] == "drag"
     assert comparison["delta_bic_to_next"] is None and comparison["not_ranked"] == ["added-mass"]

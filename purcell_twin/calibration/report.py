@@ -322,12 +322,12 @@ def describe_comparison(comparison: dict, report: Path) -> str:
         f"{r['name']} (BIC {r['bic']:.3g})" if "delta_bic" in r else f"{r['name']} ({r['status']})"
         for r in comparison["hypotheses"]
     )
-    verdict = (
-        "none supported"
-        if comparison["supported"] is None
-        else f"the data support {comparison['supported']}"
-        + ("" if comparison["delta_bic_to_next"] is None else f" by {comparison['delta_bic_to_next']:.3g} of BIC")
-    )
+    if comparison["supported"] is None:
+        verdict = "none supported"
+    elif comparison["delta_bic_to_next"] is None:
+        verdict = f"only {comparison['supported']} ranked, nothing to compare it with"
+    else:
+        verdict = f"the data support {comparison['supported']} by {comparison['delta_bic_to_next']:.3g} of BIC"
     return f"calibration {comparison['status']}: hypotheses {ranked}; {verdict}; report {report}"
 
 
