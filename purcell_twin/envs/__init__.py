@@ -1,5 +1,5 @@
 """The twin as Gymnasium environments, registered on import: ``gymnasium.make("purcell_twin.envs:PurcellSwimmer-v0")``
-and ``gymnasium.make("purcell_twin.envs:PurcellPathFollow-v0")`` (docs/design.md §10)."""
+and ``gymnasium.make("purcell_twin.envs:PurcellPathFollow-v0")`` (docs/design.md §11)."""
 
 from __future__ import annotations
 

@@ -1,6 +1,6 @@
 """The MuJoCo twin as a Gymnasium environment, what every task shares: the keyword arguments, the plant stepped
 by whole control steps under voltage or joint-target actions, the motors' electrical energy, the robot's own
-sensors and the motion capture, termination, truncation, rendering and closing (docs/design.md §10). A task
+sensors and the motion capture, termination, truncation, rendering and closing (docs/design.md §11). A task
 (purcell_twin.envs.swimmer, purcell_twin.envs.path_follow) adds its observation's last part and its reward."""
 
 from __future__ import annotations

@@ -1,7 +1,7 @@
 """PurcellPathFollow-v0: follow a path, one of the follower's scenarios by name or given waypoints
 (controllers.path), seeing the float only through the simulated 10 Hz motion capture; the reward is the cycle
 mean's progress along the path less its distance from it and the motors' electrical power's cost (docs/design.md
-§10)."""
+§11)."""
 
 from __future__ import annotations
 

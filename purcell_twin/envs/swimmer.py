@@ -1,6 +1,6 @@
 """PurcellSwimmer-v0: swim forward (world +x, the heading the swimmer is put in at), Swimmer-v5's task on the real
 robot: the reward is the central link's speed along +x less the motors' electrical power's cost (docs/design.md
-§10)."""
+§11)."""
 
 from __future__ import annotations
 
