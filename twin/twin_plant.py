@@ -36,6 +36,7 @@ RECORD_WIDTHS = {
 }
 CLOSED_LOOP = np.empty(0)  # no open-loop voltages: the compiled loop's PD drives the motors
 COMPILED_BATCH = 100  # control periods per compiled call (0.5 s at 200 Hz): a stop is seen within one batch
+RECORD_ROWS = 256  # the record's first room, in samples; it doubles whenever an advance needs more
 
 
 def check_regime(params: Robot) -> None:
@@ -80,6 +81,9 @@ class TwinPlant:
         self._bind_compiled_loop()
         self.reference: JointReference | None = None
         self.voltage_override: np.ndarray | None = None
+        self._record: dict[str, np.ndarray] = {}  # the record since the reset: its first self._rows rows
+        self._rows = 0
+        self._allocate_record(RECORD_ROWS)
         self.reset()
 
     # -- plant interface ----------------------------------------------------------------------------
@@ -96,10 +100,8 @@ class TwinPlant:
         self._energy[:] = 0.0
         self._omega[:] = self.data.qvel[self.joint_dof]
         self._ref = self.pd.hold  # the reference (encoder frame) for the coming period
-        self._chunks: list[dict[str, np.ndarray]] = []
-        first = self._empty_chunk(1)
-        self._record_into(first, 0)
-        self._chunks.append(first)
+        self._record_into(0)
+        self._rows = 1
 
     def write_water(self, params: Robot) -> None:
         """The water of ``params`` written into this plant in place, no model compiled: MuJoCo's medium
@@ -129,27 +131,30 @@ class TwinPlant:
 
     def advance(self, duration_s: float, record_every: int | None = None) -> None:
         """Advance by a whole number of control periods; records a sample every ``record_every`` periods
-        into a preallocated chunk (kept, up to the last sample, if the run diverges or is interrupted).
+        into the record (its room made for them all first, doubled where it would not hold them; kept, up to the
+        last sample, if the run diverges or is interrupted).
         With ``sim.loop = compiled`` (where it can run: :attr:`loop`) the periods run in compiled batches
         (twin.control_loop), checking for a stop between batches, open-loop voltages included; with
         ``python``, one period at a time."""
         n = whole_periods(duration_s, self.control_period_s)
         every = record_every or max(1, round(self.params.pd.rate_hz / self.params.sim.sample_rate_hz))
-        chunk, filled = self._empty_chunk(n // every), 0
+        if self._rows + n // every > len(self._record["t"]):
+            self._allocate_record(2 * (self._rows + n // every))
+        filled = self._rows
         try:
             if self.loop == "compiled":
                 for k0 in range(0, n, COMPILED_BATCH):
                     self.stop.check()
-                    filled = self._compiled_periods(k0, min(COMPILED_BATCH, n - k0), every, chunk, filled)
+                    filled = self._compiled_periods(k0, min(COMPILED_BATCH, n - k0), every, filled)
             else:
                 for k in range(n):
                     self.stop.check()
                     self._control_period()
                     if (k + 1) % every == 0:
-                        self._record_into(chunk, filled)
+                        self._record_into(filled)
                         filled += 1
         finally:
-            self._chunks.append({key: values[:filled] for key, values in chunk.items()})
+            self._rows = filled
 
     def time_s(self) -> float:
         return float(self.data.time)
@@ -167,7 +172,7 @@ class TwinPlant:
         current, ``extra`` holds each motor's electrical energy drawn and its joint's positive mechanical
         work since the reset, J, rear then front (``electrical_energy_j``, ``positive_work_j``: cumulative,
         added up every control period whatever the sample rate; twin.control_loop.accumulate_energy)."""
-        log = {key: np.concatenate([c[key] for c in self._chunks]) for key in RECORD_WIDTHS}
+        log = {key: values[: self._rows].copy() for key, values in self._record.items()}
         return Trajectory(
             t=log["t"][:, 0],
             pose=log["pose"],
@@ -257,6 +262,11 @@ class TwinPlant:
             else (control_loop.periods_hooked, (*self._pointers, spc, *self.hook.compiled_arguments))
         )
         self._loop_views = (d.qpos, d.qvel, d.ctrl, d.actuator_force)
+        self._warnings = d.warning.number
+        # a batch's physics steps as MuJoCo's clock adds them: the start time (written at every call), then
+        # the timestep at every step
+        self._clock = np.full(COMPILED_BATCH * spc + 1, m.opt.timestep)
+        self._open_loop_state = (False, np.zeros(2), np.zeros(2))  # a PD state for open loop, which never reads it
         pd = self.pd
         self._command_constants = (
             self.qpos_adr,
@@ -271,20 +281,20 @@ class TwinPlant:
         )
         self._record_constants = (self.pose_qpos, self.pose_dof, self.qpos_adr, self.act, self.zero, self.motorconst)
 
-    def _compiled_periods(self, k0: int, m: int, every: int, chunk: dict, row: int) -> int:
+    def _compiled_periods(self, k0: int, m: int, every: int, row: int) -> int:
         """Periods k0 .. k0 + m - 1 of an advance in one compiled call; the record rows filled after them.
         The references of all m periods are evaluated at once, at the times MuJoCo will reach (its time
         adds the timestep at every step: the same sums here)."""
-        d, pd = self.data, self.pd
-        n_steps = m * self.steps_per_control
-        times = np.add.accumulate(np.concatenate([[d.time], np.full(n_steps, self.model.opt.timestep)]))
-        times = times[self.steps_per_control :: self.steps_per_control]
+        d, spc = self.data, self.steps_per_control
+        clock = self._clock[: m * spc + 1]
+        clock[0] = d.time
+        times = np.add.accumulate(clock)[spc::spc]
         refs = np.empty((m + 1, 2))
         refs[0] = self._ref
         refs[1:] = self._ref if self.reference is None else self.reference(times - self.time_offset)[0]
         open_loop = self.voltage_override is not None
         # open loop, the PD is bypassed and its state left as it is (as the Python loop leaves it)
-        first, last_error, d_state = (False, np.zeros(2), np.zeros(2)) if open_loop else pd.loop_state()
+        first, last_error, d_state = self._open_loop_state if open_loop else self.pd.loop_state()
         t_start = d.time
         periods, pointers = self._periods
         done, row = periods(  # type: ignore[call-arg]  # numba's stubs see a Dispatcher
@@ -300,11 +310,11 @@ class TwinPlant:
                 self._loop_views,
                 (last_error, d_state),
                 (self._energy, self._omega),
-                d.warning.number,
+                self._warnings,
                 self._watched,
             ),
             (*self._command_constants, self.voltage_override if open_loop else CLOSED_LOOP),
-            tuple(chunk[key] for key in RECORD_WIDTHS),
+            self._record_views,
             self._record_constants,
             self._metered,
         )
@@ -342,22 +352,26 @@ class TwinPlant:
         """MuJoCo's count of bad positions, velocities and accelerations in this data (its own signal)."""
         return int(self.data.warning.number[self._watched].sum())
 
-    @staticmethod
-    def _empty_chunk(n: int) -> dict[str, np.ndarray]:
-        return {key: np.empty((n, width)) for key, width in RECORD_WIDTHS.items()}
+    def _allocate_record(self, rows: int) -> None:
+        """Room for ``rows`` record samples, the record so far (its first self._rows rows) copied in."""
+        record = {key: np.empty((rows, width)) for key, width in RECORD_WIDTHS.items()}
+        for key, values in self._record.items():
+            record[key][: self._rows] = values[: self._rows]
+        self._record = record
+        self._record_views = tuple(record[key] for key in RECORD_WIDTHS)  # the compiled loop's record arrays
 
-    def _record_into(self, chunk: dict[str, np.ndarray], row: int) -> None:
-        d = self.data
-        chunk["t"][row] = d.time
-        chunk["pose"][row] = d.qpos[self.pose_qpos]
-        chunk["velocity"][row] = d.qvel[self.pose_dof]
+    def _record_into(self, row: int) -> None:
+        d, record = self.data, self._record
+        record["t"][row] = d.time
+        record["pose"][row] = d.qpos[self.pose_qpos]
+        record["velocity"][row] = d.qvel[self.pose_dof]
         alpha = d.qpos[self.qpos_adr]
-        chunk["alpha"][row] = alpha
+        record["alpha"][row] = alpha
         following = self.reference is not None and self.voltage_override is None
-        chunk["alpha_ref"][row] = self._ref + self.zero if following else alpha  # true-angle reference
-        chunk["voltage"][row] = d.ctrl[self.act]
-        chunk["current"][row] = d.actuator_force[self.act] / self.motorconst  # motor-side torque / K
-        chunk["energy"][row] = self._energy
+        record["alpha_ref"][row] = self._ref + self.zero if following else alpha  # true-angle reference
+        record["voltage"][row] = d.ctrl[self.act]
+        record["current"][row] = d.actuator_force[self.act] / self.motorconst  # motor-side torque / K
+        record["energy"][row] = self._energy
 
 
 class JointTracking(TypedDict):
