@@ -128,13 +128,13 @@ class CycleMeanEstimator:
         centre[:2] += self.drift_mps * 0.5 * (last.t_end_s - last.t_start_s)
         return centre
 
-    def observed_since(self, t_s: float, name: str) -> tuple[np.ndarray, np.ndarray]:
-        """Mid-cycle times (s) and measured cycle-mean poses of the primitives named ``name`` started at or
-        after ``t_s`` that the motion capture has observed."""
+    def observed_since(self, t_s: float, names: tuple[str, ...]) -> tuple[np.ndarray, np.ndarray]:
+        """Mid-cycle times (s) and measured cycle-mean poses of the primitives named one of ``names`` started at
+        or after ``t_s`` that the motion capture has observed."""
         runs = [
             (0.5 * (r.t_start_s + r.t_end_s), r.measured)
             for r in self.history
-            if r.t_start_s >= t_s - 1e-9 and r.primitive.name == name and r.observed and r.measured is not None
+            if r.t_start_s >= t_s - 1e-9 and r.primitive.name in names and r.observed and r.measured is not None
         ]
         if not runs:
             return np.zeros(0), np.zeros((0, 3))

@@ -1,5 +1,6 @@
 """The event-triggered path follower (docs/design.md §7): translation primitives while the swimmer keeps to
-its path, rotation primitives after an event, decided only when a primitive ends, from motion capture."""
+its path, rotation primitives after an event, decided only when a primitive ends, from motion capture; or,
+steering, a gait of the steering family chosen at every cycle by line-of-sight guidance (§7.6)."""
 
 from __future__ import annotations
 
@@ -13,10 +14,16 @@ from controllers.estimator import CycleMeanEstimator
 from controllers.measurement import Actuation, PoseMeasurements
 from controllers.params import Follow
 from controllers.path import Path
-from controllers.primitives import Primitive
+from controllers.primitives import STEERING_PREFIX, Primitive
 from twin.se2 import compose, wrap
 
 EVENT_KINDS = ("segment", "deviation", "anticipated")
+# steering's largest intercept of the path: the line of sight's angle to the segment is held within it, so that a
+# swimmer far off turns toward the path at 45 degrees rather than across it (its turning circle is ~0.4 m)
+STEER_INTERCEPT_RAD = math.pi / 4
+# steering turns on the spot, with the rotation primitives from its corner, while the course is further off than
+# this: a turn swum at the family's largest rate runs along a circle of ~0.4 m, and its arc carries the swimmer off
+STEER_ROTATE_RAD = math.radians(15)
 
 
 def deviation_event(error_m: float, error_rate_m_s: float, threshold_m: float) -> bool:
@@ -119,17 +126,20 @@ class EventTriggeredFollower:
         self.segment, self.best_progress_m, self.since_progress = 0, 0.0, 0
         self.last_correction_s = plant.time_s()
         self._event(log, plant.time_s(), "segment")
-        self._correct(plant, log)
+        steer = s.correction == "steer"
+        if not steer:
+            self._correct(plant, log)
         since_eval, entered = 0, 0
         while not log.reached_end and not log.stalled and self._time_left(plant):
-            self._run(plant, log, "translate")
+            self._run(plant, log, self.steering_choice() if steer else "translate")
             since_eval += 1
             if s.open_loop:
                 continue
             if self.segment != entered:  # the new segment's heading, toward it if outside the band
                 entered, since_eval = self.segment, 0
                 self._event(log, plant.time_s(), "segment")
-                self._correct(plant, log)
+                if not steer:
+                    self._correct(plant, log)
                 continue
             rate = self._measured_rate()
             if since_eval < s.eval_every or rate is None:
@@ -138,13 +148,68 @@ class EventTriggeredFollower:
             log.evaluations.append(
                 {"t_s": plant.time_s(), "error_m": error, "error_rate_m_s": rate, "segment": self.segment}
             )
-            if deviation_event(error, rate, s.threshold_m):
+            if deviation_event(error, rate, s.threshold_m):  # steering, logged only: the next cycles correct it
                 self._event(log, plant.time_s(), "deviation")
-                self._correct(plant, log)
+                if not steer:
+                    self._correct(plant, log)
             elif s.anticipate and abs(self.predicted_error_m()) >= s.threshold_m and not self._ends_within_a_window():
                 self._event(log, plant.time_s(), "anticipated")
-                self._correct(plant, log)
+                if not steer:
+                    self._correct(plant, log)
         return log
+
+    # -- steering -----------------------------------------------------------------------------------
+    def steering_choice(self) -> str:
+        """The gait for the next cycle (docs/design.md §7.6): of the straight gait and the steering family, the
+        one after which the straight gait's course comes nearest the course that makes good the line-of-sight
+        direction over the ground, against the measured drift; a rotation of the needed sense while that course
+        is more than STEER_ROTATE_RAD away. Every member starts and ends in the same shape,
+        so their turns add up between cycles' ends; the line of sight aims at the active segment
+        ``follow.lookahead_cycles`` straight cycles' distance ahead of the swimmer's projection on it."""
+        straight = self.primitives["translate"]
+        lookahead_m = self.settings.lookahead_cycles * float(np.linalg.norm(straight.net[:2]))
+        intercept = float(np.clip(math.atan2(self.error_m(), lookahead_m), -STEER_INTERCEPT_RAD, STEER_INTERCEPT_RAD))
+        ground = self.path.heading(self.segment) - intercept
+        course = self._course_for(ground)
+        heading = self.cycle_end_yaw() + math.atan2(straight.net[1], straight.net[0])  # the straight gait's course
+
+        needed = float(wrap(course - heading))
+        if (
+            abs(needed) > STEER_ROTATE_RAD and "rotate_left" in self.primitives
+        ):  # too far round to swim: turn on the spot
+            return "rotate_left" if needed > 0 else "rotate_right"
+
+        def miss(name: str) -> float:
+            return abs(float(wrap(heading + self.primitives[name].net[2] - course)))
+
+        return min(self.swimming, key=miss)
+
+    def cycle_end_yaw(self) -> float:
+        """The estimated yaw at the last primitive's end (rad): the centred cycle mean's, less its offset from the
+        pose at a cycle's end; before any primitive, the start's (the centre is then the straight gait's mean)."""
+        if not self.estimator.history:
+            return float(self.centre()[2] - self.primitives["translate"].mean_pose[2])
+        return float(self.centre()[2]) + self.estimator.history[-1].primitive.end_yaw_from_centre_rad
+
+    def turn_in_m(self) -> float:
+        """How far before the active segment's end steering turns onto the next (m): where the swimmer's turning
+        circle (its speed over the ground along the segment, the family's largest turn per cycle in the sense
+        needed) meets both courses through the water (each crabbing against the measured drift); 0 to rotate,
+        or on the last segment."""
+        if self.settings.correction != "steer" or self.segment >= self.path.n_segments - 1:
+            return 0.0
+        along = self.path.heading(self.segment)
+        ground_mps = self.swim_speed_mps() + float(self.estimator.drift_mps @ (math.cos(along), math.sin(along)))
+        turn = float(wrap(self._course_for(self.path.heading(self.segment + 1)) - self._course_for(along)))
+        rate = max(math.copysign(1.0, turn) * float(self.primitives[n].net[2]) for n in self.swimming)  # per cycle
+        if rate <= 0.0:
+            return 0.0
+        return max(ground_mps, 0.0) * self.primitives["translate"].period_s / rate * math.tan(abs(turn) / 2)
+
+    @property
+    def swimming(self) -> tuple[str, ...]:
+        """The primitives that swim along the path: the translation, and when steering its family."""
+        return tuple(n for n in self.primitives if n == "translate" or n.startswith(STEERING_PREFIX))
 
     # -- the belief ---------------------------------------------------------------------------------
     def centre(self) -> np.ndarray:
@@ -171,7 +236,7 @@ class EventTriggeredFollower:
     def _measured_rate(self) -> float | None:
         """de/dt (m/s) fitted to the measured cycle means of the translations since the last correction (at
         most ``eval_every`` + 1 of them); None until two have been observed."""
-        t, poses = self.estimator.observed_since(self.last_correction_s, "translate")
+        t, poses = self.estimator.observed_since(self.last_correction_s, self.swimming)
         if len(t) < 2:
             return None
         t, poses = t[-(self.settings.eval_every + 1) :], poses[-(self.settings.eval_every + 1) :]
@@ -266,7 +331,10 @@ class EventTriggeredFollower:
         self.estimator.add(prim, t_start, t_end)
         log.primitives.append({"name": name, "t_start_s": t_start, "t_end_s": t_end, "segment": self.segment})
         path, xy = self.path, self.centre()[:2]
-        while self.segment < path.n_segments - 1 and path.along(self.segment, xy) >= path.length(self.segment):
+        while (
+            self.segment < path.n_segments - 1
+            and path.along(self.segment, xy) >= path.length(self.segment) - self.turn_in_m()
+        ):
             self.segment += 1
         last = path.n_segments - 1
         log.reached_end = bool(self.segment == last and path.along(last, xy) >= path.length(last))

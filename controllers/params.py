@@ -122,3 +122,18 @@ class Follow:
         "paper's trigger alone",
     )
     open_loop: bool = flag(False, "translation only after the initial alignment, no events")
+    correction: str = choice(
+        "rotate",
+        ("rotate", "steer"),
+        "how the swimmer corrects: rotate (the paper's: stop and turn with rotation primitives after an event) or "
+        "steer (every cycle a gait of the steering family, by line-of-sight guidance, docs/design.md §7.6)",
+    )
+    lookahead_cycles: float = num(
+        4.0,
+        "-",
+        "estimate",
+        "steer: the line-of-sight look-ahead, in the straight gait's distances per cycle (the swimmer aims at the "
+        "path this far ahead of its projection)",
+        0.5,
+        100.0,
+    )

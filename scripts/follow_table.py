@@ -1,6 +1,8 @@
 """The README's path-following tables and their verdicts, computed from runs: every path with case 1, case 2
 and open loop on both plants; then the twin in case 1 under a 1 cm/s current from four directions and
-under a late, lossy motion capture. ``--write README.md`` replaces the block between the markers."""
+under a late, lossy motion capture; then rotate against steer on the twin, every path and both cases, in still
+water and in a 1 cm/s current from eight directions, with the steering targets checked.
+``--write README.md`` replaces the block between the markers."""
 
 from __future__ import annotations
 
@@ -96,6 +98,78 @@ def disturbance_verdicts(results: dict, still: dict) -> list[str]:
     ]
 
 
+CORRECTIONS = ("rotate", "steer")
+EIGHT = {f"{deg} deg": math.radians(deg) for deg in range(0, 360, 45)}
+STEER_HEADER = (
+    "| path | case | water | correction | reached the end (s) | cycle-mean RMS after 10 s (cm) "
+    "| cycle-mean max abs(e) after 10 s (cm) | MSE (cm²) | rotation / steering primitives |\n"
+    "|---|---|---|---|---|---|---|---|---|"
+)
+
+
+def steer_jobs() -> list[tuple[str, str, str, dict]]:
+    """Both corrections on every path and case, in still water and in the eight currents (the label carries all)."""
+    waters = {"still": (0.0, 0.0), **{f"1 cm/s toward {k}": (math.cos(a), math.sin(a)) for k, a in EIGHT.items()}}
+    jobs = []
+    for path in PATHS:
+        for case, threshold in (("case 1", 0.10), ("case 2", 0.20)):
+            for water, (cx, cy) in waters.items():
+                for correction in CORRECTIONS:
+                    dotted = {
+                        "follow.threshold_m": threshold,
+                        "follow.correction": correction,
+                        "fluid.current_x_mps": 0.01 * cx,
+                        "fluid.current_y_mps": 0.01 * cy,
+                    }
+                    jobs.append(("twin", path, f"{case}|{water}|{correction}", dotted))
+    return jobs
+
+
+def steer_row(path: str, label: str, s: dict) -> str:
+    case, water, correction = label.split("|")
+    end = f"yes ({s['time_to_end_s']:.0f})" if s["reached_end"] else f"no ({s['status']})"
+    return (
+        f"| {path} | {case} | {water} | {correction} | {end} | {s['rms_cycle_mean_error_m'] * 100:.1f} "
+        f"| {s['max_abs_cycle_mean_error_m'] * 100:.1f} | {s['mse_m2'] * 1e4:.1f} "
+        f"| {s['n_rotation_primitives']} / {s['n_steering_primitives']} |"
+    )
+
+
+def steer_verdicts(runs: dict) -> list[str]:
+    """The steering targets, counted from the runs: in the currents (RMS, largest error, time against still water)
+    and in still water (RMS, MSE and time against rotate on the same run)."""
+    steer = {key: s for key, s in runs.items() if key[1].endswith("|steer")}
+    still = {(path, label.split("|")[0]): s for (path, label), s in steer.items() if "|still|" in label}
+    rotate_still = {
+        (path, label.split("|")[0]): s for (path, label), s in runs.items() if label.endswith("|still|rotate")
+    }
+    current = {key: s for key, s in steer.items() if "|still|" not in key[1]}
+    rms = [s["rms_cycle_mean_error_m"] for s in current.values()]
+    worst = [s["max_abs_cycle_mean_error_m"] for s in current.values()]
+    slow = [
+        key
+        for key, s in current.items()
+        if not s["reached_end"] or s["time_to_end_s"] > 1.5 * still[(key[0], key[1].split("|")[0])]["time_to_end_s"]
+    ]
+    pairs = list(still)
+    rotating = [s for (_, label), s in runs.items() if label.endswith("|rotate") and "|still|" not in label]
+    rotating_rms = [s["rms_cycle_mean_error_m"] for s in rotating]
+    rotating_worst = [s["max_abs_cycle_mean_error_m"] for s in rotating]
+    return [
+        f"- Steering in a 1 cm/s current ({len(current)} runs): cycle-mean RMS after the first 10 s "
+        f"{min(rms) * 100:.1f}-{max(rms) * 100:.1f} cm, at most 3 cm in {sum(r <= 0.03 for r in rms)}; largest "
+        f"{max(worst) * 100:.1f} cm, at most 10 cm in {sum(w <= 0.10 for w in worst)}; the end reached within 1.5x "
+        f"the still-water time in {len(current) - len(slow)}.",
+        f"- Steering in still water ({len(pairs)} runs): cycle-mean RMS at most 2 cm in "
+        f"{sum(still[k]['rms_cycle_mean_error_m'] <= 0.02 for k in pairs)}; MSE at most 0.7x rotate's in "
+        f"{sum(still[k]['mse_m2'] <= 0.7 * rotate_still[k]['mse_m2'] for k in pairs)} and at most rotate's in "
+        f"{sum(still[k]['mse_m2'] <= rotate_still[k]['mse_m2'] for k in pairs)}; no slower than rotate in "
+        f"{sum(still[k]['time_to_end_s'] <= rotate_still[k]['time_to_end_s'] for k in pairs)}.",
+        f"- Rotating in the same currents: cycle-mean RMS {min(rotating_rms) * 100:.1f}-{max(rotating_rms) * 100:.1f} "
+        f"cm, largest {max(rotating_worst) * 100:.1f} cm.",
+    ]
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__)
     add_write_option(parser)
@@ -107,14 +181,18 @@ def main() -> None:
         for path in PATHS
         for label, a in CURRENTS.items()
     ] + [("twin", path, label, dotted) for path in PATHS for label, dotted in MOCAP.items()]
+    steering = steer_jobs()
     with Pool(args.workers) as pool:
-        done = {(p, path, label): s for p, path, label, s in pool.map(run, base + disturbed)}
+        done = {(p, path, label): s for p, path, label, s in pool.map(run, base + disturbed + steering)}
     results = {key: done[key[:3]] for key in (job[:3] for job in base)}
     disturbances = {key: done[key[:3]] for key in (job[:3] for job in disturbed)}
     still = {path: done[("twin", path, "case 1 (0.10 m)")] for path in PATHS}
     lines = [HEADER, *(row(*key, s) for key, s in results.items()), "", *verdicts(results), ""]
     lines += [HEADER, *(row(*key, s) for key, s in disturbances.items()), ""]
     lines += disturbance_verdicts(disturbances, still)
+    steered = {(path, label): done[("twin", path, label)] for _, path, label, _ in steering}
+    lines += ["", STEER_HEADER, *(steer_row(path, label, s) for (path, label), s in steered.items()), ""]
+    lines += steer_verdicts(steered)
     block = "\n".join(lines)
     publish(block, args.write, "follow-tables")
 

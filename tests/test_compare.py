@@ -116,8 +116,13 @@ def test_reproduce_writes_every_table_and_figure(quick_report):
     the experiments' 0.036 m ("matches")."""
     out = quick_report
     report = (out / "report.md").read_text()
-    for table in ("table_fig8_gait", "table4_flow", "table5_primitives", "table6_follow"):
+    for table in ("table_fig8_gait", "table4_flow", "table5_primitives", "table6_follow", "table_steer"):
         assert (out / f"{table}.csv").read_text().count("\n") >= 3
+    with open(out / "table_steer.csv") as fh:
+        steer = list(csv.DictReader(fh))
+    assert len(steer) == 3 * 5 * 2 and {row["correction"] for row in steer} == {"rotate", "steer"}
+    reached = sum(row["reached end"] == "yes" for row in steer if row["correction"] == "steer")
+    assert "## Steering while swimming" in report and f"Steering reaches the end in {reached} of 15 runs" in report
     figures = sorted(p.name for p in (out / "figures").iterdir())
     assert figures == sorted(
         [

@@ -526,11 +526,12 @@ def swaying_run(offset_m: float, n: int = 6, period: float = 2.0):
 def test_the_cycle_mean_error_cancels_the_wobble():
     log, t, pose = swaying_run(0.03)
     path = scenario("straight", 1.0)
-    figures = score(path, log, t, measure_truth(path, log, t, pose), threshold_m=0.05, window_s=8.0)
+    figures = score(path, log, t, measure_truth(path, log, t, pose), threshold_m=0.05, window_s=8.0, first=0.0)
     assert set(figures) == set(SCORE_KEYS)
     assert figures["max_abs_error_m"] == pytest.approx(0.07, abs=1e-4)  # 3 cm off, 4 cm of sway
     assert figures["max_abs_cycle_mean_error_m"] == pytest.approx(0.03, abs=1e-6)
     assert figures["mse_cycle_mean_m2"] == pytest.approx(0.03**2, rel=1e-6)
+    assert figures["rms_cycle_mean_error_m"] == pytest.approx(0.03, rel=1e-6)
     assert figures["in_band_fraction"] == 1.0 and figures["window_drift_m"] == pytest.approx(0.0, abs=1e-9)
 
 

@@ -76,6 +76,7 @@ BAD_INPUT = [  # (arguments, what the one line must say)
     (["gait", "--hydro", "native"], "--hydro does not apply here"),
     (["follow", "--hydro", "native", "--plant", "analytic"], "--hydro does not apply here"),
     (["follow", "--open-loop", "--threshold", "0.2"], "--threshold does not apply here"),
+    (["follow", "--open-loop", "--correction", "steer"], "--correction does not apply here"),
     (["gait", "--out", ""], "--out '': give a folder name"),
     (["gait", "--json", ""], "--json '': give a file name"),
     (["gait", "--rrd", ""], "--rrd '': give a file name"),

@@ -261,8 +261,9 @@ def cmd_follow(args) -> int:
         args.hydro is None or kind.hydro, "--hydro", f"it chooses the twin's fluid model, and the plant is {f.plant}"
     )
     _refuse_unless(args.threshold is None or not f.open_loop, "--threshold", "an open-loop run fires no events")
+    _refuse_unless(args.correction is None or not f.open_loop, "--correction", "an open-loop run corrects nothing")
     kind.check(params)
-    characterisation_s = characterisation_time_s(f.amplitude_rad, f.period_s)
+    characterisation_s = characterisation_time_s(f.amplitude_rad, f.period_s, f.correction)
     check_record_fits(
         "follow.time_limit_s", f.time_limit_s, f.time_limit_s + characterisation_s, params.sim.sample_rate_hz
     )
@@ -281,7 +282,7 @@ def cmd_follow(args) -> int:
                 band = None if f.open_loop else f.threshold_m
                 out.record(figures.error_band(series, band, out.file("error.png"), f"cross-track error, {label}"))
             out.record(figures.joints(series, out.file("joints.png"), f.period_s))
-        mode = "open loop" if f.open_loop else f"threshold {f.threshold_m:g} m"
+        mode = "open loop" if f.open_loop else f"threshold {f.threshold_m:g} m, {f.correction}"
         if summary["mse_m2"] is None:
             _say(args, f"{f.plant}: stopped in the {summary['stopped_in']}, before the path")
         else:
@@ -305,8 +306,9 @@ def cmd_follow(args) -> int:
                 f"{scaled(summary['max_abs_cycle_mean_error_m'], 100)}), in the band "
                 f"{scaled(summary['in_band_fraction'], 100, 0)} % of the time; events "
                 + ", ".join(f"{n} {kind}" for kind, n in (summary["events_by_kind"] or {}).items())
-                + f"; {summary['n_translation_primitives']} translation and "
-                f"{summary['n_rotation_primitives']} rotation primitives; wall {summary['wall_time_s']:.1f} s",
+                + f"; {summary['n_translation_primitives']} translation, "
+                + (f"{summary['n_steering_primitives']} steering " if f.correction == "steer" else "")
+                + f"and {summary['n_rotation_primitives']} rotation primitives; wall {summary['wall_time_s']:.1f} s",
             )
         return _finish(summary["status"], server, args.stop)
 
@@ -655,6 +657,7 @@ def build_parser() -> argparse.ArgumentParser:
         metavar="straight|inclined|combined|FILE",
     )
     _param_option(f, "--threshold", "follow.threshold_m", "event threshold e_th", type=float, metavar="M")
+    _param_option(f, "--correction", "follow.correction", "rotate after events (the paper's), or steer every cycle")
     _param_option(
         f,
         "--eval-every",

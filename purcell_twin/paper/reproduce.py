@@ -111,6 +111,15 @@ class FollowRun:
 
 
 @dataclass(frozen=True)
+class SteerRun:
+    """Case 1 on the twin with ``correction`` rotate or steer, in still water (``angle_deg`` None) or a current."""
+
+    path: str
+    correction: str
+    angle_deg: float | None
+
+
+@dataclass(frozen=True)
 class PresetRun:
     """A preset's own run for the side-by-side section: ``what`` is ``gait``, ``primitives``, ``case 1`` or
     ``case 2``."""
@@ -119,7 +128,8 @@ class PresetRun:
     what: str
 
 
-RunKey = GaitRun | FlowRun | PrimitivesRun | FollowRun | PresetRun
+RunKey = GaitRun | FlowRun | PrimitivesRun | FollowRun | SteerRun | PresetRun
+STEER_ANGLES = (None, 0.0, 90.0, 180.0, 270.0)  # still water, then a current toward four directions
 PATHS, MODES = ("straight", "inclined", "combined"), ("case 1", "case 2", "open loop")
 
 
@@ -197,6 +207,13 @@ def current_angles(setting: Setting) -> list[float | None]:
     return [None] + [360.0 * k / setting.directions for k in range(setting.directions)]
 
 
+def _current(setting: Setting, angle: float | None) -> tuple[float, float]:
+    """The current's components (m/s) toward ``angle`` degrees from world x; none in still water (None)."""
+    if angle is None:
+        return 0.0, 0.0
+    return setting.current_mps * math.cos(math.radians(angle)), setting.current_mps * math.sin(math.radians(angle))
+
+
 def run_study(
     base: Params,
     out: outputs.RunFolder,
@@ -214,14 +231,7 @@ def run_study(
     jobs: dict[RunKey, tuple] = {GaitRun(plant): (job_gait, gait, plant) for plant in ("analytic", "twin")}
     jobs[GaitRun("kelasidi")] = (job_gait, config.apply(gait, table=config.preset_table("kelasidi")), "analytic")
     for angle in current_angles(setting):
-        vx, vy = (
-            (0.0, 0.0)
-            if angle is None
-            else (
-                setting.current_mps * math.cos(math.radians(angle)),
-                setting.current_mps * math.sin(math.radians(angle)),
-            )
-        )
+        vx, vy = _current(setting, angle)
         flow = config.apply(gait, dotted={"fluid.current_x_mps": vx, "fluid.current_y_mps": vy})
         jobs[FlowRun(angle)] = (job_gait, flow, "analytic")
     for plant, recorded in (("twin", True), ("analytic", False)):  # the twin's runs stand for the experiments
@@ -234,6 +244,13 @@ def run_study(
                     _follow_params(base, plant, path, mode, setting),
                     rrd,
                 )
+    for path in PATHS:
+        for correction in ("rotate", "steer"):
+            for angle in STEER_ANGLES:
+                vx, vy = _current(setting, angle)
+                dotted = {"follow.correction": correction, "fluid.current_x_mps": vx, "fluid.current_y_mps": vy}
+                params = config.apply(_follow_params(base, "twin", path, "case 1", setting), dotted=dotted)
+                jobs[SteerRun(path, correction, angle)] = (job_follow, params, None)
     for name in presets:
         params = config.load(name)
         jobs[PresetRun(name, "gait")] = (job_gait, params, "analytic")
@@ -524,6 +541,57 @@ def follow_section(results: dict, out: outputs.RunFolder, setting: Setting, base
     return md
 
 
+def steer_section(results: dict, out: outputs.RunFolder, setting: Setting, base: Params) -> list[str]:
+    """Both corrections, rotate (the paper's) and steer (docs/design.md §7.6), on every path in still water and in
+    a current from four directions (twin, case 1)."""
+    rows, better = [], []
+    for path in PATHS:
+        for angle in STEER_ANGLES:
+            water = "still" if angle is None else f"toward {angle:g} deg"
+            pair = {c: results[SteerRun(path, c, angle)]["summary"] for c in ("rotate", "steer")}
+            for correction, s in pair.items():
+                rows.append(
+                    [
+                        path,
+                        water,
+                        correction,
+                        "yes" if s["reached_end"] else "no",
+                        "-" if s["time_to_end_s"] is None else s["time_to_end_s"],
+                        s["mse_m2"],
+                        s["rms_cycle_mean_error_m"],
+                        s["max_abs_cycle_mean_error_m"],
+                        s["n_rotation_primitives"],
+                        s["n_steering_primitives"],
+                    ]
+                )
+            better.append(pair["steer"]["mse_m2"] < pair["rotate"]["mse_m2"])
+    steer = [results[SteerRun(p, "steer", a)]["summary"] for p in PATHS for a in STEER_ANGLES]
+    header = [
+        "path",
+        "water",
+        "correction",
+        "reached end",
+        "time (s)",
+        "MSE (m^2)",
+        "cycle-mean RMS after alignment (m)",
+        "cycle-mean max |e| after alignment (m)",
+        "rotations",
+        "steering cycles",
+    ]
+    return [
+        "## Steering while swimming",
+        "",
+        f"Case 1 on the twin with the paper's correction (rotate) and with steering every cycle (steer), in still "
+        f"water and in a {setting.current_mps:g} m/s current toward four directions:",
+        "",
+        write_table(out, "table_steer", header, rows),
+        "",
+        f"- Steering reaches the end in {sum(s['reached_end'] for s in steer)} of {len(steer)} runs, and has the "
+        f"lower MSE in {sum(better)} of {len(better)} path and water pairs.",
+        "",
+    ]
+
+
 def primitive_metrics(runs: dict, repetitions: int) -> dict:
     """Distance per translation primitive, negative over positive translation, rotation over 30 rotations."""
     d = {sense: run["pose"][-1] - run["pose"][0] for sense, run in runs.items()}
@@ -587,7 +655,7 @@ def report(results: dict, out: outputs.RunFolder, setting: Setting, base: Params
         "`recordings/` (open with `rerun FILE.rrd`).",
         "",
     ]
-    for section in (gait_section, flow_section, primitives_section, follow_section, presets_section):
+    for section in (gait_section, flow_section, primitives_section, follow_section, steer_section, presets_section):
         stop.check()  # a stop while the report is made: the figures and tables so far stay, no report
         md += section(results, out, setting, base)
     return out.write_text("report.md", "\n".join(md) + "\n")

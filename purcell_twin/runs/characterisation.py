@@ -3,10 +3,20 @@ precise tracker would measure them), then given their roles by the controllers."
 
 from __future__ import annotations
 
+import dataclasses
+
 import numpy as np
 
 from controllers.gaits import PolygonGait
-from controllers.primitives import CHARACTERISATION_CYCLES, Primitive, assign_roles, candidate_gaits
+from controllers.primitives import (
+    CHARACTERISATION_CYCLES,
+    Primitive,
+    assign_roles,
+    candidate_gaits,
+    corner_rotations,
+    forward_square,
+    steering_gaits,
+)
 from twin.se2 import relative
 
 
@@ -22,10 +32,25 @@ def characterise(plant, gait: PolygonGait) -> tuple[np.ndarray, np.ndarray]:
     return traj.t[last] - t0, relative(traj.pose[last][0], traj.pose[last])
 
 
-def library(plant, amplitude_rad: float, period_s: float) -> dict[str, Primitive]:
-    """Every candidate gait characterised on ``plant``, and the follower's library chosen from them."""
-    measured = {
-        name: Primitive(name, gait, *characterise(plant, gait))
-        for name, gait in candidate_gaits(amplitude_rad, period_s).items()
+def measured(plant, gaits: dict[str, PolygonGait]) -> dict[str, Primitive]:
+    """Each gait characterised on ``plant``, by name."""
+    return {name: Primitive(name, gait, *characterise(plant, gait)) for name, gait in gaits.items()}
+
+
+def library(plant, amplitude_rad: float, period_s: float, correction: str = "rotate") -> dict[str, Primitive]:
+    """The follower's library characterised on ``plant``: to rotate, the candidate gaits with their roles; to
+    steer, the straight square's senses from its corner (-A, A), then the family in the forward one (the square
+    as ``translate``) and the bi-square's senses from that corner as the rotations."""
+    if correction != "steer":
+        return assign_roles(measured(plant, candidate_gaits(amplitude_rad, period_s)))
+    senses = {
+        f"square_{sense}": steering_gaits(amplitude_rad, period_s, sense == "cw")["straight"] for sense in ("ccw", "cw")
     }
-    return assign_roles(measured)
+    forward_cw = forward_square(measured(plant, senses)) == "square_cw"
+    family = measured(plant, steering_gaits(amplitude_rad, period_s, forward_cw))
+    family["translate"] = dataclasses.replace(family.pop("straight"), name="translate")
+    rotations = measured(plant, corner_rotations(amplitude_rad, period_s))
+    left = max(rotations, key=lambda n: rotations[n].net[2])
+    for role, name in (("rotate_left", left), ("rotate_right", next(n for n in rotations if n != left))):
+        family[role] = dataclasses.replace(rotations[name], name=role)
+    return family

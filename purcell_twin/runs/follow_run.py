@@ -12,9 +12,9 @@ from tqdm import tqdm
 
 from controllers.follower import EvaluationRecord, EventRecord, EventTriggeredFollower, FollowLog
 from controllers.path import Path, load_path
-from controllers.primitives import characterisation_time_s
+from controllers.primitives import ROTATION_PREFIX, STEERING_PREFIX, characterisation_time_s
 from purcell_twin.runs.characterisation import library
-from purcell_twin.runs.follow_score import NO_SCORE, Score, measure_truth, score, true_errors
+from purcell_twin.runs.follow_score import NO_SCORE, Score, alignment_end_s, measure_truth, score, true_errors
 from purcell_twin.runs.gait_runs import make_plant
 from purcell_twin.runs.plants import plant_kind
 from purcell_twin.settings import config
@@ -108,8 +108,10 @@ class FollowSummary(Score, HydroModel):
     seed: int
     events: list[EventRecord]
     evaluations: list[EvaluationRecord]
+    correction: str
     n_translation_primitives: int
     n_rotation_primitives: int
+    n_steering_primitives: int
     n_correction_episodes: int
     reached_end: bool
     final_pose: list[float]
@@ -126,7 +128,8 @@ def correction_episodes(names: list[str]) -> int:
     """The corrections of a run as the paper counts its "rotations": each unbroken run of rotation primitives
     between translations (an event's correction, with as many primitives as it took, or the initial
     alignment), from the primitives' names in order."""
-    return sum(1 for k, name in enumerate(names) if name != "translate" and (k == 0 or names[k - 1] == "translate"))
+    rotating = [name.startswith(ROTATION_PREFIX) for name in names]
+    return sum(1 for k, turning in enumerate(rotating) if turning and (k == 0 or not rotating[k - 1]))
 
 
 def run_follow(
@@ -153,7 +156,7 @@ def run_follow(
 
             recording = watcher.recording = RunRecording(stream, params, frame_xy=path.points)
             recording.path(path.points, None if f.open_loop else f.threshold_m)
-        primitives = library(still_water_plant(params, plant, stop), f.amplitude_rad, f.period_s)
+        primitives = library(still_water_plant(params, plant, stop), f.amplitude_rad, f.period_s, f.correction)
         stage = "path"
         follower = EventTriggeredFollower(f, path, primitives, mocap, observer=watcher)
         follower.run(plant, (*path.points[0], 0.0))
@@ -173,7 +176,8 @@ def run_follow(
     if follower is not None:
         truth = measure_truth(path, log, traj.t, traj.pose)
         error, segment, mean_error = truth.error, truth.segment, truth.mean_error
-        figures = score(path, log, traj.t, truth, f.threshold_m, follower.window_s())
+        first = alignment_end_s(log, traj.t, f.correction == "steer")
+        figures = score(path, log, traj.t, truth, f.threshold_m, follower.window_s(), first)
     else:  # the samples are of a characterisation run, not on the path
         error, segment = np.full(len(traj.t), np.nan), np.zeros(len(traj.t), dtype=int)
         mean_error, figures = error, NO_SCORE
@@ -192,8 +196,10 @@ def run_follow(
         **figures,
         "events": log.events,
         "evaluations": log.evaluations,
+        "correction": f.correction,
         "n_translation_primitives": names.count("translate"),
-        "n_rotation_primitives": len(names) - names.count("translate"),
+        "n_rotation_primitives": sum(1 for n in names if n.startswith(ROTATION_PREFIX)),
+        "n_steering_primitives": sum(1 for n in names if n.startswith(STEERING_PREFIX)),
         "n_correction_episodes": correction_episodes(names),
         "reached_end": log.reached_end,
         "final_pose": traj.pose[-1].tolist(),
@@ -208,7 +214,7 @@ def run_follow(
             **mocap.statistics(),
         },
         "sim_time_s": float(traj.t[-1]) if follower is not None else 0.0,
-        "characterisation_sim_time_s": characterisation_time_s(f.amplitude_rad, f.period_s),
+        "characterisation_sim_time_s": characterisation_time_s(f.amplitude_rad, f.period_s, f.correction),
         "wall_time_s": wall,
         "params": config.to_dict(params),
     }

@@ -141,6 +141,7 @@ class Score(TypedDict):
 
     mse_m2: float | None
     mse_cycle_mean_m2: float | None
+    rms_cycle_mean_error_m: float | None
     max_abs_error_m: float | None
     max_abs_cycle_mean_error_m: float | None
     in_band_fraction: float | None
@@ -151,10 +152,12 @@ class Score(TypedDict):
     time_to_end_s: float | None
 
 
+STEER_ALIGNMENT_S = 10.0  # steering's first alignment: the time a start facing off the path takes to turn onto it
 SCORE_KEYS = tuple(Score.__annotations__)  # the figures' names, in the summary's order
 NO_SCORE: Score = {
     "mse_m2": None,
     "mse_cycle_mean_m2": None,
+    "rms_cycle_mean_error_m": None,
     "max_abs_error_m": None,
     "max_abs_cycle_mean_error_m": None,
     "in_band_fraction": None,
@@ -166,17 +169,27 @@ NO_SCORE: Score = {
 }
 
 
-def score(path: Path, log: FollowLog, t: np.ndarray, truth: Truth, threshold_m: float, window_s: float) -> Score:
-    """The run's figures on the truth (samples at ``t``); time in the band counts from the end of the first
-    alignment."""
+def alignment_end_s(log: FollowLog, t: np.ndarray, steering: bool) -> float:
+    """When the first alignment ends: the first translation's start; steering, which has no alignment of its
+    own (it turns while it swims), STEER_ALIGNMENT_S after the start."""
+    if steering:
+        return float(t[0]) + STEER_ALIGNMENT_S
+    return next((p["t_start_s"] for p in log.primitives if p["name"] == "translate"), float(t[-1]))
+
+
+def score(
+    path: Path, log: FollowLog, t: np.ndarray, truth: Truth, threshold_m: float, window_s: float, first: float
+) -> Score:
+    """The run's figures on the truth (samples at ``t``); time in the band, the cycle mean's RMS and largest
+    error count from ``first``, the end of the first alignment (:func:`alignment_end_s`)."""
     error, mean_error = truth.error, truth.mean_error
     drift = window_drift_m(path, truth, window_s)
-    first = next((p["t_start_s"] for p in log.primitives if p["name"] == "translate"), t[-1])
     after = t >= first - 1e-9
     events = [e["kind"] for e in log.events]
     return {
         "mse_m2": float(np.mean(error**2)),
         "mse_cycle_mean_m2": float(np.mean(mean_error**2)),
+        "rms_cycle_mean_error_m": float(np.sqrt(np.mean(mean_error[after] ** 2))) if after.any() else 0.0,
         "max_abs_error_m": float(np.max(np.abs(error))),
         "max_abs_cycle_mean_error_m": float(np.max(np.abs(mean_error[after]))) if after.any() else 0.0,
         "in_band_fraction": float(np.mean(np.abs(mean_error[after]) < threshold_m)) if after.any() else 0.0,

@@ -1,0 +1,89 @@
+"""Steering while swimming (follow.correction = steer): the family chains through one corner and turns both ways,
+the follower reaches every path's end steering more than it rotates, the current is measured from the drift,
+and the steering is what keeps the band (the straight gait alone does not)."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from controllers.primitives import STEERING_PREFIX
+from purcell_twin.runs import follow_run
+from purcell_twin.runs.characterisation import library
+from purcell_twin.runs.follow_run import run_follow
+from purcell_twin.runs.gait_runs import make_plant
+from purcell_twin.settings import config
+
+STEER = {"follow.correction": "steer"}
+
+
+@pytest.fixture(scope="module")
+def family():
+    params = config.load()
+    return library(make_plant(params, "twin"), params.follow.amplitude_rad, params.follow.period_s, "steer")
+
+
+def test_the_family_chains_through_one_corner_and_turns_both_ways(family):
+    """Every member starts in the straight square's corner (-A, A); on the twin the family turns from below
+    -0.15 to above +0.15 rad per cycle, and the members turning at most 0.1 rad per cycle off the straight
+    gait keep at least 80 % of its distance per cycle (measured: 87 %)."""
+    a = config.load().follow.amplitude_rad
+    straight = family["translate"]
+    assert all(np.allclose(p.gait.start, (-a, a)) for p in family.values())
+    turns = {name: float(p.net[2]) for name, p in family.items() if name.startswith(STEERING_PREFIX)}
+    assert min(turns.values()) < -0.15 and max(turns.values()) > 0.15
+    step = float(np.linalg.norm(straight.net[:2]))
+    for name, turn in turns.items():
+        if abs(turn - straight.net[2]) <= 0.1:
+            assert np.linalg.norm(family[name].net[:2]) >= 0.8 * step, name
+
+
+@pytest.mark.parametrize("path", ["straight", "inclined", "combined"])
+def test_steering_reaches_every_paths_end_in_still_water_mostly_steering(path):
+    """Measured on the twin, seed 0: the end in 81, 71 and 94 s on the straight, inclined and combined paths
+    (rotate: 60, 72, 80 s); the cycle mean's RMS error after the first 10 s 3.5, 3.6 and 4.9 cm, within 10 cm
+    here; more steering cycles than rotations on the spot (9 and 23, 5 and 24, 12 and 27)."""
+    summary, _ = run_follow(config.load(dotted={**STEER, "follow.path": path}))
+    assert summary["reached_end"] and summary["correction"] == "steer"
+    assert summary["n_steering_primitives"] > summary["n_rotation_primitives"]
+    assert summary["rms_cycle_mean_error_m"] < 0.10
+
+
+def test_the_current_is_measured_from_the_drift_on_a_straight_run(monkeypatch):
+    """A 1 cm/s current across the straight path: the estimator's drift, averaged over the run's second half,
+    is the current within 0.3 cm/s in each axis (still water's spread of the estimate: 0.14 and 0.26 cm/s)."""
+    seen = []
+    choose = follow_run.EventTriggeredFollower.steering_choice
+
+    def watched(follower):
+        seen.append(follower.estimator.drift_mps.copy())
+        return choose(follower)
+
+    monkeypatch.setattr(follow_run.EventTriggeredFollower, "steering_choice", watched)
+    current = (0.0, 0.01)
+    dotted = {**STEER, "follow.path": "straight", "fluid.current_x_mps": current[0], "fluid.current_y_mps": current[1]}
+    summary, _ = run_follow(config.load(dotted=dotted))
+    assert summary["reached_end"]
+    drift = np.mean(seen[len(seen) // 2 :], axis=0)
+    np.testing.assert_allclose(drift, current, atol=0.003)
+
+
+def test_without_the_family_the_straight_gait_alone_does_not_keep_the_band(monkeypatch):
+    """A 1 cm/s current across the straight path: with the family (and the rotations on the spot) the cycle mean
+    keeps within 15 cm (measured 7.5 cm); with the straight gait alone it is carried off (measured 1.9 m, the
+    run stalls)."""
+    dotted = {**STEER, "follow.path": "straight", "fluid.current_y_mps": -0.01, "follow.time_limit_s": 120.0}
+    steered, _ = run_follow(config.load(dotted=dotted))
+    real = follow_run.library
+
+    def straight_only(*args):
+        return {"translate": real(*args)["translate"]}
+
+    monkeypatch.setattr(follow_run, "library", straight_only)
+    unsteered, _ = run_follow(config.load(dotted=dotted))
+    assert unsteered["n_steering_primitives"] == 0
+    assert steered["max_abs_cycle_mean_error_m"] < 0.15
+    assert unsteered["max_abs_cycle_mean_error_m"] > 2 * steered["max_abs_cycle_mean_error_m"]
+    assert math.isfinite(unsteered["max_abs_cycle_mean_error_m"])
