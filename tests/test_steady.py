@@ -5,6 +5,8 @@ from __future__ import annotations
 
 import json
 
+from calibration_targets import ONE_PARAMETER
+
 from purcell_twin import cli
 from purcell_twin.calibration.fit import calibrate
 from purcell_twin.calibration.spec import load_targets
@@ -50,18 +52,11 @@ def test_a_run_still_accelerating_has_no_steady_block_and_says_why(tmp_path, cap
     assert json.loads((tmp_path / "g.json").read_text())["steady"] is None
 
 
-STEADY_FIT = """preset = "symmetric"
-plant = "analytic"
-[base]
-"gait.cycles" = 3
-[free."hydro.C_D"]
-low = 1.0
-high = 3.0
-start = 2.0
-[experiments.square]
-command = "gait"
-metrics."steady.dx_per_cycle_m" = { value = 0.05, sigma = 0.005, abs = true }
-"""
+# the tests' one-parameter fit, measured on the steady cycles of three cycles from rest
+STEADY_FIT = ONE_PARAMETER.replace('"gait.cycles" = 2', '"gait.cycles" = 3').replace(
+    'metrics."total.dx_m" = { value = 0.076', 'metrics."steady.dx_per_cycle_m" = { value = 0.05'
+)
+assert STEADY_FIT.count("steady.dx_per_cycle_m") == 1 and '"gait.cycles" = 3' in STEADY_FIT
 
 
 def test_a_steady_metric_of_a_run_that_never_settles_is_penalised_and_reported(tmp_path):
