@@ -1,6 +1,7 @@
 """The Gymnasium environments (issue #25): Gymnasium's checker, seeded reproducibility, the motion capture's
-delay against the truth, voltages reaching the motors unchanged, randomisation in place, bad keyword arguments,
-rendering and vectorisation; a short ARS run that learns (slow)."""
+delay against the truth, voltages reaching the motors unchanged, the twin's record and the motion capture's samples
+as the steps read them, randomisation in place, bad keyword arguments, rendering and vectorisation; a short ARS run
+that learns (slow)."""
 
 from __future__ import annotations
 
@@ -23,6 +24,8 @@ from purcell_twin.settings import config
 from twin import twin_plant
 from twin.coefficients import element_coefficients
 from twin.errors import ConfigError, SimulationDiverged
+from twin.mocap import MotionCapture
+from twin.params import Mocap
 
 SWIMMER, PATH_FOLLOW = "purcell_twin.envs:PurcellSwimmer-v0", "purcell_twin.envs:PurcellPathFollow-v0"
 ROOT = Path(__file__).resolve().parents[1]
@@ -102,6 +105,43 @@ def test_the_voltage_action_reaches_the_motors_unchanged_and_the_compiled_loop_e
         assert np.array_equal(getattr(compiled, key), getattr(python, key)), key
     for key in ("voltage", "current", "electrical_energy_j"):
         assert np.array_equal(compiled.extra[key], python.extra[key]), key
+
+
+def test_the_record_holds_every_steps_end_past_its_first_room_and_a_reset_starts_it_anew():
+    """The twin's record (TwinPlant.trajectory) over more steps than its first room (twin_plant.RECORD_ROWS
+    samples): the reset's sample and every step's end, as the steps' info gave them; a trajectory taken is a
+    copy that a reset and later steps leave as it was; a reset starts the record anew."""
+    env = gym.make(SWIMMER, episode_s=40.0)
+    _, info = env.reset(seed=3)
+    plant, rng = env.unwrapped.plant, np.random.default_rng(0)
+    times, poses = [info["time_s"]], [info["pose"]]
+    for _ in range(twin_plant.RECORD_ROWS + 20):
+        *_, info = env.step(rng.uniform(-6, 6, 2).astype(np.float32))
+        times.append(info["time_s"])
+        poses.append(info["pose"])
+    record = plant.trajectory()
+    assert np.array_equal(record.t, times) and np.array_equal(record.pose, poses)
+    env.reset(seed=4)
+    *_, info = env.step(np.zeros(2, dtype=np.float32))
+    assert np.array_equal(record.t, times) and np.array_equal(record.pose, poses)
+    assert np.array_equal(plant.trajectory().t, [0.0, info["time_s"]])
+    env.close()
+
+
+def test_the_motion_capture_gives_the_samples_captured_since_that_have_arrived():
+    """MotionCapture.received (which the environments' motion capture reads at every step) against its definition:
+    captured at or after ``since_s``, not lost, and its capture time plus the delay at most ``now_s``."""
+    settings = Mocap(rate_hz=10.0, delay_s=0.25, loss=0.3, seed=4)
+    capture = MotionCapture(settings)
+    t = np.linspace(0.0, 3.0, 31)
+    capture.observe(t, np.column_stack([t, -t, 0.1 * t]))
+    times, arrived, poses = np.array(capture.capture_t), np.array(capture.arrived), np.array(capture.pose)
+    assert 0 < arrived.sum() < len(arrived)
+    for now in np.arange(0.0, 3.5, 0.05):
+        for since in (-np.inf, *np.arange(0.0, 3.5, 0.15)):
+            got_t, got_poses = capture.received(now, since_s=since)
+            wanted = arrived & (times >= since - 1e-9) & (times + settings.delay_s <= now + 1e-9)
+            assert np.array_equal(got_t, times[wanted]) and np.array_equal(got_poses, poses[wanted].reshape(-1, 3))
 
 
 def test_randomisation_draws_within_its_ranges_in_place_and_gives_a_fresh_models_dynamics(monkeypatch):

@@ -20,6 +20,7 @@ class MotionCapture:
     def __init__(self, settings: Mocap, truth: Callable[[], Trajectory] | None = None):
         self.settings, self.truth = settings, truth
         self.rng = np.random.default_rng(settings.seed)
+        self._noise_sd = np.array([settings.noise_m, settings.noise_m, settings.noise_rad])  # m, m, rad
         self._next = 0  # index k of the next capture time k / rate
         self.capture_t: list[float] = []
         self.pose: list[np.ndarray] = []
@@ -28,17 +29,19 @@ class MotionCapture:
     def observe(self, t: np.ndarray, pose: np.ndarray) -> None:
         """Capture every sample time up to t[-1] not captured yet, from the true poses (interpolated)."""
         s = self.settings
-        times = []
-        while self._next / s.rate_hz <= t[-1] + 1e-9:
+        times, until = [], t[-1] + 1e-9
+        while self._next / s.rate_hz <= until:
             times.append(self._next / s.rate_hz)
             self._next += 1
         if not times:
             return
         at = np.array(times)
-        true = np.stack([np.interp(at, t, pose[:, k]) for k in range(3)], axis=1)
-        noise = self.rng.normal(size=(len(at), 3)) * [s.noise_m, s.noise_m, s.noise_rad]
+        true = np.empty((len(at), 3))
+        for k in range(3):
+            true[:, k] = np.interp(at, t, pose[:, k])
+        noise = self.rng.normal(size=(len(at), 3)) * self._noise_sd
         kept = self.rng.random(len(at)) >= s.loss
-        self.capture_t.extend(at.tolist())
+        self.capture_t.extend(times)
         self.pose.extend(true + noise)
         self.arrived.extend(kept.tolist())
 
@@ -56,11 +59,14 @@ class MotionCapture:
         """Samples captured at or after ``since_s`` that have reached the controller by ``now_s``: capture
         times (s) and poses (x m, y m, yaw rad)."""
         first = bisect.bisect_left(self.capture_t, since_s - 1e-9)  # capture times ascend: only those since
-        t = np.asarray(self.capture_t[first:])
-        if t.size == 0:
-            return t, np.zeros((0, 3))
-        ok = np.asarray(self.arrived[first:]) & (t + self.settings.delay_s <= now_s + 1e-9)
-        return t[ok], np.asarray(self.pose[first:])[ok]
+        # and so do their arrival times (capture time + delay): those that have arrived come before ``last``
+        last = bisect.bisect_right(self.capture_t, now_s + 1e-9, lo=first, key=self._arrival_s)
+        kept = [k for k in range(first, last) if self.arrived[k]]
+        return np.array([self.capture_t[k] for k in kept]), np.array([self.pose[k] for k in kept]).reshape(-1, 3)
+
+    def _arrival_s(self, capture_t: float) -> float:
+        """When a sample captured at ``capture_t`` (s) arrives, if it does (s)."""
+        return capture_t + self.settings.delay_s
 
     def statistics(self) -> dict:
         return {"captured": len(self.capture_t), "lost": int(len(self.arrived) - sum(self.arrived))}
