@@ -125,9 +125,8 @@ class TwinPlant:
 
     def set_voltage(self, voltage) -> None:
         """Drive the motors open loop with constant voltages (V), bypassing the PD."""
-        self.voltage_override = np.clip(
-            np.asarray(voltage, dtype=float), -self.params.motor.voltage_v, self.params.motor.voltage_v
-        )
+        v_max = self.params.motor.voltage_v
+        self.voltage_override = np.asarray(voltage, dtype=float).clip(-v_max, v_max)
 
     def advance(self, duration_s: float, record_every: int | None = None) -> None:
         """Advance by a whole number of control periods; records a sample every ``record_every`` periods
@@ -161,11 +160,11 @@ class TwinPlant:
 
     def pose(self) -> np.ndarray:
         """Central link (x, y, theta), world frame."""
-        return self.data.qpos[self.pose_qpos]  # fancy indexing: a copy
+        return self.data.qpos.take(self.pose_qpos)  # a copy
 
     def joint_angles(self) -> np.ndarray:
         """True joint angles (alpha1, alpha2), rad."""
-        return self.data.qpos[self.qpos_adr].copy()
+        return self.data.qpos.take(self.qpos_adr)
 
     def trajectory(self, cycle_period_s: float = 0.0, cycles: int = 0, wall_time_s: float = 0.0) -> Trajectory:
         """Everything recorded since the last reset (also after a divergence); besides the motors' voltage and

@@ -57,7 +57,6 @@ SENSOR_NAMES = (  # the observation's shared part, in its order (TwinEnv.observa
     "clock_cos",
     "mocap_age_s",
 )
-N_SENSORS = len(SENSOR_NAMES)
 FRAME_SIZE = (480, 480)  # width, height of a rendered frame, px
 
 
@@ -176,8 +175,9 @@ class TwinEnv(gym.Env):
             low.astype(np.float32), high.astype(np.float32), dtype=np.float32
         )
         self.observation_names = (*SENSOR_NAMES, *self.TASK_NAMES)  # each entry's name, unit in its suffix
+        self._low, self._high = (b.astype(float) for b in (self.observation_space.low, self.observation_space.high))
         self._buffer = np.zeros(len(low))  # the observation, built in place at every step
-        self._last_readings = np.zeros(2)  # the encoders at the last step's end, rad
+        self._last_readings = [0.0, 0.0]  # the encoders at the last step's end, rad
         self._view: TopView | None = None
         self._drawn: dict[str, float] = {}
 
@@ -212,21 +212,22 @@ class TwinEnv(gym.Env):
     def _task_bounds(self) -> tuple[np.ndarray, np.ndarray]:
         raise NotImplementedError
 
-    def _task_observation(self, out: np.ndarray) -> None:
-        """The task's part of the observation, written into ``out``."""
+    def _task_observation(self) -> tuple[float, ...]:
+        """The task's part of the observation, in the order of TASK_NAMES."""
         raise NotImplementedError
 
     def _observation(self) -> np.ndarray:
-        now, out = self.plant.time_s(), self._buffer
-        readings = self.plant.encoder.read(self.plant.joint_angles())
-        out[0:2] = readings
-        out[2:4] = (readings - self._last_readings) / self.dt if self._steps else 0.0
+        plant, dt, out = self.plant, self.dt, self._buffer
+        now = plant.time_s()
+        rear, front = readings = plant.encoder.read(plant.joint_angles()).tolist()
+        last_rear, last_front = self._last_readings
+        rates = ((rear - last_rear) / dt, (front - last_front) / dt) if self._steps else (0.0, 0.0)
         self._last_readings = readings
         phase = 2 * math.pi * now / self.clock_period_s
         captured = self.mocap.newest()[0]
-        out[4], out[5], out[6] = math.sin(phase), math.cos(phase), now - captured if captured > -math.inf else now
-        self._task_observation(out[N_SENSORS:])
-        np.clip(out, self.observation_space.low, self.observation_space.high, out=out)
+        age = now - captured if captured > -math.inf else now
+        out[:] = (rear, front, *rates, math.sin(phase), math.cos(phase), age, *self._task_observation())
+        out.clip(self._low, self._high, out=out)  # the space's float32 bounds, exactly, as float64
         return out.astype(np.float32)
 
     # -- the reward: the task's less the electrical power's cost -------------------------------------------
@@ -251,7 +252,7 @@ class TwinEnv(gym.Env):
         settings = dataclasses.replace(self.plant.params.mocap, seed=int(rng.integers(2**63 - 1)))
         self.mocap = MocapFeed(settings, self.start_pose)
         self.plant.reset(pose=pose, shape=shape)
-        self._steps, self._last_readings, self._over = 0, np.zeros(2), False
+        self._steps, self._last_readings, self._over = 0, [0.0, 0.0], False
         self._reset_task()
         return self._observation(), self._info(self.plant.pose(), 0.0, 0.0, {})
 
@@ -267,15 +268,15 @@ class TwinEnv(gym.Env):
             plant.set_voltage(action)  # clipped to the supply
         else:
             plant.set_reference(HeldTarget(np.clip(action, -self.limit_rad, self.limit_rad), self.dt))
-        t0, pose0, energy0 = plant.time_s(), plant.pose(), plant.energies_j()
+        t0, pose0, energy0 = plant.time_s(), plant.pose(), plant.energies_j().tolist()
         ended: dict[str, Any] = {}
         try:
             plant.advance(self.dt, record_every=self.periods)
         except SimulationDiverged as exc:
             ended["diverged"] = str(exc)
         self._steps += 1
-        pose1, energy1 = plant.pose(), plant.energies_j()
-        power = float(energy1[0] + energy1[1] - energy0[0] - energy0[1]) / self.dt
+        pose1, energy1 = plant.pose(), plant.energies_j().tolist()
+        power = (energy1[0] + energy1[1] - energy0[0] - energy0[1]) / self.dt
         if "diverged" in ended:  # MuJoCo has reset the state: nothing of it is the swimmer's
             reward, terms = 0.0, {}
         else:
@@ -288,7 +289,7 @@ class TwinEnv(gym.Env):
         terminated = bool(ended)
         truncated = not terminated and self._steps >= self.max_steps
         self._over = terminated or truncated
-        info = self._info(pose1, power, float(energy1[0] + energy1[1]), {**terms, **ended})
+        info = self._info(pose1, power, energy1[0] + energy1[1], {**terms, **ended})
         return self._observation(), reward, terminated, truncated, info
 
     def _info(self, pose: np.ndarray, power_w: float, energy_j: float, extra: dict[str, Any]) -> dict[str, Any]:
@@ -301,9 +302,9 @@ class TwinEnv(gym.Env):
         return {
             "time_s": plant.time_s(),
             "pose": pose,
-            "velocity": d.qvel[plant.pose_dof],
+            "velocity": d.qvel.take(plant.pose_dof),
             "joint_angles_rad": plant.joint_angles(),
-            "voltage_v": d.ctrl[plant.act],
+            "voltage_v": d.ctrl.take(plant.act),
             "electrical_power_w": power_w,
             "electrical_energy_j": energy_j,
             "mocap_capture_t_s": self.mocap.newest()[0],

@@ -93,15 +93,24 @@ class PurcellPathFollowEnv(TwinEnv):
         low[-1] = 0.0
         return low, high
 
-    def _task_observation(self, out: np.ndarray) -> None:
+    def _task_observation(self) -> tuple[float, ...]:
         _, pose, velocity = self.mocap.newest()
         error, _, segment, _ = locate(self.path, pose[:2])
         heading = self.path.heading(segment)
         c, s = math.cos(heading), math.sin(heading)
         mean_error, progress, _, _ = locate(self.path, self.mocap.window_mean(self.plant.time_s(), self.clock_period_s))
-        out[0], out[1], out[2] = error, math.cos(pose[2] - heading), math.sin(pose[2] - heading)
-        out[3], out[4] = c * velocity[0] + s * velocity[1], -s * velocity[0] + c * velocity[1]
-        out[5], out[6], out[7] = velocity[2], mean_error, self.total_m - progress
+        vx, vy, yaw_rate = velocity.tolist()
+        turn = pose[2] - heading
+        return (
+            error,
+            math.cos(turn),
+            math.sin(turn),
+            c * vx + s * vy,
+            -s * vx + c * vy,
+            yaw_rate,
+            mean_error,
+            self.total_m - progress,
+        )
 
     def _reset_task(self) -> None:
         self._positions: deque[np.ndarray] = deque(maxlen=self.window)

@@ -38,10 +38,10 @@ class PurcellSwimmerEnv(TwinEnv):
         high = np.array([x, y, 1.0, 1.0, SPEED_BOUND_MPS, SPEED_BOUND_MPS, self.rate_bound])
         return -high, high
 
-    def _task_observation(self, out: np.ndarray) -> None:
+    def _task_observation(self) -> tuple[float, ...]:
         _, pose, velocity = self.mocap.newest()
-        out[0], out[1], out[2], out[3] = pose[0], pose[1], math.cos(pose[2]), math.sin(pose[2])
-        out[4:7] = velocity
+        x, y, yaw = pose.tolist()
+        return (x, y, math.cos(yaw), math.sin(yaw), *velocity.tolist())
 
     def _task_reward(self, pose0: np.ndarray, pose1: np.ndarray) -> tuple[float, dict]:
         forward = float(pose1[0] - pose0[0]) / self.dt
