@@ -120,9 +120,9 @@ def test_reproduce_writes_every_table_and_figure(quick_report):
         assert (out / f"{table}.csv").read_text().count("\n") >= 3
     with open(out / "table_steer.csv") as fh:
         steer = list(csv.DictReader(fh))
-    assert len(steer) == 3 * 5 * 2 and {row["correction"] for row in steer} == {"rotate", "steer"}
+    assert len(steer) == 1 * 2 * 2 and {row["correction"] for row in steer} == {"rotate", "steer"}  # --quick
     reached = sum(row["reached end"] == "yes" for row in steer if row["correction"] == "steer")
-    assert "## Steering while swimming" in report and f"Steering reaches the end in {reached} of 15 runs" in report
+    assert "## Steering while swimming" in report and f"Steering reaches the end in {reached} of 2 runs" in report
     figures = sorted(p.name for p in (out / "figures").iterdir())
     assert figures == sorted(
         [

@@ -72,10 +72,20 @@ class Setting:
     current_mps: float = 0.01
     path_length_m: float | None = None  # None: the parameter's (1.5 m)
     time_limit_s: float | None = None
+    steer_paths: tuple[str, ...] = ("straight", "inclined", "combined")  # the steering section's paths
+    steer_waters: tuple[float | None, ...] = (None, 0.0, 90.0, 180.0, 270.0)  # still, then currents toward these
 
     @classmethod
     def quick(cls) -> Setting:
-        return cls(gait_cycles=2, repetitions=3, directions=8, path_length_m=0.3, time_limit_s=60.0)
+        return cls(
+            gait_cycles=2,
+            repetitions=3,
+            directions=8,
+            path_length_m=0.3,
+            time_limit_s=60.0,
+            steer_paths=("straight",),
+            steer_waters=(None, 90.0),
+        )
 
 
 # -- the runs of the study, by name ------------------------------------------------------------------------
@@ -129,7 +139,6 @@ class PresetRun:
 
 
 RunKey = GaitRun | FlowRun | PrimitivesRun | FollowRun | SteerRun | PresetRun
-STEER_ANGLES = (None, 0.0, 90.0, 180.0, 270.0)  # still water, then a current toward four directions
 PATHS, MODES = ("straight", "inclined", "combined"), ("case 1", "case 2", "open loop")
 
 
@@ -244,9 +253,9 @@ def run_study(
                     _follow_params(base, plant, path, mode, setting),
                     rrd,
                 )
-    for path in PATHS:
+    for path in setting.steer_paths:
         for correction in ("rotate", "steer"):
-            for angle in STEER_ANGLES:
+            for angle in setting.steer_waters:
                 vx, vy = _current(setting, angle)
                 dotted = {"follow.correction": correction, "fluid.current_x_mps": vx, "fluid.current_y_mps": vy}
                 params = config.apply(_follow_params(base, "twin", path, "case 1", setting), dotted=dotted)
@@ -545,8 +554,8 @@ def steer_section(results: dict, out: outputs.RunFolder, setting: Setting, base:
     """Both corrections, rotate (the paper's) and steer (docs/design.md §7.6), on every path in still water and in
     a current from four directions (twin, case 1)."""
     rows, better = [], []
-    for path in PATHS:
-        for angle in STEER_ANGLES:
+    for path in setting.steer_paths:
+        for angle in setting.steer_waters:
             water = "still" if angle is None else f"toward {angle:g} deg"
             pair = {c: results[SteerRun(path, c, angle)]["summary"] for c in ("rotate", "steer")}
             for correction, s in pair.items():
@@ -565,7 +574,7 @@ def steer_section(results: dict, out: outputs.RunFolder, setting: Setting, base:
                     ]
                 )
             better.append(pair["steer"]["mse_m2"] < pair["rotate"]["mse_m2"])
-    steer = [results[SteerRun(p, "steer", a)]["summary"] for p in PATHS for a in STEER_ANGLES]
+    steer = [results[SteerRun(p, "steer", a)]["summary"] for p in setting.steer_paths for a in setting.steer_waters]
     header = [
         "path",
         "water",
@@ -582,7 +591,7 @@ def steer_section(results: dict, out: outputs.RunFolder, setting: Setting, base:
         "## Steering while swimming",
         "",
         f"Case 1 on the twin with the paper's correction (rotate) and with steering every cycle (steer), in still "
-        f"water and in a {setting.current_mps:g} m/s current toward four directions:",
+        f"water and in a {setting.current_mps:g} m/s current toward {len(setting.steer_waters) - 1} directions:",
         "",
         write_table(out, "table_steer", header, rows),
         "",
