@@ -131,13 +131,13 @@ def test_an_interrupted_or_diverged_run_leaves_valid_files(tmp_path, monkeypatch
     summary, series and recording hold the run up to then."""
     original, calls = TwinPlant._compiled_periods, {"n": 0}
 
-    def fail_later(self, k0, m, every, chunk, row):  # a batch of m control periods of the compiled loop
+    def fail_later(self, k0, m, every, row):  # a batch of m control periods of the compiled loop
         if calls["n"] < 4000 <= calls["n"] + m:  # after characterisation (3200 periods), inside the run
             if failure == "interrupt":
                 raise KeyboardInterrupt
             self.data.qvel[0] = np.nan
         calls["n"] += m
-        return original(self, k0, m, every, chunk, row)
+        return original(self, k0, m, every, row)
 
     monkeypatch.setattr(TwinPlant, "_compiled_periods", fail_later)
     result = cli.main(["follow", *SHORT, "--rrd", str(tmp_path / "run.rrd"), "--out", str(tmp_path / "out")])

@@ -245,9 +245,9 @@ def test_a_diverged_gait_reports_only_its_whole_cycles(workspace, monkeypatch, l
     else:
         batch = TwinPlant._compiled_periods
 
-        def compiled_batch(self, k0, m, every, chunk, row):
+        def compiled_batch(self, k0, m, every, row):
             blow_up_at(2000, m, self)
-            return batch(self, k0, m, every, chunk, row)
+            return batch(self, k0, m, every, row)
 
         monkeypatch.setattr(TwinPlant, "_compiled_periods", compiled_batch)
     assert cli.main(["gait", "--plant", "twin", "--cycles", "5", "--set", f"sim.loop={loop}", "--out", "run"]) == 3
