@@ -40,10 +40,9 @@ class MotionCapture:
         for k in range(3):
             true[:, k] = np.interp(at, t, pose[:, k])
         noise = self.rng.normal(size=(len(at), 3)) * self._noise_sd
-        kept = self.rng.random(len(at)) >= s.loss
         self.capture_t.extend(times)
         self.pose.extend(true + noise)
-        self.arrived.extend(kept.tolist())
+        self.arrived.extend([self.rng.random() >= s.loss for _ in times])  # random(n)'s draws, one at a time
 
     def poll(self, now_s: float) -> None:
         """Capture every sample time up to ``now_s`` from the plant's record (the plant is at ``now_s``)."""

@@ -283,7 +283,8 @@ class TwinEnv(gym.Env):
             self.mocap.feed(t0, pose0, plant.time_s(), pose1)
             task, terms = self._task_reward(pose0, pose1)
             reward = task - self.energy_cost_mps_per_w * power
-            if abs(pose1[0]) > self._inside_m[0] or abs(pose1[1]) > self._inside_m[1]:
+            x, y, _ = pose1.tolist()
+            if abs(x) > self._inside_m[0] or abs(y) > self._inside_m[1]:
                 ended["left_pool"] = True
             ended.update(self._task_terminated())
         terminated = bool(ended)
