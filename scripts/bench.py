@@ -301,14 +301,10 @@ def main() -> None:
     parser.add_argument("--json", type=Path, help="also write the figures to this JSON file")
     parser.add_argument("--write", type=Path, help="replace the benchmark block between the markers in this file")
     args = parser.parse_args()
-    envs, reset_ms = env_rows(args.repeats)
-    rows = (
-        analytic_rows(args.repeats)
-        + twin_rows(args.repeats)
-        + gym_rows(args.repeats)
-        + envs
-        + follow_rows(args.repeats)
-    )
+    rows = analytic_rows(args.repeats) + twin_rows(args.repeats)
+    gym = gym_rows(args.repeats)
+    envs, reset_ms = env_rows(args.repeats)  # right after Swimmer-v5: their ratio is of two moments of one load
+    rows += gym + envs + follow_rows(args.repeats)
     rtf = {key: sim / wall for key, _, sim, wall, _ in rows}
     lines = [
         "| run | step (ms) | simulated (s) | wall (s) | x real time | vs bare mj_step | vs Swimmer-v5 |",
