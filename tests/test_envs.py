@@ -180,7 +180,9 @@ def test_randomisation_draws_within_its_ranges_in_place_and_gives_a_fresh_models
     [
         ({"hydro.C_DD": 1.0}, "unknown key 'hydro.C_DD'"),
         ({"hydro.C_D": 9.0}, r"hydro.C_D = 9.0 is out of range: valid \[0, 5\]"),
-        ({"episode_s": -1.0}, r"episode_s = -1 s: valid a whole number of control steps"),
+        ({"episode_s": -1.0}, r"episode_s = -1.0: valid \[0, 100000\] s"),
+        ({"episode_s": 1e9}, r"episode_s = 1000000000.0: valid \[0, 100000\] s"),
+        ({"episode_s": 0.05}, r"episode_s = 0.05 s: valid a whole number of control steps"),
         ({"control_step_s": 0.0123}, r"control_step_s = 0.0123 s: valid a whole number of PD periods"),
         ({"sim.timestep_s": 0.003}, r"sim.timestep_s = 0.003 s must divide the PD period"),
         ({"randomize": {"geometry.link_height_m": (0.01, 0.03)}}, "held by the compiled model"),

@@ -28,6 +28,7 @@ ACTION_MODES = ("voltage", "joint_target")
 # control step's fixed cost, about that of 4 PD periods, is spread over 20)
 CONTROL_STEP_S = 0.1
 EPISODE_S = 20.0
+EPISODE_MAX_S = 1e5  # an episode's record holds a sample a step: 1e6 steps of 0.1 s, some 150 MB, at most
 CLOCK_PERIOD_S = 1.0
 ENERGY_COST_MPS_PER_W = 0.02  # 1 W of electrical power costs as much reward as 2 cm/s of speed
 RESET_NOISE = 0.1  # rad: the start shape's and heading's spread at every reset (Swimmer-v5's 0.1)
@@ -145,6 +146,7 @@ class TwinEnv(gym.Env):
         self.action_mode = action_mode
         self.periods = _whole("control_step_s", control_step_s, "PD periods 1/pd.rate_hz", p.pd.period_s)
         self.dt = self.periods * p.pd.period_s
+        number("episode_s", episode_s, "s", high=EPISODE_MAX_S)
         self.max_steps = _whole("episode_s", episode_s, "control steps control_step_s", self.dt)
         self.clock_period_s = number("clock_period_s", clock_period_s, "s", low_open=True)
         self.energy_cost_mps_per_w = number("energy_cost_mps_per_w", energy_cost_mps_per_w, "(m/s)/W")
