@@ -306,11 +306,16 @@ def cmd_follow(args) -> int:
                 f"{scaled(summary['max_abs_cycle_mean_error_m'], 100)}), in the band "
                 f"{scaled(summary['in_band_fraction'], 100, 0)} % of the time; events "
                 + ", ".join(f"{n} {kind}" for kind, n in (summary["events_by_kind"] or {}).items())
-                + f"; {summary['n_translation_primitives']} translation, "
-                + (f"{summary['n_steering_primitives']} steering " if f.correction == "steer" else "")
-                + f"and {summary['n_rotation_primitives']} rotation primitives; wall {summary['wall_time_s']:.1f} s",
+                + f"; {_primitive_counts(summary, f.correction == 'steer')}; wall {summary['wall_time_s']:.1f} s",
             )
         return _finish(summary["status"], server, args.stop)
+
+
+def _primitive_counts(summary, steering: bool) -> str:
+    """How many primitives of each kind a follow run ran: translation (and steering) and rotation."""
+    kinds = [f"{summary['n_translation_primitives']} translation"]
+    kinds += [f"{summary['n_steering_primitives']} steering"] if steering else []
+    return f"{', '.join(kinds)} and {summary['n_rotation_primitives']} rotation primitives"
 
 
 EXIT_CODES = {"interrupted": 130, "terminated": 143}
