@@ -126,20 +126,17 @@ class EventTriggeredFollower:
         self.segment, self.best_progress_m, self.since_progress = 0, 0.0, 0
         self.last_correction_s = plant.time_s()
         self._event(log, plant.time_s(), "segment")
-        steer = s.correction == "steer"
-        if not steer:
-            self._correct(plant, log)
+        self._correct(plant, log)
         since_eval, entered = 0, 0
         while not log.reached_end and not log.stalled and self._time_left(plant):
-            self._run(plant, log, self.steering_choice() if steer else "translate")
+            self._run(plant, log, self.steering_choice() if s.correction == "steer" else "translate")
             since_eval += 1
             if s.open_loop:
                 continue
             if self.segment != entered:  # the new segment's heading, toward it if outside the band
                 entered, since_eval = self.segment, 0
                 self._event(log, plant.time_s(), "segment")
-                if not steer:
-                    self._correct(plant, log)
+                self._correct(plant, log)
                 continue
             rate = self._measured_rate()
             if since_eval < s.eval_every or rate is None:
@@ -148,14 +145,12 @@ class EventTriggeredFollower:
             log.evaluations.append(
                 {"t_s": plant.time_s(), "error_m": error, "error_rate_m_s": rate, "segment": self.segment}
             )
-            if deviation_event(error, rate, s.threshold_m):  # steering, logged only: the next cycles correct it
+            if deviation_event(error, rate, s.threshold_m):
                 self._event(log, plant.time_s(), "deviation")
-                if not steer:
-                    self._correct(plant, log)
+                self._correct(plant, log)
             elif s.anticipate and abs(self.predicted_error_m()) >= s.threshold_m and not self._ends_within_a_window():
                 self._event(log, plant.time_s(), "anticipated")
-                if not steer:
-                    self._correct(plant, log)
+                self._correct(plant, log)
         return log
 
     # -- steering -----------------------------------------------------------------------------------
@@ -174,10 +169,8 @@ class EventTriggeredFollower:
         heading = self.cycle_end_yaw() + math.atan2(straight.net[1], straight.net[0])  # the straight gait's course
 
         needed = float(wrap(course - heading))
-        if (
-            abs(needed) > STEER_ROTATE_RAD and "rotate_left" in self.primitives
-        ):  # too far round to swim: turn on the spot
-            return "rotate_left" if needed > 0 else "rotate_right"
+        if abs(needed) > STEER_ROTATE_RAD and "rotate_left" in self.primitives:
+            return "rotate_left" if needed > 0 else "rotate_right"  # too far round to swim: turn on the spot
 
         def miss(name: str) -> float:
             return abs(float(wrap(heading + self.primitives[name].net[2] - course)))
@@ -301,7 +294,10 @@ class EventTriggeredFollower:
         """Rotation primitives of one sense until the course over the ground (crabbing against the measured
         drift) points at the goal (:meth:`_goal_rad`, less the lead against the translation's own turn), renewed
         from the estimate after each rotation, within tolerance (or half a rotation). A correction never
-        turns back: an overshoot is left to the next evaluation, which sees it measured."""
+        turns back: an overshoot is left to the next evaluation, which sees it measured. Steering corrects at
+        every cycle (:meth:`steering_choice`), so there an event starts nothing: it is logged only."""
+        if self.settings.correction == "steer":
+            return
 
         def miss_rad() -> float:
             return float(wrap(self._course_for(self._goal_rad()) - self.lead_rad() - self.course_rad()))

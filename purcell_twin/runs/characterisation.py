@@ -43,12 +43,14 @@ def library(plant, amplitude_rad: float, period_s: float, correction: str = "rot
     as ``translate``) and the bi-square's senses from that corner as the rotations."""
     if correction != "steer":
         return assign_roles(measured(plant, candidate_gaits(amplitude_rad, period_s)))
-    senses = {
-        f"square_{sense}": steering_gaits(amplitude_rad, period_s, sense == "cw")["straight"] for sense in ("ccw", "cw")
-    }
-    forward_cw = forward_square(measured(plant, senses)) == "square_cw"
-    family = measured(plant, steering_gaits(amplitude_rad, period_s, forward_cw))
-    family["translate"] = dataclasses.replace(family.pop("straight"), name="translate")
+    senses = measured(
+        plant,
+        {f"square_{s}": steering_gaits(amplitude_rad, period_s, s == "cw")["straight"] for s in ("ccw", "cw")},
+    )
+    forward = forward_square(senses)
+    gaits = steering_gaits(amplitude_rad, period_s, forward == "square_cw")
+    family = measured(plant, {name: gait for name, gait in gaits.items() if name != "straight"})  # measured above
+    family["translate"] = dataclasses.replace(senses[forward], name="translate")
     rotations = measured(plant, corner_rotations(amplitude_rad, period_s))
     left = max(rotations, key=lambda n: rotations[n].net[2])
     for role, name in (("rotate_left", left), ("rotate_right", next(n for n in rotations if n != left))):
