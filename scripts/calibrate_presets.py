@@ -14,6 +14,7 @@ from pathlib import Path
 from readme_block import add_write_option, publish
 
 from purcell_twin import cli
+from purcell_twin.calibration.report import WITHIN_SIGMA, held_out_comparable, relative_miss
 
 ROOT = Path(__file__).parents[1]
 EXAMPLES = ROOT / "examples" / "calibration"
@@ -30,14 +31,6 @@ def fit(name: str, workers: int | None) -> None:
     if cli.main(argv + (["--workers", str(workers)] if workers else [])) != 0:
         raise SystemExit(f"calibrate {name} failed")
     shutil.copyfile(out / "fitted.toml", PRESETS / f"{name}.toml")
-
-
-def _miss(target: dict) -> str:
-    """By how much a target beyond 2 sigma is missed, as a share of its measurement."""
-    if abs(target["residual_after"]) <= 2.0 or target["measured"] == 0:
-        return ""
-    share = target["after"] / target["measured"] - 1.0
-    return f", {abs(share):.0%} {'above' if share > 0 else 'below'}"
 
 
 def summary_lines(name: str) -> list[str]:
@@ -60,7 +53,7 @@ def summary_lines(name: str) -> list[str]:
         line = f"  Hypotheses compared by BIC: {ranked}; the data support `{comparison['supported']}`"
         if comparison["delta_bic_to_next"] is not None:
             line += f" by {comparison['delta_bic_to_next']:.3g} ({comparison['evidence']} evidence)"
-        held = [r for r in comparison["hypotheses"] if r.get("held_out_chi2") is not None]
+        held = held_out_comparable(comparison)
         if held:
             best = min(held, key=lambda r: r["held_out_chi2"])["name"]
             line += "; the held-out predictions " + (
@@ -78,7 +71,7 @@ def summary_lines(name: str) -> list[str]:
             f"{n} {t['metric']} not evaluated"
             if t["after"] is None
             else f"{n} {t['metric']} {t['after']:.3g} against {t['measured']:.3g} ± {t['sigma']:.2g} "
-            f"({t['residual_after']:+.1f} σ{_miss(t)})"
+            f"({t['residual_after']:+.1f} σ{relative_miss(t) if abs(t['residual_after']) > WITHIN_SIGMA else ''})"
             for n, t in rows
         )
         lines.append(f"  {'Held out, predicted' if held else 'Fitted'}: {shown}.")

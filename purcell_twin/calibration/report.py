@@ -74,7 +74,7 @@ def _verdicts(summary: dict) -> list[str]:
             )
     for held in (False, True):
         residuals = [
-            (row["name"], t["metric"], t["residual_after"], _relative(t))
+            (row["name"], t["metric"], t["residual_after"], relative_miss(t))
             for row in summary["experiments"]
             if row["held_out"] == held
             for t in row["targets"]
@@ -100,7 +100,7 @@ def _verdicts(summary: dict) -> list[str]:
     return lines
 
 
-def _relative(target: dict) -> str:
+def relative_miss(target: dict) -> str:
     """How far the fitted model misses a measurement, as a share of it (``, 22 % below``), where it has one."""
     if target["after"] is None or target["measured"] == 0:
         return ""
@@ -284,6 +284,13 @@ def _predictions(fits: dict, names: list[str]) -> list[str]:
     return lines
 
 
+def held_out_comparable(comparison: dict) -> list[dict]:
+    """The ranked hypotheses (best BIC first) whose every held-out prediction was evaluated: those the held-out
+    predictions can compare."""
+    ranked = sorted((r for r in comparison["hypotheses"] if "delta_bic" in r), key=lambda r: r["bic"])
+    return [r for r in ranked if r["held_out_chi2"] is not None and r["held_out_evaluated"] == r["held_out_targets"]]
+
+
 def _comparison_verdicts(comparison: dict) -> list[str]:
     """Which hypothesis the data support and by how much, and whether the held-out predictions agree."""
     rows = {r["name"]: r for r in comparison["hypotheses"]}
@@ -300,9 +307,7 @@ def _comparison_verdicts(comparison: dict) -> list[str]:
             f"below the next, {ranked[1]['name']}, which is {comparison['evidence']} evidence on Kass and Raftery's "
             "scale."
         )
-        held = [
-            r for r in ranked if r["held_out_chi2"] is not None and r["held_out_evaluated"] == r["held_out_targets"]
-        ]
+        held = held_out_comparable(comparison)
         if held:
             best = min(held, key=lambda r: r["held_out_chi2"])
             shown = ", ".join(f"{r['name']} {r['held_out_chi2']:.3g}" for r in held)

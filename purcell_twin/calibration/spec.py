@@ -303,10 +303,15 @@ def _series(file: str, folder: Path, entry: str, command: str, table) -> Series:
     return Series(str(path), t, pose, sigma_m, sigma_rad, encoders)
 
 
+def _check_name(file: str, entry: str, name: str, whose: str, names: str) -> None:
+    """Refuse a name that could not name a file: letters, digits, '_', '-' and '.', not leading."""
+    if not NAME.fullmatch(name) or name.startswith("."):
+        raise entry_error(file, entry, f"{whose} name is letters, digits, '_', '-' and '.' (it names {names})")
+
+
 def _experiment(file: str, folder: Path, name: str, table) -> Experiment:
     entry = f"experiments.{name}"
-    if not NAME.fullmatch(name) or name.startswith("."):
-        raise entry_error(file, entry, "an experiment's name is letters, digits, '_', '-' and '.' (it names files)")
+    _check_name(file, entry, name, "an experiment's", "files")
     table = _table(file, entry, table)
     refuse_unknown(file, f"{entry}.", table, EXPERIMENT_KEYS)
     command = one_of(file, f"{entry}.command", table.get("command"), COMMANDS)
@@ -324,8 +329,7 @@ def _experiment(file: str, folder: Path, name: str, table) -> Experiment:
 
 def _hypothesis(file: str, name: str, table, common: tuple[Free, ...], base: dict) -> Hypothesis:
     entry = f"hypotheses.{name}"
-    if not NAME.fullmatch(name) or name.startswith("."):
-        raise entry_error(file, entry, "a hypothesis's name is letters, digits, '_', '-' and '.' (it names a folder)")
+    _check_name(file, entry, name, "a hypothesis's", "a folder")
     table = _table(file, entry, table)
     refuse_unknown(file, f"{entry}.", table, HYPOTHESIS_KEYS)
     free_table = _table(file, f"{entry}.free", table.get("free", {}))
