@@ -123,7 +123,8 @@ def corner_rotations(amplitude_rad: float, period_s: float) -> dict[str, Polygon
 
 def characterisation_time_s(amplitude_rad: float, period_s: float, correction: str = "rotate") -> float:
     """Simulated time (s) spent characterising every candidate gait before a run: the squares and bi-squares to
-    rotate; to steer, both senses of the straight square, then the family in the forward one."""
+    rotate; to steer, both senses of the straight square, the rest of the family in the forward one and the
+    rotations from its corner (purcell_twin.runs.characterisation.library)."""
     if correction != "steer":
         return len(candidate_gaits(amplitude_rad, period_s)) * CHARACTERISATION_CYCLES * period_s
     gaits = [
