@@ -19,11 +19,12 @@ from twin.se2 import compose, wrap
 
 EVENT_KINDS = ("segment", "deviation", "anticipated")
 # steering's largest intercept of the path: the line of sight's angle to the segment is held within it, so that a
-# swimmer far off turns toward the path at 45 degrees rather than across it (its turning circle is ~0.4 m)
+# swimmer far off turns toward the path at 45 degrees rather than across it (its turning circle is ~0.3 m)
 STEER_INTERCEPT_RAD = math.pi / 4
-# steering turns on the spot, with the rotation primitives from its corner, while the course is further off than
-# this: a turn swum at the family's largest rate runs along a circle of ~0.4 m, and its arc carries the swimmer off
-STEER_ROTATE_RAD = math.radians(15)
+# steering turns on the spot, with the rotation primitives from the family's anchor, while the course is further off
+# than this: a turn swum at the family's largest rate runs along a circle of ~0.3 m, and its arc carries the swimmer
+# off; a rotation turns as fast and hardly moves (docs/design.md §7.6)
+STEER_ROTATE_RAD = math.radians(10)
 
 
 def deviation_event(error_m: float, error_rate_m_s: float, threshold_m: float) -> bool:
@@ -187,8 +188,9 @@ class EventTriggeredFollower:
     def turn_in_m(self) -> float:
         """How far before the active segment's end steering turns onto the next (m): where the swimmer's turning
         circle (its speed over the ground along the segment, the family's largest turn per cycle in the sense
-        needed) meets both courses through the water (each crabbing against the measured drift); 0 to rotate,
-        or on the last segment."""
+        needed) meets both courses through the water (each crabbing against the measured drift), for the part of
+        the turn it swims: with rotations on the spot it swims only the last STEER_ROTATE_RAD of it. 0 to
+        rotate, or on the last segment."""
         if self.settings.correction != "steer" or self.segment >= self.path.n_segments - 1:
             return 0.0
         along = self.path.heading(self.segment)
@@ -197,7 +199,8 @@ class EventTriggeredFollower:
         rate = max(math.copysign(1.0, turn) * float(self.primitives[n].net[2]) for n in self.swimming)  # per cycle
         if rate <= 0.0:
             return 0.0
-        return max(ground_mps, 0.0) * self.primitives["translate"].period_s / rate * math.tan(abs(turn) / 2)
+        swum = min(abs(turn), STEER_ROTATE_RAD) if "rotate_left" in self.primitives else abs(turn)
+        return max(ground_mps, 0.0) * self.primitives["translate"].period_s / rate * math.tan(swum / 2)
 
     @property
     def swimming(self) -> tuple[str, ...]:

@@ -129,7 +129,7 @@ class Follow:
         "steer (every cycle a gait of the steering family, by line-of-sight guidance, docs/design.md §7.6)",
     )
     lookahead_cycles: float = num(
-        4.0,
+        6.0,
         "-",
         "estimate",
         "steer: the line-of-sight look-ahead, in the straight gait's distances per cycle (the swimmer aims at the "

@@ -1,7 +1,8 @@
 """The follower's motion primitives: the square that translates and the two senses of the bi-square that
-rotate, all starting and ending at the shape (A, A); or, to steer, the square entered at its corner (-A, A) and
-the steering family through that corner. Each is characterised on the plant beforehand (by the application,
-which may read the plant's truth, as a tank's tracker would) and given its role here."""
+rotate, all starting and ending at the shape (A, A); or, to steer, the square, the steering family and the
+bi-square, all entered at the midpoint (-A, 0) of one of the square's edges. Each is characterised on the plant
+beforehand (by the application, which may read the plant's truth, as a tank's tracker would) and given its role
+here."""
 
 from __future__ import annotations
 
@@ -85,51 +86,70 @@ def candidate_gaits(amplitude_rad: float, period_s: float) -> dict[str, PolygonG
     }
 
 
-# The steering family (docs/design.md §7.6): rectangles that keep the square's corner (-A, A) and one joint's full
-# range and narrow the other's by these fractions of it. A loop's turn per cycle grows with its centre's offset
-# along the shape space's diagonal, so narrowing the rear joint's range turns one way and the front's the other,
-# at nearly the square's speed. Every member starts and ends at that corner, as the straight square entered there
-# does, so the follower may change gait at any cycle's end. Of the square's corners, this one's course is nearest
-# the central link's heading (58 degrees off it on the twin; (A, -A)'s is 63 degrees the other way, (A, A)'s 15
-# but there every member turns the same way).
+# The steering family (docs/design.md §7.6): loops through the midpoint (-A, 0) of the square's edge where the rear
+# joint is at -A. Each keeps the rear joint's full range and narrows the front joint's from its upper or its lower end
+# by these fractions of it. A loop's turn per cycle grows with its centre's offset along the shape space's diagonal,
+# so the two ends turn opposite ways; narrowing the front joint, unlike the rear, hardly moves the course (within 10
+# degrees on the twin, against 22-54 degrees for the rear), so a member turns without swimming sideways. Every member
+# starts and ends at that midpoint, as the straight square entered there does, and the bi-square passes through it, so
+# the follower may change gait at any cycle's end.
 STEERING_NARROWING = (0.05, 0.1, 0.2, 0.3, 0.4, 0.5)
-STEERING_JOINTS = ("rear", "front")  # the joint whose range a member narrows: alpha1, alpha2
-STEERING_PREFIX = "narrow_"  # a member's name: narrow_<joint>_<fraction>
+STEERING_PREFIX = "narrow_"  # a member's name: narrow_<end>_<fraction>, the end (upper, lower) of the range given up
 ROTATION_PREFIX = "rotate_"  # the rotation primitives' names: rotate_left, rotate_right
 
 
-def steering_gaits(amplitude_rad: float, period_s: float, forward_cw: bool) -> dict[str, PolygonGait]:
-    """The straight square entered at its corner (-A, A) and the steering family, in the sense that swims forward
-    (``forward_cw``: the square's clockwise sense does), by name: ``straight`` and ``narrow_<joint>_<fraction>``."""
-    a = amplitude_rad
-    gaits = {"straight": np.array([[-a, a], [-a, -a], [a, -a], [a, a]])}  # counter-clockwise from (-a, a)
-    for joint in STEERING_JOINTS:
-        for fraction in STEERING_NARROWING:
-            x1, y0 = (a - 2 * a * fraction, -a) if joint == "rear" else (a, -a + 2 * a * fraction)
-            gaits[f"{STEERING_PREFIX}{joint}_{fraction:.2f}"] = np.array([[-a, a], [-a, y0], [x1, y0], [x1, a]])
-    return {name: PolygonGait(reverse(c) if forward_cw else c, period_s) for name, c in gaits.items()}
+def steering_anchor(amplitude_rad: float) -> np.ndarray:
+    """The shape every steering gait starts and ends in: the rear joint at -A, the front joint straight (rad)."""
+    return np.array([-amplitude_rad, 0.0])
 
 
-def corner_rotations(amplitude_rad: float, period_s: float) -> dict[str, PolygonGait]:
-    """Both senses of the bi-square entered from the steering family's corner (-A, A): along the front joint's
-    edge to (-A, -A), where the figure-eight passes, the figure-eight, and back. The spur, there and
-    back, encloses nothing; it lengthens the loop by half, so its period is 1.5 ``period_s`` (the bi-square's
-    joint speeds). Named ``corner_a`` and ``corner_b``; the way each turns is measured."""
+def steering_gaits(amplitude_rad: float, period_s: float, forward_sense: str) -> dict[str, PolygonGait]:
+    """The straight square entered at :func:`steering_anchor` and the steering family, in the sense that swims
+    forward (``forward_sense``, "a" or "b", as :func:`steering_senses` names them), by name: ``straight`` and
+    ``narrow_<end>_<fraction>``."""
+    return {name: gaits[forward_sense] for name, gaits in _steering_loops(amplitude_rad, period_s).items()}
+
+
+def steering_senses(amplitude_rad: float, period_s: float) -> dict[str, PolygonGait]:
+    """Both senses of the straight square entered at :func:`steering_anchor`, named ``a`` (from the anchor toward
+    the front joint's lower end) and ``b``."""
+    return _steering_loops(amplitude_rad, period_s)["straight"]
+
+
+def _steering_loops(amplitude_rad: float, period_s: float) -> dict[str, dict[str, PolygonGait]]:
+    """Every steering gait in both senses: the rectangle of the rear joint's full range and the front joint's
+    kept range (y0, y1), entered at the anchor on its edge at -A (a corner of it when the anchor is one)."""
     a = amplitude_rad
-    eight = np.roll(bisquare_corners(a), -6, axis=0)  # the figure-eight entered at (-a, -a)
-    loop = np.concatenate([[[-a, a]], eight, [[-a, -a]]])
-    return {"corner_a": PolygonGait(loop, 1.5 * period_s), "corner_b": PolygonGait(reverse(loop), 1.5 * period_s)}
+    ranges = {"straight": (-a, a)}
+    for fraction in STEERING_NARROWING:
+        ranges[f"{STEERING_PREFIX}upper_{fraction:.2f}"] = (-a, a - 2 * a * fraction)
+        ranges[f"{STEERING_PREFIX}lower_{fraction:.2f}"] = (-a + 2 * a * fraction, a)
+    loops = {}
+    for name, (y0, y1) in ranges.items():
+        corners = np.array([[-a, 0.0], [-a, y0], [a, y0], [a, y1], [-a, y1]])
+        corners = corners[np.r_[True, np.any(np.diff(corners, axis=0) != 0, axis=1)]]  # no edge of zero length
+        if np.array_equal(corners[-1], corners[0]):  # the anchor is a corner of the loop: it closes there
+            corners = corners[:-1]
+        loops[name] = {"a": PolygonGait(corners, period_s), "b": PolygonGait(reverse(corners), period_s)}
+    return loops
+
+
+def anchor_rotations(amplitude_rad: float, period_s: float) -> dict[str, PolygonGait]:
+    """Both senses of the bi-square entered at :func:`steering_anchor`, where its figure-eight passes; named
+    ``eight_a`` and ``eight_b``, the way each turns measured."""
+    eight = np.roll(bisquare_corners(amplitude_rad), -7, axis=0)  # the figure-eight entered at (-a, 0)
+    return {"eight_a": PolygonGait(eight, period_s), "eight_b": PolygonGait(reverse(eight), period_s)}
 
 
 def characterisation_time_s(amplitude_rad: float, period_s: float, correction: str = "rotate") -> float:
     """Simulated time (s) spent characterising every candidate gait before a run: the squares and bi-squares to
     rotate; to steer, both senses of the straight square, the rest of the family in the forward one and the
-    rotations from its corner (purcell_twin.runs.characterisation.library)."""
+    rotations from its anchor (purcell_twin.runs.characterisation.library)."""
     if correction != "steer":
         return len(candidate_gaits(amplitude_rad, period_s)) * CHARACTERISATION_CYCLES * period_s
     gaits = [
-        *steering_gaits(amplitude_rad, period_s, True).values(),
-        *corner_rotations(amplitude_rad, period_s).values(),
+        *steering_gaits(amplitude_rad, period_s, "a").values(),
+        *anchor_rotations(amplitude_rad, period_s).values(),
     ]
     return (period_s + sum(g.period_s for g in gaits)) * CHARACTERISATION_CYCLES
 

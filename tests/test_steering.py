@@ -1,4 +1,4 @@
-"""Steering while swimming (follow.correction = steer): the family chains through one corner and turns both ways,
+"""Steering while swimming (follow.correction = steer): the family chains through one shape and turns both ways,
 the follower reaches every path's end steering more than it rotates, the current is measured from the drift,
 and the steering is what keeps the band (the straight gait alone does not)."""
 
@@ -9,7 +9,7 @@ import math
 import numpy as np
 import pytest
 
-from controllers.primitives import STEERING_PREFIX
+from controllers.primitives import STEERING_PREFIX, steering_anchor
 from purcell_twin.runs import follow_run
 from purcell_twin.runs.characterisation import library
 from purcell_twin.runs.follow_run import run_follow
@@ -25,30 +25,36 @@ def family():
     return library(make_plant(params, "twin"), params.follow.amplitude_rad, params.follow.period_s, "steer")
 
 
-def test_the_family_chains_through_one_corner_and_turns_both_ways(family):
-    """Every member starts in the straight square's corner (-A, A); on the twin the family turns from below
-    -0.15 to above +0.15 rad per cycle, and the members turning at most 0.1 rad per cycle off the straight
-    gait keep at least 80 % of its distance per cycle (measured: 87 %)."""
+def test_the_family_chains_through_one_shape_and_turns_both_ways_without_swimming_sideways(family):
+    """Every member starts at the steering anchor (-A, 0); on the twin the family turns from below -0.15 to above
+    +0.15 rad per cycle; the members turning at most 0.1 rad per cycle off the straight gait keep at least 95 % of
+    its distance per cycle (measured: 100-112 %); and every member moves within 10 degrees of the straight gait's
+    direction (measured: 6.6 degrees at most; narrowing the rear joint's range instead moves it 22-54 degrees), so
+    that a member turns the swimmer without carrying it sideways."""
     a = config.load().follow.amplitude_rad
     straight = family["translate"]
-    assert all(np.allclose(p.gait.start, (-a, a)) for p in family.values())
+    assert all(np.allclose(p.gait.start, steering_anchor(a)) for p in family.values())
     turns = {name: float(p.net[2]) for name, p in family.items() if name.startswith(STEERING_PREFIX)}
     assert min(turns.values()) < -0.15 and max(turns.values()) > 0.15
     step = float(np.linalg.norm(straight.net[:2]))
     for name, turn in turns.items():
         if abs(turn - straight.net[2]) <= 0.1:
-            assert np.linalg.norm(family[name].net[:2]) >= 0.8 * step, name
+            assert np.linalg.norm(family[name].net[:2]) >= 0.95 * step, name
+    direction = math.atan2(straight.net[1], straight.net[0])
+    for name in turns:
+        off = math.atan2(family[name].net[1], family[name].net[0]) - direction
+        assert abs(math.degrees(off)) < 10.0, name
 
 
 @pytest.mark.parametrize("path", ["straight", "inclined", "combined"])
 def test_steering_reaches_every_paths_end_in_still_water_mostly_steering(path):
-    """Measured on the twin, seed 0: the end in 81, 71 and 94 s on the straight, inclined and combined paths
-    (rotate: 60, 72, 80 s); the cycle mean's RMS error after the first 10 s 3.5, 3.6 and 4.9 cm, within 10 cm
-    here; more steering cycles than rotations on the spot (9 and 23, 5 and 24, 12 and 27)."""
+    """Measured on the twin, seed 0: the end in 54, 56 and 64 s on the straight, inclined and combined paths
+    (rotate: 60, 72 and 80 s); the cycle mean's RMS error after the first 10 s 0.8, 1.4 and 1.3 cm (2 cm is the
+    target), within 3 cm here; more steering cycles than rotations on the spot (20 and 3, 24 and 3, 22 and 7)."""
     summary, _ = run_follow(config.load(dotted={**STEER, "follow.path": path}))
     assert summary["reached_end"] and summary["correction"] == "steer"
     assert summary["n_steering_primitives"] > summary["n_rotation_primitives"]
-    assert summary["rms_cycle_mean_error_m"] < 0.10
+    assert summary["rms_cycle_mean_error_m"] < 0.03
 
 
 def test_the_current_is_measured_from_the_drift_on_a_straight_run(monkeypatch):

@@ -11,11 +11,11 @@ from controllers.gaits import PolygonGait
 from controllers.primitives import (
     CHARACTERISATION_CYCLES,
     Primitive,
+    anchor_rotations,
     assign_roles,
     candidate_gaits,
-    corner_rotations,
-    forward_square,
     steering_gaits,
+    steering_senses,
 )
 from twin.se2 import relative
 
@@ -39,19 +39,16 @@ def measured(plant, gaits: dict[str, PolygonGait]) -> dict[str, Primitive]:
 
 def library(plant, amplitude_rad: float, period_s: float, correction: str = "rotate") -> dict[str, Primitive]:
     """The follower's library characterised on ``plant``: to rotate, the candidate gaits with their roles; to
-    steer, the straight square's senses from its corner (-A, A), then the family in the forward one (the square
-    as ``translate``) and the bi-square's senses from that corner as the rotations."""
+    steer, the straight square's senses from the steering anchor (-A, 0), then the family in the one that swims
+    forward (the square as ``translate``) and the bi-square's senses from the anchor as the rotations."""
     if correction != "steer":
         return assign_roles(measured(plant, candidate_gaits(amplitude_rad, period_s)))
-    senses = measured(
-        plant,
-        {f"square_{s}": steering_gaits(amplitude_rad, period_s, s == "cw")["straight"] for s in ("ccw", "cw")},
-    )
-    forward = forward_square(senses)
-    gaits = steering_gaits(amplitude_rad, period_s, forward == "square_cw")
+    senses = measured(plant, steering_senses(amplitude_rad, period_s))
+    forward = max(senses, key=lambda n: senses[n].net[0])  # the sense that moves forward (+x of the body)
+    gaits = steering_gaits(amplitude_rad, period_s, forward)
     family = measured(plant, {name: gait for name, gait in gaits.items() if name != "straight"})  # measured above
     family["translate"] = dataclasses.replace(senses[forward], name="translate")
-    rotations = measured(plant, corner_rotations(amplitude_rad, period_s))
+    rotations = measured(plant, anchor_rotations(amplitude_rad, period_s))
     left = max(rotations, key=lambda n: rotations[n].net[2])
     for role, name in (("rotate_left", left), ("rotate_right", next(n for n in rotations if n != left))):
         family[role] = dataclasses.replace(rotations[name], name=role)
