@@ -107,8 +107,12 @@ STEER_HEADER = (
 )
 
 
+LATE = "still, mocap 2 s late, 30 % lost"
+
+
 def steer_jobs() -> list[tuple[str, str, str, dict]]:
-    """Both corrections on every path and case, in still water and in the eight currents (the label carries all)."""
+    """Both corrections on every path and case, in still water and in the eight currents, and in case 1 with the
+    late, lossy motion capture (the label carries all)."""
     waters = {"still": (0.0, 0.0), **{f"1 cm/s toward {k}": (math.cos(a), math.sin(a)) for k, a in EIGHT.items()}}
     jobs = []
     for path in PATHS:
@@ -122,6 +126,9 @@ def steer_jobs() -> list[tuple[str, str, str, dict]]:
                         "fluid.current_y_mps": 0.01 * cy,
                     }
                     jobs.append(("twin", path, f"{case}|{water}|{correction}", dotted))
+        for correction in CORRECTIONS:
+            dotted = {"follow.correction": correction, **MOCAP["mocap 2 s late, 30 % lost"]}
+            jobs.append(("twin", path, f"case 1|{LATE}|{correction}", dotted))
     return jobs
 
 
@@ -135,6 +142,12 @@ def steer_row(path: str, label: str, s: dict) -> str:
     )
 
 
+def span(runs: list[dict], key: str, scale: float, spec: str) -> str:
+    """The range of a figure over runs, as "low-high" in the given format."""
+    values = [s[key] * scale for s in runs]
+    return f"{min(values):{spec}}-{max(values):{spec}}"
+
+
 def steer_verdicts(runs: dict) -> list[str]:
     """The steering targets, counted from the runs: in the currents (RMS, largest error, time against still water)
     and in still water (RMS, MSE and time against rotate on the same run)."""
@@ -143,7 +156,8 @@ def steer_verdicts(runs: dict) -> list[str]:
     rotate_still = {
         (path, label.split("|")[0]): s for (path, label), s in runs.items() if label.endswith("|still|rotate")
     }
-    current = {key: s for key, s in steer.items() if "|still|" not in key[1]}
+    current = {key: s for key, s in steer.items() if "|1 cm/s" in key[1]}
+    late = [s for key, s in steer.items() if f"|{LATE}|" in key[1]]
     rms = [s["rms_cycle_mean_error_m"] for s in current.values()]
     worst = [s["max_abs_cycle_mean_error_m"] for s in current.values()]
     slow = [
@@ -152,7 +166,7 @@ def steer_verdicts(runs: dict) -> list[str]:
         if not s["reached_end"] or s["time_to_end_s"] > 1.5 * still[(key[0], key[1].split("|")[0])]["time_to_end_s"]
     ]
     pairs = list(still)
-    rotating = [s for (_, label), s in runs.items() if label.endswith("|rotate") and "|still|" not in label]
+    rotating = [s for (_, label), s in runs.items() if label.endswith("|rotate") and "|1 cm/s" in label]
     rotating_rms = [s["rms_cycle_mean_error_m"] for s in rotating]
     rotating_worst = [s["max_abs_cycle_mean_error_m"] for s in rotating]
     return [
@@ -167,6 +181,10 @@ def steer_verdicts(runs: dict) -> list[str]:
         f"{sum(still[k]['time_to_end_s'] <= rotate_still[k]['time_to_end_s'] for k in pairs)}.",
         f"- Rotating in the same currents: cycle-mean RMS {min(rotating_rms) * 100:.1f}-{max(rotating_rms) * 100:.1f} "
         f"cm, largest {max(rotating_worst) * 100:.1f} cm.",
+        f"- Steering with the motion capture 2 s late and 30 % lost ({len(late)} runs, still water): the end reached "
+        f"in {sum(s['reached_end'] for s in late)}, in {span(late, 'sim_time_s', 1, '.0f')} s; cycle-mean RMS after "
+        f"the first 10 s {span(late, 'rms_cycle_mean_error_m', 100, '.1f')} cm; "
+        f"{span(late, 'n_rotation_primitives', 1, 'd')} rotations on the spot.",
     ]
 
 

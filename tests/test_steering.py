@@ -59,7 +59,8 @@ def test_steering_reaches_every_paths_end_in_still_water_mostly_steering(path):
 
 def test_the_current_is_measured_from_the_drift_on_a_straight_run(monkeypatch):
     """A 1 cm/s current across the straight path: the estimator's drift, averaged over the run's second half,
-    is the current within 0.3 cm/s in each axis (still water's spread of the estimate: 0.14 and 0.26 cm/s)."""
+    is the current within 0.3 cm/s in each axis (measured: 0.13 and 0.98 cm/s for 0 and 1; in still water the same
+    average is 0.11 and -0.00 cm/s, the characterised motion's own error)."""
     seen = []
     choose = follow_run.EventTriggeredFollower.steering_choice
 
@@ -78,8 +79,7 @@ def test_the_current_is_measured_from_the_drift_on_a_straight_run(monkeypatch):
 
 def test_without_the_family_the_straight_gait_alone_does_not_keep_the_band(monkeypatch):
     """A 1 cm/s current across the straight path: with the family (and the rotations on the spot) the cycle mean
-    keeps within 15 cm (measured 7.5 cm); with the straight gait alone it is carried off (measured 1.9 m, the
-    run stalls)."""
+    keeps within 15 cm (measured 8.9 cm); with the straight gait alone it is carried off (measured 2.0 m)."""
     dotted = {**STEER, "follow.path": "straight", "fluid.current_y_mps": -0.01, "follow.time_limit_s": 120.0}
     steered, _ = run_follow(config.load(dotted=dotted))
     real = follow_run.library
