@@ -186,21 +186,33 @@ class EventTriggeredFollower:
         return float(self.centre()[2]) + self.estimator.history[-1].primitive.end_yaw_from_centre_rad
 
     def turn_in_m(self) -> float:
-        """How far before the active segment's end steering turns onto the next (m): where the swimmer's turning
-        circle (its speed over the ground along the segment, the family's largest turn per cycle in the sense
-        needed) meets both courses through the water (each crabbing against the measured drift), for the part of
-        the turn it swims: with rotations on the spot it swims only the last STEER_ROTATE_RAD of it. 0 to
-        rotate, or on the last segment."""
+        """How far before the active segment's end steering turns onto the next (m; negative: after it), for the
+        two parts of the turn (docs/design.md §7.6). The part it swims (with rotations on the spot, only the last
+        STEER_ROTATE_RAD of it) runs along the swimmer's turning circle (its speed over the ground along the
+        segment, the family's largest turn per cycle in the sense needed), which meets both courses through the
+        water (each crabbing against the measured drift) this far before the corner. The part it rotates on the
+        spot takes time, in which the measured drift carries the swimmer; it starts where that drift brings it
+        onto the next segment's line, at most half the shorter segment's length from the corner. 0 to rotate, or
+        on the last segment."""
         if self.settings.correction != "steer" or self.segment >= self.path.n_segments - 1:
             return 0.0
-        along = self.path.heading(self.segment)
-        ground_mps = self.swim_speed_mps() + float(self.estimator.drift_mps @ (math.cos(along), math.sin(along)))
-        turn = float(wrap(self._course_for(self.path.heading(self.segment + 1)) - self._course_for(along)))
+        along, after = self.path.heading(self.segment), self.path.heading(self.segment + 1)
+        drift = self.estimator.drift_mps
+        ground_mps = self.swim_speed_mps() + float(drift @ (math.cos(along), math.sin(along)))
+        turn = float(wrap(self._course_for(after) - self._course_for(along)))
         rate = max(math.copysign(1.0, turn) * float(self.primitives[n].net[2]) for n in self.swimming)  # per cycle
         if rate <= 0.0:
             return 0.0
-        swum = min(abs(turn), STEER_ROTATE_RAD) if "rotate_left" in self.primitives else abs(turn)
-        return max(ground_mps, 0.0) * self.primitives["translate"].period_s / rate * math.tan(swum / 2)
+        rotation = self.primitives.get("rotate_left" if turn > 0 else "rotate_right")
+        swum = abs(turn) if rotation is None else min(abs(turn), STEER_ROTATE_RAD)
+        circle_m = max(ground_mps, 0.0) * self.primitives["translate"].period_s / rate * math.tan(swum / 2)
+        if rotation is None or abs(turn) <= STEER_ROTATE_RAD:
+            return circle_m
+        carried = drift * (abs(turn) - STEER_ROTATE_RAD) / abs(float(rotation.net[2])) * rotation.period_s
+        across_next = -math.sin(after) * carried[0] + math.cos(after) * carried[1]  # m, left of the next segment
+        shift = -across_next / math.sin(float(wrap(after - along)))
+        limit = 0.5 * min(self.path.length(self.segment), self.path.length(self.segment + 1))
+        return circle_m + float(np.clip(shift, -limit, limit))
 
     @property
     def swimming(self) -> tuple[str, ...]:

@@ -9,12 +9,15 @@ import math
 import numpy as np
 import pytest
 
-from controllers.primitives import STEERING_PREFIX, steering_anchor
+from controllers.follower import STEER_ROTATE_RAD, EventTriggeredFollower
+from controllers.path import Path
+from controllers.primitives import STEERING_PREFIX, Primitive, candidate_gaits, steering_anchor
 from purcell_twin.runs import follow_run
 from purcell_twin.runs.characterisation import library
 from purcell_twin.runs.follow_run import run_follow
 from purcell_twin.runs.gait_runs import make_plant
 from purcell_twin.settings import config
+from twin.se2 import wrap
 
 STEER = {"follow.correction": "steer"}
 
@@ -93,3 +96,39 @@ def test_without_the_family_the_straight_gait_alone_does_not_keep_the_band(monke
     assert steered["max_abs_cycle_mean_error_m"] < 0.15
     assert unsteered["max_abs_cycle_mean_error_m"] > 2 * steered["max_abs_cycle_mean_error_m"]
     assert math.isfinite(unsteered["max_abs_cycle_mean_error_m"])
+
+
+def uniform_primitive(name: str, net, period_s: float = 2.0) -> Primitive:
+    """A primitive moving and turning uniformly over its cycle by ``net`` (dx m, dy m, dtheta rad)."""
+    t = np.linspace(0.0, period_s, 21)
+    gait = candidate_gaits(1.0, period_s)["square_ccw"]
+    return Primitive(name, gait, t, np.outer(t / period_s, net))
+
+
+@pytest.mark.parametrize("corner_deg", [90.0, -60.0, 135.0])
+@pytest.mark.parametrize("drift_deg", [0.0, 90.0, 200.0])
+def test_a_corner_is_turned_where_the_drift_carries_the_swimmer_onto_the_next_segment(corner_deg, drift_deg):
+    """Steering rotates on the spot through a corner's turn but its last STEER_ROTATE_RAD; it switches segment
+    where the measured drift, acting for that rotation's time, carries the swimmer onto the next segment's line.
+    With a family turning too fast to need a circle (50 rad per cycle), the point the switch leaves the swimmer at,
+    carried on, is on that line to 1 mm (the clip at half a segment does not bind here)."""
+    straight = (0.06, 0.0, 0.0)
+    primitives = {
+        "translate": uniform_primitive("translate", straight),
+        f"{STEERING_PREFIX}upper_0.50": uniform_primitive(f"{STEERING_PREFIX}upper_0.50", (0.06, 0.0, -50.0)),
+        f"{STEERING_PREFIX}lower_0.50": uniform_primitive(f"{STEERING_PREFIX}lower_0.50", (0.06, 0.0, 50.0)),
+        "rotate_left": uniform_primitive("rotate_left", (0.0, 0.0, 0.14)),
+        "rotate_right": uniform_primitive("rotate_right", (0.0, 0.0, -0.14)),
+    }
+    turn = math.radians(corner_deg)
+    path = Path(np.array([[0.0, 0.0], [1.0, 0.0], [1.0 + math.cos(turn), math.sin(turn)]]))
+    settings = config.load(dotted=STEER).follow
+    follower = EventTriggeredFollower(settings, path, primitives, mocap=None)
+    drift = 0.005 * np.array([math.cos(math.radians(drift_deg)), math.sin(math.radians(drift_deg))])
+    follower.estimator.drift_mps, follower.segment = drift, 0
+    course = [follower._course_for(path.heading(i)) for i in (0, 1)]
+    rotating = float(abs(wrap(course[1] - course[0]))) - STEER_ROTATE_RAD
+    assert rotating > 0
+    switch = path.points[1] - follower.turn_in_m() * np.array([1.0, 0.0])
+    landed = switch + drift * rotating / 0.14 * 2.0
+    assert abs(float(path.cross_track(1, landed))) < 1e-3
