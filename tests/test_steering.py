@@ -49,15 +49,23 @@ def test_the_family_chains_through_one_shape_and_turns_both_ways_without_swimmin
         assert abs(math.degrees(off)) < 10.0, name
 
 
+@pytest.mark.parametrize("seed", [0, 1])
 @pytest.mark.parametrize("path", ["straight", "inclined", "combined"])
-def test_steering_reaches_every_paths_end_in_still_water_mostly_steering(path):
-    """Measured on the twin, seed 0: the end in 54, 56 and 64 s on the straight, inclined and combined paths
-    (rotate: 60, 72 and 80 s); the cycle mean's RMS error after the first 10 s 0.8, 1.4 and 1.3 cm (2 cm is the
-    target), within 3 cm here; more steering cycles than rotations on the spot (20 and 3, 24 and 3, 22 and 7)."""
-    summary, _ = run_follow(config.load(dotted={**STEER, "follow.path": path}))
-    assert summary["reached_end"] and summary["correction"] == "steer"
-    assert summary["n_steering_primitives"] > summary["n_rotation_primitives"]
-    assert summary["rms_cycle_mean_error_m"] < 0.03
+def test_in_still_water_steering_keeps_2_cm_with_under_07x_rotates_mse_and_is_no_slower(path, seed):
+    """The still-water target on two motion-capture seeds: steering reaches the end with a cycle-mean RMS error
+    (after the first 10 s) of at most 2 cm, an MSE of at most 0.7x rotate's in both cases, and no later than
+    rotate in either case; and it steers more cycles than it rotates on the spot. Measured on the twin, seeds 0
+    and 1: RMS 0.8-1.4 cm; MSE 10.1-12.8 cm² against rotate's 34.9-107.2; the end in 54-64 s against 54-82 s
+    (the straight path in case 2 is as fast: 54 s both); 20-24 steering cycles against 3-7 rotations."""
+    steer, _ = run_follow(config.load(dotted={**STEER, "follow.path": path, "mocap.seed": seed}))
+    assert steer["reached_end"] and steer["correction"] == "steer"
+    assert steer["rms_cycle_mean_error_m"] <= 0.02
+    assert steer["n_steering_primitives"] > steer["n_rotation_primitives"]
+    for threshold in (0.10, 0.20):
+        dotted = {"follow.path": path, "mocap.seed": seed, "follow.threshold_m": threshold}
+        rotate, _ = run_follow(config.load(dotted=dotted))
+        assert steer["mse_m2"] <= 0.7 * rotate["mse_m2"], threshold
+        assert steer["time_to_end_s"] <= rotate["time_to_end_s"] + 1e-6, threshold
 
 
 def test_the_current_is_measured_from_the_drift_on_a_straight_run(monkeypatch):
