@@ -1,7 +1,7 @@
 """The README's path-following tables and their verdicts, computed from runs: every path with case 1, case 2
 and open loop on both plants; then the twin in case 1 under a 1 cm/s current from four directions and
 under a late, lossy motion capture; then rotate against steer on the twin, every path and both cases, in still
-water and in a 1 cm/s current from eight directions, with the steering targets checked.
+water and in a 1 cm/s current from eight directions, with the steering targets checked, also over four seeds.
 ``--write README.md`` replaces the block between the markers."""
 
 from __future__ import annotations
@@ -188,6 +188,51 @@ def steer_verdicts(runs: dict) -> list[str]:
     ]
 
 
+SEEDS = (0, 1, 2, 3)
+
+
+def seed_jobs() -> list[tuple[str, str, str, dict]]:
+    """On every motion-capture seed of SEEDS: steering on every path in still water and in the eight currents,
+    and rotating in still water in both cases (case 1 for steering: the threshold changes only its logged events)."""
+    jobs = []
+    for seed in SEEDS:
+        for path in PATHS:
+            for water, angle in {"still": None, **EIGHT}.items():
+                current = (0.0, 0.0) if angle is None else (0.01 * math.cos(angle), 0.01 * math.sin(angle))
+                dotted = {"follow.correction": "steer", "fluid.current_x_mps": current[0]}
+                dotted |= {"fluid.current_y_mps": current[1], "mocap.seed": seed}
+                jobs.append(("twin", path, f"seed {seed}|case 1|{water}|steer", dotted))
+            for case, threshold in (("case 1", 0.10), ("case 2", 0.20)):
+                dotted = {"follow.threshold_m": threshold, "mocap.seed": seed}
+                jobs.append(("twin", path, f"seed {seed}|{case}|still|rotate", dotted))
+    return jobs
+
+
+def seed_verdicts(runs: dict) -> list[str]:
+    """The steering targets counted over SEEDS, from :func:`seed_jobs`' runs keyed by (path, label)."""
+    steer = {key: s for key, s in runs.items() if key[1].endswith("|steer")}
+    still = {(path, label.split("|")[0]): s for (path, label), s in steer.items() if "|still|" in label}
+    rotate = {(path, *label.split("|")[:2]): s for (path, label), s in runs.items() if label.endswith("|rotate")}
+    current = {key: s for key, s in steer.items() if "|still|" not in key[1]}
+    compared = [(still[(path, seed)], r) for (path, seed, _), r in rotate.items()]
+    in_time = [
+        s["reached_end"] and s["time_to_end_s"] <= 1.5 * still[(path, label.split("|")[0])]["time_to_end_s"]
+        for (path, label), s in current.items()
+    ]
+    return [
+        f"- Over the motion capture's seeds {SEEDS[0]}-{SEEDS[-1]}, steering in still water ({len(still)} runs): "
+        f"cycle-mean RMS at most 2 cm in {sum(s['rms_cycle_mean_error_m'] <= 0.02 for s in still.values())}; "
+        f"against rotate on the same seed and path ({len(compared)} pairs, both cases), MSE at most 0.7x rotate's "
+        f"in {sum(s['mse_m2'] <= 0.7 * r['mse_m2'] for s, r in compared)} and no slower in "
+        f"{sum(s['time_to_end_s'] <= r['time_to_end_s'] + 1e-6 for s, r in compared)}.",
+        f"- Over the same seeds in the eight currents ({len(current)} runs): cycle-mean RMS at most 3 cm in "
+        f"{sum(s['rms_cycle_mean_error_m'] <= 0.03 for s in current.values())}, largest at most 10 cm in "
+        f"{sum(s['max_abs_cycle_mean_error_m'] <= 0.10 for s in current.values())}, the end within 1.5x the "
+        f"still-water time in {sum(in_time)}; RMS {span(list(current.values()), 'rms_cycle_mean_error_m', 100, '.1f')} "
+        f"cm, largest {max(s['max_abs_cycle_mean_error_m'] for s in current.values()) * 100:.1f} cm.",
+    ]
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__)
     add_write_option(parser)
@@ -199,9 +244,9 @@ def main() -> None:
         for path in PATHS
         for label, a in CURRENTS.items()
     ] + [("twin", path, label, dotted) for path in PATHS for label, dotted in MOCAP.items()]
-    steering = steer_jobs()
+    steering, seeded = steer_jobs(), seed_jobs()
     with Pool(args.workers) as pool:
-        done = {(p, path, label): s for p, path, label, s in pool.map(run, base + disturbed + steering)}
+        done = {(p, path, label): s for p, path, label, s in pool.map(run, base + disturbed + steering + seeded)}
     results = {key: done[key[:3]] for key in (job[:3] for job in base)}
     disturbances = {key: done[key[:3]] for key in (job[:3] for job in disturbed)}
     still = {path: done[("twin", path, "case 1 (0.10 m)")] for path in PATHS}
@@ -211,6 +256,7 @@ def main() -> None:
     steered = {(path, label): done[("twin", path, label)] for _, path, label, _ in steering}
     lines += ["", STEER_HEADER, *(steer_row(path, label, s) for (path, label), s in steered.items()), ""]
     lines += steer_verdicts(steered)
+    lines += seed_verdicts({(path, label): done[("twin", path, label)] for _, path, label, _ in seeded})
     block = "\n".join(lines)
     publish(block, args.write, "follow-tables")
 
