@@ -89,7 +89,7 @@ def candidate_gaits(amplitude_rad: float, period_s: float) -> dict[str, PolygonG
 # The steering family (docs/design.md §7.6): loops through the midpoint (-A, 0) of the square's edge where the rear
 # joint is at -A. Each keeps the rear joint's full range and narrows the front joint's from its upper or its lower end
 # by these fractions of it. A loop's turn per cycle grows with its centre's offset along the shape space's diagonal,
-# so the two ends turn opposite ways; narrowing the front joint, unlike the rear, hardly moves the course (within 10
+# so the two ends turn opposite ways; narrowing the front joint, unlike the rear, hardly moves the course (within 7
 # degrees on the twin, against 22-54 degrees for the rear), so a member turns without swimming sideways. Every member
 # starts and ends at that midpoint, as the straight square entered there does, and the bi-square passes through it, so
 # the follower may change gait at any cycle's end.
@@ -154,15 +154,15 @@ def characterisation_time_s(amplitude_rad: float, period_s: float, correction: s
     return (period_s + sum(g.period_s for g in gaits)) * CHARACTERISATION_CYCLES
 
 
-def forward_square(measured: dict[str, Primitive]) -> str:
-    """The square's sense that moves forward (+x of the body), by its name in ``candidate_gaits``."""
-    return max(("square_ccw", "square_cw"), key=lambda n: measured[n].net[0])
+def forward_sense(measured: dict[str, Primitive], senses: tuple[str, ...]) -> str:
+    """Of the senses of a gait (their names in ``measured``), the one that moves forward (+x of the body)."""
+    return max(senses, key=lambda n: measured[n].net[0])
 
 
 def assign_roles(measured: dict[str, Primitive]) -> dict[str, Primitive]:
     """The follower's library from the candidate gaits as measured (``candidate_gaits``' names): the square
     sense that moves forward (+x of the body) and the bi-square senses by the way they turn."""
-    forward = forward_square(measured)
+    forward = forward_sense(measured, ("square_ccw", "square_cw"))
     left = max(("bisquare_a", "bisquare_b"), key=lambda n: measured[n].net[2])
     right = "bisquare_b" if left == "bisquare_a" else "bisquare_a"
     return {

@@ -14,6 +14,7 @@ from controllers.primitives import (
     anchor_rotations,
     assign_roles,
     candidate_gaits,
+    forward_sense,
     steering_gaits,
     steering_senses,
 )
@@ -44,7 +45,7 @@ def library(plant, amplitude_rad: float, period_s: float, correction: str = "rot
     if correction != "steer":
         return assign_roles(measured(plant, candidate_gaits(amplitude_rad, period_s)))
     senses = measured(plant, steering_senses(amplitude_rad, period_s))
-    forward = max(senses, key=lambda n: senses[n].net[0])  # the sense that moves forward (+x of the body)
+    forward = forward_sense(senses, tuple(senses))
     gaits = steering_gaits(amplitude_rad, period_s, forward)
     family = measured(plant, {name: gait for name, gait in gaits.items() if name != "straight"})  # measured above
     family["translate"] = dataclasses.replace(senses[forward], name="translate")
