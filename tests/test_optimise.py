@@ -50,6 +50,11 @@ def _spec(tmp_path, text: str, name: str = "spec.toml"):
         ("max_evaluations = 5", "max_evaluations: 5: at least 40 for 10 coordinates"),
         ("max_evaluations = 0", "max_evaluations: 0: a whole number from 1"),
         ('objective = "distance_per_cycle"\n[free.period_s]\nlow = 1\nhigh = 2', "objective: distance_per_cycle with"),
+        (
+            'objective = "turn_left"\n[limits]\nnet_rotation_per_cycle_rad = 0.1',
+            "limits.net_rotation_per_cycle_rad: a turn objective searches the turn itself",
+        ),
+        ('objective = "turn_right"\n[free.period_s]\nlow = 1\nhigh = 2', "objective: turn_right is a turn per cycle"),
         ('[fixed.gait]\nkind = "circle"', "fixed.gait.kind: is chosen by the family searched"),
         ('[fixed]\n"gait.direction" = "cw"', "fixed.gait.direction: is chosen by the family"),
         ('[fixed]\n"gait.cycles" = 3', "fixed.gait.cycles: is chosen by min_duration_s"),
@@ -204,6 +209,19 @@ def test_the_square_with_the_longest_stride_at_a_fixed_period_is_found(tmp_path)
     assert optimum["value"] >= -peak.fun * 0.998
     assert summary["baseline"]["amplitude_rad"] == optimum["coordinates"]["amplitude_rad"]  # its own baseline
     assert len(result["history"]) == summary["evaluations"]
+
+
+@pytest.mark.parametrize("objective, sense", [("turn_left", 1.0), ("turn_right", -1.0)])
+def test_a_turn_objective_finds_a_gait_turning_its_way(tmp_path, objective, sense):
+    """Searching the square family on the analytic model for the largest turn per cycle in one sense, with no
+    turn limit: the optimum turns that way, more than the straight square does (the symmetric swimmer's: 0), and
+    its reported value is the turn it measured."""
+    text = SQUARE_AT_ONE_SECOND.replace('"distance_per_cycle"', f'"{objective}"').replace("150", "40")
+    summary = optimise(load_spec(_spec(tmp_path, text)), workers=1)["summary"]
+    assert summary["status"] == "completed"
+    optimum = summary["optimum"]
+    assert sense * optimum["value"] > 0.01, optimum
+    assert optimum["value"] == optimum["figures"]["net_rotation_per_cycle_rad"]
 
 
 def _cli(*args, **kwargs):

@@ -13,7 +13,7 @@ import numpy as np
 import tomli_w
 
 from controllers.gaits import gait_from_params
-from purcell_twin.optimise.search import FIGURES, misses, objective_figure
+from purcell_twin.optimise.search import FIGURES, MINIMISED, misses, objective_figure
 from purcell_twin.optimise.spec import OptimiseSpec
 from purcell_twin.optimise.study import FINER_STEP, STEP_TOLERANCE, TWIN_TOLERANCE, relative_changes
 from purcell_twin.output import figures, outputs
@@ -92,7 +92,7 @@ def verdicts(spec: OptimiseSpec, summary: dict) -> list[str]:
     key = objective_figure(summary["objective"])
     if twin is not None and base is not None and base.get(key) and twin.get(key) is not None:
         ratio = twin[key] / base[key]
-        what = "lower" if summary["objective"] == "cost_of_transport" else "higher"
+        what = "lower" if summary["objective"] in MINIMISED else "higher"
         lines.append(
             f"- On the twin the optimum's {UNITS[key][0]} is {_num(twin[key])} {UNITS[key][1]}, {ratio:.3f}x the "
             f"best square's ({_num(base[key])}; {what} is better)."
@@ -210,9 +210,12 @@ def write_report(spec: OptimiseSpec, result: dict, folder: outputs.RunFolder) ->
             params = config.load(spec.preset, dotted={**p["overrides"], "gait.plant": "twin"})
             poses[name] = commands.run("gait", params)[1].pose
         folder.record(figures.trajectories(poses, folder.file("figures/trajectories.png"), "on the twin"))
-    label = {"speed": "speed, negated (m/s)", "distance_per_cycle": "distance per cycle, negated (m)"}.get(
-        spec.objective, "cost of transport (-)"
-    )
+    label = {
+        "speed": "speed, negated (m/s)",
+        "distance_per_cycle": "distance per cycle, negated (m)",
+        "turn_left": "turn per cycle, negated (rad)",
+        "turn_right": "turn per cycle (rad)",
+    }.get(spec.objective, "cost of transport (-)")
     history_png = folder.file("figures/history.png")
     folder.record(figures.optimisation_history(result["history"], f"{label}, within the limits", history_png))
     return folder.write_text(REPORT, markdown(spec, summary))

@@ -99,13 +99,24 @@ def _steady_figures(params) -> dict:
     }
 
 
+MINIMISED = ("cost_of_transport", "turn_right")  # the objectives whose lower value is the better gait
+FIGURE_OF = {
+    "speed": "speed_mps",
+    "distance_per_cycle": "distance_per_cycle_m",
+    "turn_left": "net_rotation_per_cycle_rad",
+    "turn_right": "net_rotation_per_cycle_rad",
+}
+
+
 def objective_figure(objective: str) -> str:
-    """The figure an objective reads: speed_mps, cost_of_transport or distance_per_cycle_m."""
-    return {"speed": "speed_mps", "distance_per_cycle": "distance_per_cycle_m"}.get(objective, objective)
+    """The figure an objective reads: speed_mps, cost_of_transport, distance_per_cycle_m or (to turn)
+    net_rotation_per_cycle_rad."""
+    return FIGURE_OF.get(objective, objective)
 
 
 def objective_value(objective: str, figures: dict) -> float | None:
-    """The objective's own value: speed (m/s), cost of transport (-) or distance per cycle (m)."""
+    """The objective's own value: speed (m/s), cost of transport (-), distance per cycle (m) or net rotation per
+    cycle (rad, positive to the left)."""
     return figures[objective_figure(objective)]
 
 
@@ -129,7 +140,7 @@ def violation(spec: OptimiseSpec, figures: dict) -> float:
 
 
 def penalised(spec: OptimiseSpec, result: dict) -> float:
-    """What the search minimises: the objective (speed and distance negated) inside the limits, above every
+    """What the search minimises: the objective (negated where higher is better) inside the limits, above every
     value inside them outside (the farther outside the larger), and larger still for a failed run."""
     figures = result["figures"]
     if result["status"] == "refused":
@@ -140,7 +151,7 @@ def penalised(spec: OptimiseSpec, result: dict) -> float:
     v = violation(spec, figures)
     if v > 0:
         return outside(v)
-    return value if spec.objective == "cost_of_transport" else -value
+    return value if spec.objective in MINIMISED else -value
 
 
 def outside(v: float) -> float:

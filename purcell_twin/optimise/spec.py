@@ -23,7 +23,8 @@ from purcell_twin.settings.spec_entries import (
 )
 from twin.errors import ConfigError
 
-OBJECTIVES = ("speed", "cost_of_transport", "distance_per_cycle")
+OBJECTIVES = ("speed", "cost_of_transport", "distance_per_cycle", "turn_left", "turn_right")
+TURN_OBJECTIVES = ("turn_left", "turn_right")  # the largest turn per cycle in one sense: the turn is the objective
 FAMILIES = ("fourier", "square", "circle")
 TOP_LEVEL = {
     "preset",
@@ -136,15 +137,23 @@ def _period(file: str, free: dict, fixed: dict) -> tuple[float, float] | None:
     return low, high
 
 
-def _limits(file: str, limits: dict, joint_range_rad: float) -> tuple[float, tuple[float, float] | None, float]:
+def _limits(
+    file: str, limits: dict, joint_range_rad: float, turning: bool
+) -> tuple[float, tuple[float, float] | None, float]:
+    """The speed floor, the turn per cycle a gait must make (with its tolerance; None for any) and the amplitude
+    bound; with a turn objective (``turning``) the turn is what is searched, so no turn limit applies."""
     refuse_unknown(file, "limits.", limits, LIMITS)
+    if turning and limits.get("net_rotation_per_cycle_rad", "any") != "any":
+        raise entry_error(
+            file, "limits.net_rotation_per_cycle_rad", 'a turn objective searches the turn itself: leave it "any"'
+        )
     speed_min = number(file, "limits.speed_min_mps", limits.get("speed_min_mps", 0.0))
     if speed_min < 0:
         raise entry_error(file, "limits.speed_min_mps", f"{speed_min:g}: a speed, >= 0 m/s")
     if speed_min > MAX_SPEED_MPS:
         raise entry_error(file, "limits.speed_min_mps", f"{speed_min:g}: at most {MAX_SPEED_MPS:g} m/s")
     rotation = None
-    turn_entry = limits.get("net_rotation_per_cycle_rad", 0.0)
+    turn_entry = limits.get("net_rotation_per_cycle_rad", "any" if turning else 0.0)
     if turn_entry != "any":
         entry = "limits.net_rotation_per_cycle_rad"
         if isinstance(turn_entry, str):
@@ -206,6 +215,10 @@ def load_spec(file: str | Path) -> OptimiseSpec:
             "distance_per_cycle with the period free: a longer period is not a better gait; fix the period "
             '([fixed] "gait.period_s"), or use speed',
         )
+    if objective in TURN_OBJECTIVES and period is not None:
+        raise entry_error(
+            name, "objective", f'{objective} is a turn per cycle: fix the period ([fixed] "gait.period_s")'
+        )
     dimension = len(gait_family(family, 1.0, harmonics).coordinates) + (period is not None)
     least = EVALUATIONS_PER_COORDINATE * dimension
     if max_evaluations < least:
@@ -216,7 +229,8 @@ def load_spec(file: str | Path) -> OptimiseSpec:
             "a first generation and a Nelder-Mead simplex)",
         )
     params = config.load(preset, dotted=fixed)
-    speed_min, rotation, bound = _limits(name, table(name, "limits", top.get("limits", {})), commandable_limit(params))
+    limits = table(name, "limits", top.get("limits", {}))
+    speed_min, rotation, bound = _limits(name, limits, commandable_limit(params), objective in TURN_OBJECTIVES)
     return OptimiseSpec(
         file=name,
         preset=preset,
