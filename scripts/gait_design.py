@@ -1,11 +1,11 @@
 """Gait design on the twin, with ``purcell-twin optimise``: the fastest gait (examples/optimise/fastest/), the
 most efficient at least as fast as the follower's translation primitive (examples/optimise/efficient/), the
 fastest at the follower's period found on the analytic model and re-run on the twin (examples/optimise/analytic/), the
-front of cost of transport against speed for the Fourier, square and circle families
-(examples/optimise/front/), and the follower's steering family (examples/steering/: family.toml, the gaits
-that turn -0.3 .. 0.3 rad per cycle, each the fastest that turns so much). With ``--write README.md`` the
-README's tables, read from the JSON these write, replace the blocks between the markers; ``--tables-only``
-rewrites them from the results already there."""
+largest turns per cycle either way at the follower's period (examples/optimise/turn_left/, turn_right/), the front
+of cost of transport against speed for the Fourier, square and circle families (examples/optimise/front/), and the
+follower's steering family (examples/steering/: family.toml, the gaits that turn -0.3 .. 0.3 rad per cycle, each
+the fastest that turns so much). With ``--write README.md`` the README's tables, read from the JSON these write,
+replace the blocks between the markers; ``--tables-only`` rewrites them from the results already there."""
 
 from __future__ import annotations
 
@@ -34,7 +34,8 @@ FRONT_FAMILIES = ("fourier", "circle")  # each run's baseline is the square's po
 BUDGET = {"fourier": 500, "circle": 200}  # evaluations per point of the front and of the steering family
 HARMONICS = 3  # two harmonics could not match the square's speed (0.98x in 2000 evaluations); three pass it
 ROTATION_TOLERANCE_RAD = 0.01
-PARTS = ("fastest", "efficient", "analytic", "front", "steering")
+COMMANDS = ("fastest", "efficient", "analytic", "turn_left", "turn_right")  # each its SPEC, run by the command
+PARTS = (*COMMANDS, "front", "steering")
 # the fastest and the most efficient gaits' physics step (in their SPECs): at the default 2.5 ms a fast gait's speed
 # is 2 % short, and a slow gait's cost of transport 1.9 %, of their values at a five times finer step; at 1 ms both
 # agree within 1 %. The front and the steering family run at the default step (each check says how far it holds).
@@ -234,15 +235,15 @@ def steering_table() -> str:
 
 def optimum_table() -> str:
     lines = [
-        "| SPEC | searched on | objective | optimum on the twin: speed (cm/s) | cost of transport | period (s) | "
-        "predicted speed (cm/s) | best square: speed (cm/s) | cost of transport | half-side (rad) | period (s) | "
-        "ratio | 5x finer step: largest change |",
-        "|---|---|---|---|---|---|---|---|---|---|---|---|---|",
+        "| SPEC | searched on | objective | optimum on the twin: speed (cm/s) | cost of transport | turn (rad/cycle) "
+        "| period (s) | predicted speed (cm/s) | best square: speed (cm/s) | cost of transport | turn (rad/cycle) "
+        "| half-side (rad) | period (s) | ratio | 5x finer step: largest change |",
+        "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|",
     ]
-    for name in ("fastest", "efficient", "analytic"):
+    for name in COMMANDS:
         path = OPTIMISE / name / "optimisation.json"
         if not path.is_file():
-            lines.append(f"| `examples/optimise/{name}.toml` | not run yet |" + " |" * 11)
+            lines.append(f"| `examples/optimise/{name}.toml` | not run yet |" + " |" * 13)
             continue
         s = json.loads(path.read_text())
         t, b = s["twin"], s["baseline"]
@@ -256,9 +257,11 @@ def optimum_table() -> str:
         ]
         lines.append(
             f"| `examples/optimise/{name}.toml` | {s['plant']} | {s['objective']} | {100 * t['speed_mps']:.2f} | "
-            f"{_num(t['cost_of_transport'])} | {s['optimum']['period_s']:.3g} | "
+            f"{_num(t['cost_of_transport'])} | {t['net_rotation_per_cycle_rad']:+.3f} | "
+            f"{s['optimum']['period_s']:.3g} | "
             f"{100 * s['optimum']['figures']['speed_mps']:.2f} | {100 * b['speed_mps']:.2f} | "
-            f"{_num(b['cost_of_transport'])} | {b['amplitude_rad']:.3g} | {b['period_s']:.3g} | "
+            f"{_num(b['cost_of_transport'])} | {b['net_rotation_per_cycle_rad']:+.3f} | {b['amplitude_rad']:.3g} | "
+            f"{b['period_s']:.3g} | "
             f"{t[key] / b[key]:.2f}x | {max(changes):.2%} |"
         )
     return "\n".join(lines)
@@ -296,7 +299,7 @@ def main() -> None:
         parser.error(f"no part {unknown[0]!r} (of {', '.join(PARTS)})")
     if not args.tables_only:
         for part in args.parts or PARTS:
-            if part in ("fastest", "efficient", "analytic"):
+            if part in COMMANDS:
                 if part == "efficient":
                     write_efficient_spec()
                 run_command(part, args.workers)
