@@ -159,12 +159,17 @@ def forward_sense(measured: dict[str, Primitive], senses: tuple[str, ...]) -> st
     return max(senses, key=lambda n: measured[n].net[0])
 
 
-def assign_roles(measured: dict[str, Primitive]) -> dict[str, Primitive]:
-    """The follower's library from the candidate gaits as measured (``candidate_gaits``' names): the square
-    sense that moves forward (+x of the body) and the bi-square senses by the way they turn."""
-    forward = forward_sense(measured, ("square_ccw", "square_cw"))
-    left = max(("bisquare_a", "bisquare_b"), key=lambda n: measured[n].net[2])
-    right = "bisquare_b" if left == "bisquare_a" else "bisquare_a"
+def assign_roles(
+    measured: dict[str, Primitive],
+    squares: tuple[str, str] = ("square_ccw", "square_cw"),
+    eights: tuple[str, str] = ("bisquare_a", "bisquare_b"),
+) -> dict[str, Primitive]:
+    """The follower's translation and rotations from gaits as measured (by default ``candidate_gaits``' names):
+    of the square's two senses (``squares``) the one that moves forward (+x of the body), and the bi-square's
+    (``eights``) by the way they turn."""
+    forward = forward_sense(measured, squares)
+    left = max(eights, key=lambda n: measured[n].net[2])
+    right = next(n for n in eights if n != left)
     return {
         role: dataclasses.replace(measured[n], name=role)
         for role, n in (("translate", forward), ("rotate_left", left), ("rotate_right", right))

@@ -3,8 +3,6 @@ precise tracker would measure them), then given their roles by the controllers."
 
 from __future__ import annotations
 
-import dataclasses
-
 import numpy as np
 
 from controllers.gaits import PolygonGait
@@ -45,12 +43,7 @@ def library(plant, amplitude_rad: float, period_s: float, correction: str = "rot
     if correction != "steer":
         return assign_roles(measured(plant, candidate_gaits(amplitude_rad, period_s)))
     senses = measured(plant, steering_senses(amplitude_rad, period_s))
-    forward = forward_sense(senses, tuple(senses))
-    gaits = steering_gaits(amplitude_rad, period_s, forward)
+    gaits = steering_gaits(amplitude_rad, period_s, forward_sense(senses, ("a", "b")))
     family = measured(plant, {name: gait for name, gait in gaits.items() if name != "straight"})  # measured above
-    family["translate"] = dataclasses.replace(senses[forward], name="translate")
     rotations = measured(plant, anchor_rotations(amplitude_rad, period_s))
-    left = max(rotations, key=lambda n: rotations[n].net[2])
-    for role, name in (("rotate_left", left), ("rotate_right", next(n for n in rotations if n != left))):
-        family[role] = dataclasses.replace(rotations[name], name=role)
-    return family
+    return family | assign_roles({**senses, **rotations}, ("a", "b"), ("eight_a", "eight_b"))
