@@ -34,6 +34,13 @@ HEADER = (
 )
 
 
+def current(angle_rad: float | None) -> dict[str, float]:
+    """The dotted overrides of a 1 cm/s current toward ``angle_rad`` from world x; still water for None."""
+    if angle_rad is None:
+        return {"fluid.current_x_mps": 0.0, "fluid.current_y_mps": 0.0}
+    return {"fluid.current_x_mps": 0.01 * math.cos(angle_rad), "fluid.current_y_mps": 0.01 * math.sin(angle_rad)}
+
+
 def run(job: tuple[str, str, str, dict]) -> tuple[str, str, str, dict]:
     plant, path, label, dotted = job
     summary, _ = run_follow(config.load(dotted={"follow.plant": plant, "follow.path": path, **dotted}))
@@ -113,18 +120,13 @@ LATE = "still, mocap 2 s late, 30 % lost"
 def steer_jobs() -> list[tuple[str, str, str, dict]]:
     """Both corrections on every path and case, in still water and in the eight currents, and in case 1 with the
     late, lossy motion capture (the label carries all)."""
-    waters = {"still": (0.0, 0.0), **{f"1 cm/s toward {k}": (math.cos(a), math.sin(a)) for k, a in EIGHT.items()}}
+    waters = {"still": None, **{f"1 cm/s toward {k}": a for k, a in EIGHT.items()}}
     jobs = []
     for path in PATHS:
         for case, threshold in (("case 1", 0.10), ("case 2", 0.20)):
-            for water, (cx, cy) in waters.items():
+            for water, angle in waters.items():
                 for correction in CORRECTIONS:
-                    dotted = {
-                        "follow.threshold_m": threshold,
-                        "follow.correction": correction,
-                        "fluid.current_x_mps": 0.01 * cx,
-                        "fluid.current_y_mps": 0.01 * cy,
-                    }
+                    dotted = {"follow.threshold_m": threshold, "follow.correction": correction, **current(angle)}
                     jobs.append(("twin", path, f"{case}|{water}|{correction}", dotted))
         for correction in CORRECTIONS:
             dotted = {"follow.correction": correction, **MOCAP["mocap 2 s late, 30 % lost"]}
@@ -198,9 +200,7 @@ def seed_jobs() -> list[tuple[str, str, str, dict]]:
     for seed in SEEDS:
         for path in PATHS:
             for water, angle in {"still": None, **EIGHT}.items():
-                current = (0.0, 0.0) if angle is None else (0.01 * math.cos(angle), 0.01 * math.sin(angle))
-                dotted = {"follow.correction": "steer", "fluid.current_x_mps": current[0]}
-                dotted |= {"fluid.current_y_mps": current[1], "mocap.seed": seed}
+                dotted = {"follow.correction": "steer", **current(angle), "mocap.seed": seed}
                 jobs.append(("twin", path, f"seed {seed}|case 1|{water}|steer", dotted))
             for case, threshold in (("case 1", 0.10), ("case 2", 0.20)):
                 dotted = {"follow.threshold_m": threshold, "mocap.seed": seed}
@@ -239,11 +239,9 @@ def main() -> None:
     parser.add_argument("--workers", type=int, default=2)
     args = parser.parse_args()
     base = [(plant, path, label, dotted) for plant in PLANTS for path in PATHS for label, dotted in MODES.items()]
-    disturbed = [
-        ("twin", path, label, {"fluid.current_x_mps": 0.01 * math.cos(a), "fluid.current_y_mps": 0.01 * math.sin(a)})
-        for path in PATHS
-        for label, a in CURRENTS.items()
-    ] + [("twin", path, label, dotted) for path in PATHS for label, dotted in MOCAP.items()]
+    disturbed = [("twin", path, label, current(a)) for path in PATHS for label, a in CURRENTS.items()] + [
+        ("twin", path, label, dotted) for path in PATHS for label, dotted in MOCAP.items()
+    ]
     steering, seeded = steer_jobs(), seed_jobs()
     with Pool(args.workers) as pool:
         done = {(p, path, label): s for p, path, label, s in pool.map(run, base + disturbed + steering + seeded)}
