@@ -14,7 +14,7 @@ from pathlib import Path
 from readme_block import add_write_option, publish
 
 from purcell_twin import cli
-from purcell_twin.calibration.report import WITHIN_SIGMA, held_out_comparable, relative_miss
+from purcell_twin.calibration.report import WITHIN_SIGMA, held_out_favourite, relative_miss
 
 ROOT = Path(__file__).parents[1]
 EXAMPLES = ROOT / "examples" / "calibration"
@@ -53,11 +53,10 @@ def summary_lines(name: str) -> list[str]:
         line = f"  Hypotheses compared by BIC: {ranked}; the data support `{comparison['supported']}`"
         if comparison["delta_bic_to_next"] is not None:
             line += f" by {comparison['delta_bic_to_next']:.3g} ({comparison['evidence']} evidence)"
-        held = held_out_comparable(comparison)
-        if held:
-            best = min(held, key=lambda r: r["held_out_chi2"])["name"]
+        favourite = held_out_favourite(comparison)
+        if favourite is not None:
             line += "; the held-out predictions " + (
-                "agree." if best == comparison["supported"] else f"favour `{best}`."
+                "agree." if favourite == comparison["supported"] else f"favour `{favourite}`."
             )
         lines.append(line if line.endswith(".") else line + ".")
     unidentified = (s.get("identifiability") or {}).get("unidentified", [])

@@ -284,11 +284,25 @@ def _predictions(fits: dict, names: list[str]) -> list[str]:
     return lines
 
 
+def ranked(comparison: dict) -> list[dict]:
+    """The ranked hypotheses' rows of a comparison, best BIC first."""
+    return sorted((r for r in comparison["hypotheses"] if "delta_bic" in r), key=lambda r: r["bic"])
+
+
 def held_out_comparable(comparison: dict) -> list[dict]:
     """The ranked hypotheses (best BIC first) whose every held-out prediction was evaluated: those the held-out
     predictions can compare."""
-    ranked = sorted((r for r in comparison["hypotheses"] if "delta_bic" in r), key=lambda r: r["bic"])
-    return [r for r in ranked if r["held_out_chi2"] is not None and r["held_out_evaluated"] == r["held_out_targets"]]
+    return [
+        r
+        for r in ranked(comparison)
+        if r["held_out_chi2"] is not None and r["held_out_evaluated"] == r["held_out_targets"]
+    ]
+
+
+def held_out_favourite(comparison: dict) -> str | None:
+    """The hypothesis whose held-out predictions miss least (chi2), of those they can compare; None if none."""
+    held = held_out_comparable(comparison)
+    return min(held, key=lambda r: r["held_out_chi2"])["name"] if held else None
 
 
 def _comparison_verdicts(comparison: dict) -> list[str]:
@@ -301,17 +315,16 @@ def _comparison_verdicts(comparison: dict) -> list[str]:
     elif comparison["delta_bic_to_next"] is None:
         lines.append(f"- Only **{supported}** was fitted to the end: the data cannot be compared.")
     else:
-        ranked = sorted((r for r in rows.values() if "delta_bic" in r), key=lambda r: r["bic"])
+        top, runner_up = ranked(comparison)[:2]
         lines.append(
-            f"- The data support **{supported}** (BIC {ranked[0]['bic']:.3g}): {comparison['delta_bic_to_next']:.3g} "
-            f"below the next, {ranked[1]['name']}, which is {comparison['evidence']} evidence on Kass and Raftery's "
+            f"- The data support **{supported}** (BIC {top['bic']:.3g}): {comparison['delta_bic_to_next']:.3g} "
+            f"below the next, {runner_up['name']}, which is {comparison['evidence']} evidence on Kass and Raftery's "
             "scale."
         )
-        held = held_out_comparable(comparison)
+        held, favourite = held_out_comparable(comparison), held_out_favourite(comparison)
         if held:
-            best = min(held, key=lambda r: r["held_out_chi2"])
             shown = ", ".join(f"{r['name']} {r['held_out_chi2']:.3g}" for r in held)
-            agree = "agree" if best["name"] == supported else f"disagree: they favour {best['name']}"
+            agree = "agree" if favourite == supported else f"disagree: they favour {favourite}"
             lines.append(
                 f"- The held-out predictions (chi2 over {held[0]['held_out_targets']} target(s): {shown}) {agree}."
             )
