@@ -16,6 +16,7 @@ import pytest
 from scipy.optimize import minimize_scalar
 
 from purcell_twin.optimise.families import family, fourier_rows
+from purcell_twin.optimise.search import cycles_for
 from purcell_twin.optimise.spec import load_spec
 from purcell_twin.optimise.study import optimise
 from purcell_twin.runs.commands import evaluate
@@ -81,6 +82,22 @@ def _spec(tmp_path, text: str, name: str = "spec.toml"):
         ("[limits]\nturn = 0.1", "limits.turn: unknown entry"),
         ("limits = 3", "limits: expected a table"),
         ("seed = true", "seed: True: a whole number"),
+        ('family = "square"\n[[start]]\nkind = "square"', "start: applies to the fourier family, and the family is"),
+        ("start = 3", "start: expected tables ([[start]]"),
+        ('[[start]]\nkind = "square"\nspeed = 1', "start[1].speed: unknown entry"),
+        ('[[start]]\nkind = "square"\n[[start]]\nplant = "twin"', "start[2].plant: unknown entry"),
+        ("[[start]]\namplitude_rad = 1.0", "start[1].kind: missing"),
+        ('[[start]]\nkind = "blob"', "start[1]: gait.kind"),
+        ('[[start]]\nkind = "square"\nperiod_s = 1.0', "start[1].period_s: applies where the period is free"),
+        (
+            '[free.period_s]\nlow = 1\nhigh = 2\n[[start]]\nkind = "square"\nperiod_s = 3.0',
+            "start[1].period_s: 3 s: within the free period's [1, 2]",
+        ),
+        (
+            '[[start]]\nkind = "square"\namplitude_rad = 1.2\n[limits]\namplitude_max_rad = 1.0',
+            "start[1]: its loop reaches 1.2 rad, beyond the amplitude bound 1",
+        ),
+        ("harmonics = 1" + '\n[[start]]\nkind = "circle"' * 41, "start: 41 gaits: at most 40, the first generation"),
     ],
 )
 def test_spec_errors_are_one_line_naming_the_entry(tmp_path, text, message):
@@ -224,6 +241,44 @@ def test_a_turn_objective_finds_a_gait_turning_its_way(tmp_path, objective, sens
     assert optimum["value"] == optimum["figures"]["net_rotation_per_cycle_rad"]
 
 
+def _fastest_found(tmp_path, starts: str) -> float:
+    """The speed (m/s) the smallest fourier search (one harmonic, 24 evaluations, no baseline) finds on the
+    analytic model at T = 1 s, with the SPEC's [[start]] entries ``starts``."""
+    text = """
+    preset = "symmetric"
+    plant = "analytic"
+    objective = "speed"
+    family = "fourier"
+    harmonics = 1
+    max_evaluations = 24
+    min_duration_s = 4.0
+    [fixed]
+    "gait.period_s" = 1.0
+    """
+    summary = optimise(load_spec(_spec(tmp_path, textwrap.dedent(text) + starts)), workers=1, baseline=False)["summary"]
+    assert summary["status"] == "completed" and summary["starts"] == starts.count("[[start]]")
+    return summary["optimum"]["value"]
+
+
+def test_a_search_starts_from_the_gaits_its_spec_gives(tmp_path):
+    """A start gait joins the first generation as it is: the smallest search, given the ellipse that goes
+    fastest at this period (found here by a scalar search over round loops of the bound), ends at least as fast
+    as that loop, where the same search without it (the same seed, a Latin hypercube alone) ends slower. The
+    circle's semi-axis is a start with corners in no sense, so its one-harmonic series is the loop itself."""
+    bound = load_spec(_spec(tmp_path, SQUARE_AT_ONE_SECOND)).bound_rad
+
+    def circle_speed(semi_axis: float) -> float:
+        dotted = {"gait.plant": "analytic", "gait.kind": "circle", "gait.amplitude_rad": semi_axis}
+        dotted |= {"gait.period_s": 1.0, "gait.cycles": cycles_for(1.0, 4.0, config.load("symmetric").gait.cycles)}
+        return evaluate("gait", config.load("symmetric", dotted=dotted))["steady"]["speed_mps"]
+
+    best = minimize_scalar(lambda a: -circle_speed(a), bounds=(0.3, bound), method="bounded", options={"xatol": 1e-3})
+    start = f'\n[[start]]\nkind = "circle"\namplitude_rad = {float(best.x)!r}\n'
+    without, given = _fastest_found(tmp_path, ""), _fastest_found(tmp_path, start)
+    assert given >= -best.fun * (1 - 1e-9), (given, -best.fun)
+    assert without < -best.fun * 0.99, (without, -best.fun)
+
+
 def _cli(*args, **kwargs):
     return subprocess.run(
         [sys.executable, "-m", "purcell_twin.cli", *args], capture_output=True, text=True, timeout=300, **kwargs
@@ -332,13 +387,19 @@ def test_a_stopped_optimisation_reports_its_best_point(tmp_path, family, sig, co
 def test_the_shipped_steering_family_turns_and_swims_as_it_says():
     """Every gait of examples/steering/family.toml, re-run on the twin: its speed within 1 % and its turn per
     cycle within 0.005 rad of what the file says (the same run: only the host's floating point may differ), the
-    turns in the order asked and each within its tolerance of the turn asked."""
+    turns in the order asked and each within its tolerance of the turn asked. Then the gait-design targets on
+    what was re-measured: the family spans +-0.3 rad per cycle, keeps 95 % of the straight gait's speed at
+    +-0.1, and is at every turn at least as fast as the offset square that family.json records for it."""
     from pathlib import Path
 
     from purcell_twin.optimise.search import evaluate_gait
 
-    shipped = tomllib.loads((Path(__file__).parents[1] / "examples" / "steering" / "family.toml").read_text())
-    turns = []
+    folder = Path(__file__).parents[1] / "examples" / "steering"
+    shipped = tomllib.loads((folder / "family.toml").read_text())
+    squares = {
+        g["turn_per_cycle_rad"]: g["offset_square"] for g in json.loads((folder / "family.json").read_text())["gaits"]
+    }
+    measured = {}
     for gait in shipped["gait"]:
         dotted = {"gait.plant": "twin", "gait.kind": "fourier", "gait.fourier": gait["fourier"]}
         dotted |= {"gait.period_s": gait["period_s"], "gait.cycles": gait["cycles"]}
@@ -346,5 +407,13 @@ def test_the_shipped_steering_family_turns_and_swims_as_it_says():
         assert figures["speed_mps"] == pytest.approx(gait["speed_mps"], rel=0.01)
         assert figures["net_rotation_per_cycle_rad"] == pytest.approx(gait["net_rotation_per_cycle_rad"], abs=0.005)
         assert abs(figures["net_rotation_per_cycle_rad"] - gait["turn_per_cycle_rad"]) <= 0.01 + 0.005
-        turns.append(figures["net_rotation_per_cycle_rad"])
+        measured[gait["turn_per_cycle_rad"]] = figures
+    turns = [f["net_rotation_per_cycle_rad"] for f in measured.values()]
     assert turns == sorted(turns)
+    assert min(turns) <= -0.3 + 0.01 and max(turns) >= 0.3 - 0.01, turns
+    straight = measured[0.0]["speed_mps"]
+    assert all(measured[t]["speed_mps"] >= 0.95 * straight for t in (-0.1, 0.1)), measured
+    for turn, figures in measured.items():
+        square = squares[turn]
+        if square["feasible"] and square["speed_mps"] is not None:
+            assert figures["speed_mps"] >= square["speed_mps"], (turn, figures, square)

@@ -140,7 +140,9 @@ def markdown(spec: OptimiseSpec, summary: dict) -> str:
         f"Status **{summary['status']}** ({summary['message']}). Objective {summary['objective']} over the "
         f"{summary['family']} family"
         + (f" ({summary['harmonics']} harmonics)" if summary["harmonics"] else "")
-        + f", searched on the {summary['plant']}; {summary['evaluations']} evaluations in "
+        + f", searched on the {summary['plant']}"
+        + (f" from {summary['starts']} start gait(s) of the SPEC and a Latin hypercube" if summary["starts"] else "")
+        + f"; {summary['evaluations']} evaluations in "
         f"{summary['wall_time_s']:.1f} s on {summary['workers']} worker(s). Limits: speed at least "
         f"{limits['speed_min_mps']:g} m/s, "
         + (

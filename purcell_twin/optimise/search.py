@@ -16,7 +16,7 @@ from tqdm import tqdm
 from controllers.gaits import gait_from_params
 from controllers.shape_space import largest_winding
 from purcell_twin.optimise.families import Family
-from purcell_twin.optimise.spec import OptimiseSpec
+from purcell_twin.optimise.spec import GLOBAL_SHARE, OptimiseSpec, first_generation
 from purcell_twin.runs import commands
 from purcell_twin.runs.plants import plant_kind
 from purcell_twin.runs.pool import WorkerPool
@@ -26,8 +26,6 @@ from twin.stop import StopToken
 INFEASIBLE = 1e6  # the penalised objective of a gait outside the limits: 1e6 (1 + its relative violation)
 LARGEST_VIOLATION = 999.0  # beyond it gaits outside the limits rank alike, and all before a failed run
 FAILED = 2e9  # of a run that diverged or failed
-GLOBAL_SHARE = 0.75  # of the budget for differential evolution; the rest polishes with Nelder-Mead
-POPULATION = 40  # about this many points per generation (at least 5 per coordinate)
 TURN_SAMPLES = 720  # joint angles per period for the winding number: half a degree of phase apart
 FIGURES = (
     "speed_mps",
@@ -265,9 +263,9 @@ class Search:
         whose first members are ``seeds`` (points of the unit box: a known good gait), then Nelder-Mead from its
         best point with the rest; the message of the search's end."""
         d, self.budget = self.dimension, budget
-        popsize = max(1, min(math.ceil(POPULATION / d), int(GLOBAL_SHARE * budget) // d))
-        generations = max(0, int(GLOBAL_SHARE * budget) // (popsize * d) - 1)
-        population = qmc.LatinHypercube(d=d, seed=self.spec.seed).random(max(5, popsize * d))
+        size = first_generation(d, budget)
+        generations = max(0, int(GLOBAL_SHARE * budget) // size - 1)
+        population = qmc.LatinHypercube(d=d, seed=self.spec.seed).random(size)
         population[: len(seeds)] = np.asarray(seeds, dtype=float).reshape(-1, d)[: len(population)]
         de = differential_evolution(
             self.one,

@@ -3,9 +3,13 @@ the fixed overrides every evaluation shares, the free period and the limits; val
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 from pathlib import Path
 
+import numpy as np
+
+from controllers.gaits import gait_from_params
 from controllers.shape_space import commandable_limit
 from purcell_twin.optimise.families import family as gait_family
 from purcell_twin.runs.plants import PLANTS
@@ -38,6 +42,7 @@ TOP_LEVEL = {
     "fixed",
     "free",
     "limits",
+    "start",
 }
 LIMITS = {"speed_min_mps", "net_rotation_per_cycle_rad", "rotation_tolerance_rad", "amplitude_max_rad"}
 # the gait the family and the plant choose: a [fixed] override of one of them would be overwritten
@@ -56,6 +61,11 @@ MIN_AMPLITUDE_RAD = 0.05  # limits.amplitude_max_rad: below it no gait swims mea
 MAX_SPEED_MPS = 1.0  # limits.speed_min_mps: ten times the fastest gait the motors drive
 EVALUATIONS_PER_COORDINATE = 4  # the least budget: a first generation and a Nelder-Mead simplex
 MAX_HARMONICS = 8
+# a [[start]] gait's own entries: what draws its loop (the plant, the cycles and the family's choices are the SPEC's)
+START_ENTRIES = {"kind", "fourier", "corners", "amplitude_rad", "ellipse_ratio", "direction", "period_s"}
+LOOP_SAMPLES = 720  # a start gait's loop sampled half a degree of phase apart (a polygon's corners among them)
+POPULATION = 40  # about this many points in differential evolution's generation (at least 5 per coordinate)
+GLOBAL_SHARE = 0.75  # of the budget for differential evolution; the rest polishes with Nelder-Mead
 DEFAULT_ROTATION_TOLERANCE_RAD = 0.01
 
 
@@ -84,6 +94,7 @@ class OptimiseSpec:
     rotation: tuple[float, float] | None
     bound_rad: float
     source: str
+    starts: tuple[dict, ...] = ()  # [[start]]: each a gait's dotted overrides (gait.kind, gait.fourier, ...)
 
     def base(self, plant: str | None = None) -> dict:
         """The overrides every evaluation shares: the fixed ones and the plant (``plant``, else the SPEC's)."""
@@ -184,6 +195,51 @@ def _limits(
     return speed_min, rotation, bound
 
 
+def first_generation(dimension: int, budget: int) -> int:
+    """How many points differential evolution's first generation holds, for ``dimension`` coordinates and a
+    ``budget`` of evaluations: about POPULATION, at least 5 and a whole number per coordinate."""
+    per_coordinate = max(1, min(math.ceil(POPULATION / dimension), int(GLOBAL_SHARE * budget) // dimension))
+    return max(5, per_coordinate * dimension)
+
+
+def _starts(
+    file: str, entries, preset: str, fixed: dict, period: tuple[float, float] | None, bound_rad: float, room: int
+) -> tuple[dict, ...]:
+    """The [[start]] gaits as dotted overrides, each checked: its entries gait parameters that draw a loop (a
+    period only where the period is free, within its range), the gait they select within the amplitude bound,
+    and no more of them than the first generation holds."""
+    if not isinstance(entries, list) or not all(isinstance(e, dict) for e in entries):
+        raise entry_error(file, "start", "expected tables ([[start]] with a gait's entries)")
+    if len(entries) > room:
+        raise entry_error(file, "start", f"{len(entries)} gaits: at most {room}, the first generation's size")
+    starts = []
+    for i, entry in enumerate(entries, start=1):
+        name = f"start[{i}]"
+        refuse_unknown(file, f"{name}.", entry, START_ENTRIES)
+        if "kind" not in entry:
+            raise entry_error(file, f"{name}.kind", "missing (the gait kind that draws the loop, as gait.kind)")
+        if "period_s" in entry:
+            if period is None:
+                raise entry_error(file, f"{name}.period_s", "applies where the period is free ([free.period_s])")
+            low, high = period
+            given = number(file, f"{name}.period_s", entry["period_s"], positive=True)
+            if not low <= given <= high:
+                why = f"{given:g} s: within the free period's [{low:g}, {high:g}]"
+                raise entry_error(file, f"{name}.period_s", why)
+        dotted = {f"gait.{key}": value for key, value in entry.items()}
+        try:
+            params = config.load(preset, dotted={**fixed, **dotted})
+        except ConfigError as exc:
+            raise entry_error(file, name, str(exc)) from None
+        gait = gait_from_params(params)
+        peak = float(np.max(np.abs(gait(np.linspace(0.0, gait.period_s, LOOP_SAMPLES, endpoint=False))[0])))
+        if peak > bound_rad + 1e-9:
+            why = f"its loop reaches {peak:.4g} rad, beyond the amplitude bound {bound_rad:.4g}"
+            raise entry_error(file, name, why)
+        starts.append(dotted)
+    return tuple(starts)
+
+
 def load_spec(file: str | Path) -> OptimiseSpec:
     """Read and check a SPEC.toml; the fixed overrides are resolved here, so that a bad value fails before any
     run."""
@@ -231,6 +287,12 @@ def load_spec(file: str | Path) -> OptimiseSpec:
     params = config.load(preset, dotted=fixed)
     limits = table(name, "limits", top.get("limits", {}))
     speed_min, rotation, bound = _limits(name, limits, commandable_limit(params), objective in TURN_OBJECTIVES)
+    starts: tuple[dict, ...] = ()
+    if "start" in top:
+        if family != "fourier":
+            raise entry_error(name, "start", f"applies to the fourier family, and the family is {family}")
+        room = first_generation(dimension, max_evaluations) - 2  # the best square's two seeds come first
+        starts = _starts(name, top["start"], preset, fixed, period, bound, room)
     return OptimiseSpec(
         file=name,
         preset=preset,
@@ -250,4 +312,5 @@ def load_spec(file: str | Path) -> OptimiseSpec:
         rotation=rotation,
         bound_rad=bound,
         source=text,
+        starts=starts,
     )

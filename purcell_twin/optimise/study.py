@@ -87,6 +87,19 @@ def _seeds(spec: OptimiseSpec, baseline: Search, main: Search) -> tuple:
     return tuple(main.unit(main.family.repaired(x), best["period_s"]) for x in points)
 
 
+def _start_points(spec: OptimiseSpec, main: Search) -> tuple:
+    """The SPEC's [[start]] gaits as points of the Fourier family: each loop's first ``harmonics`` terms (a
+    loop with corners, such as a square, rounded by the truncation), at its own period where the period is free
+    (else the fixed one)."""
+    points = []
+    for overrides in spec.starts:
+        dotted = {**spec.base(), **overrides}
+        period = config.load(spec.preset, dotted=dotted).gait.period_s
+        x = fourier_of(gait_loop(spec.preset, dotted), spec.harmonics).T.reshape(-1)
+        points.append(main.unit(main.family.repaired(x), period))
+    return tuple(points)
+
+
 class Limits(TypedDict):
     speed_min_mps: float
     net_rotation_per_cycle_rad: float | None  # None: any turn
@@ -148,6 +161,7 @@ class OptimisationSummary(TypedDict):
     objective: str
     family: str
     harmonics: int | None
+    starts: int  # the SPEC's [[start]] gaits, in the family search's first generation
     limits: Limits
     period: Period
     workers: int
@@ -264,7 +278,7 @@ def optimise(spec: OptimiseSpec, workers: int, stop: StopToken | None = None, ba
                 seeds = _seeds(spec, square, main)
             elif spec.family == "square":
                 seeds = _square_seeds(main)
-            messages["optimum"] = main.run(spec.max_evaluations, seeds)
+            messages["optimum"] = main.run(spec.max_evaluations, seeds + _start_points(spec, main))
             for search in searches:
                 if search.best is not None:
                     checks[search.label] = _check(search, search.best, "twin")
@@ -282,6 +296,7 @@ def optimise(spec: OptimiseSpec, workers: int, stop: StopToken | None = None, ba
         "objective": spec.objective,
         "family": spec.family,
         "harmonics": spec.harmonics if spec.family == "fourier" else None,
+        "starts": len(spec.starts),
         "limits": _limits(spec),
         "period": _period(spec),
         "workers": workers,
