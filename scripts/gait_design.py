@@ -1,7 +1,8 @@
 """Gait design on the twin, with ``purcell-twin optimise``: the fastest gait (examples/optimise/fastest/), the
 most efficient at least as fast as the follower's translation primitive (examples/optimise/efficient/), the
 fastest at the follower's period found on the analytic model and re-run on the twin (examples/optimise/analytic/), the
-largest turns per cycle either way at the follower's period (examples/optimise/turn_left/, turn_right/), the front
+largest turns per cycle either way at the follower's period (examples/optimise/turn_left/, turn_right/), the fastest
+straight loop against the best square at fixed periods (examples/optimise/periods/), the front
 of cost of transport against speed for the Fourier, square and circle families (examples/optimise/front/), and the
 follower's steering family (examples/steering/: family.toml, the gaits that turn -0.3 .. 0.3 rad per cycle, each
 the fastest that turns so much). With ``--write README.md`` the README's tables, read from the JSON these write,
@@ -11,14 +12,20 @@ from __future__ import annotations
 
 import argparse
 import json
+import math
 import os
 import tempfile
+import tomllib
 from pathlib import Path
 
+import numpy as np
 import tomli_w
 from readme_block import add_write_option, replace_block
+from scipy.optimize import brentq
 
 from purcell_twin import cli
+from purcell_twin.optimise.families import family, fourier_rows
+from purcell_twin.optimise.loops import blended, mirrored
 from purcell_twin.optimise.search import cycles_for, evaluate_gait, objective_figure
 from purcell_twin.optimise.spec import load_spec
 from purcell_twin.optimise.study import optimise
@@ -29,13 +36,14 @@ ROOT = Path(__file__).parents[1]
 OPTIMISE = ROOT / "examples" / "optimise"
 STEERING = ROOT / "examples" / "steering"
 TURNS_RAD = (-0.3, -0.2, -0.1, -0.05, 0.0, 0.05, 0.1, 0.2, 0.3)  # per cycle
+PERIODS_S = (2.0, 1.0, 0.7, 0.5)  # the fixed periods at which the fastest straight loop meets the best square
 FRONT_SPEEDS_MPS = (0.02, 0.05, 0.10)  # the speed_min_mps of the front's points
 FRONT_FAMILIES = ("fourier", "circle")  # each run's baseline is the square's point
-BUDGET = {"fourier": 500, "circle": 200}  # evaluations per point of the front and of the steering family
+BUDGET = {"fourier": 500, "circle": 200}  # evaluations per point of the front, the periods and the steering family
 HARMONICS = 3  # two harmonics could not match the square's speed (0.98x in 2000 evaluations); three pass it
 ROTATION_TOLERANCE_RAD = 0.01
 COMMANDS = ("fastest", "efficient", "analytic", "turn_left", "turn_right")  # each its SPEC, run by the command
-PARTS = (*COMMANDS, "front", "steering")
+PARTS = (*COMMANDS, "periods", "front", "steering")
 # the fastest and the most efficient gaits' physics step (in their SPECs): at the default 2.5 ms a fast gait's speed
 # is 2 % short, and a slow gait's cost of transport 1.9 %, of their values at a five times finer step; at 1 ms both
 # agree within 1 %. The front and the steering family run at the default step (each check says how far it holds).
@@ -108,12 +116,109 @@ def front(workers: int) -> dict:
     return {"rows": rows}
 
 
+def turn_optimum(name: str) -> tuple[np.ndarray, float]:
+    """The Fourier rows of examples/optimise/NAME/ (turn_left or turn_right) and its turn per cycle on the twin."""
+    rows = tomllib.loads((OPTIMISE / name / "optimum.toml").read_text())["gait"]["fourier"]
+    turn = json.loads((OPTIMISE / name / "optimisation.json").read_text())["twin"]["net_rotation_per_cycle_rad"]
+    return np.array(rows), turn
+
+
+def extremes() -> dict[float, list[tuple[np.ndarray, float]]]:
+    """Per sense (+1 left, -1 right), the loops turning farthest that way: the turn optima and the mirror image of
+    the other sense's (its turn taken as the opposite, as for a symmetric swimmer)."""
+    left, right = turn_optimum("turn_left"), turn_optimum("turn_right")
+    return {
+        1.0: [left, (mirrored(right[0]), -right[1])],
+        -1.0: [right, (mirrored(left[0]), -left[1])],
+    }
+
+
+SHARES = np.linspace(0.1, 1.0, 10)  # the blend's shares tried for a bracket of the turn
+OFFSETS_RAD = np.linspace(-0.6, 0.6, 13)  # the diagonal offsets of the straight gait's mean tried likewise
+
+
+def repaired(rows: np.ndarray, bound_rad: float) -> np.ndarray:
+    """The loop as a search of the three-harmonic family would run it: within the bound, once per period."""
+    return fourier_rows(family("fourier", bound_rad, HARMONICS).repaired(rows.T.reshape(-1)))
+
+
+def _figures(rows: np.ndarray, bound_rad: float) -> tuple[float | None, float | None]:
+    """The turn per cycle (rad) and speed (m/s) of a three-harmonic loop (repaired into the bound) at the
+    follower's period on the twin, as a search evaluates it; None for a refused or failed gait."""
+    f = config.load().follow
+    cycles = cycles_for(f.period_s, 10.0, config.load().gait.cycles)
+    dotted = {"gait.plant": "twin", "gait.kind": "fourier", "gait.direction": "ccw", "gait.period_s": f.period_s}
+    dotted |= {"gait.fourier": repaired(rows, bound_rad).tolist(), "gait.cycles": cycles}
+    figures = evaluate_gait(config.DEFAULT_PRESET, dotted)["figures"]
+    return (None, None) if figures is None else (figures["net_rotation_per_cycle_rad"], figures["speed_mps"])
+
+
+def on_turn(make, values: np.ndarray, turn: float, bound_rad: float) -> np.ndarray | None:
+    """The loop ``make(v)`` that turns ``turn`` per cycle: the first neighbours of ``values`` (each a gait that
+    runs) between which the turn crosses ``turn``, then scipy's brentq between them; None if none crosses."""
+    turns = [_figures(make(v), bound_rad)[0] for v in values]
+    for (a, ta), (b, tb) in zip(zip(values, turns), zip(values[1:], turns[1:])):
+        if ta is not None and tb is not None and (ta - turn) * (tb - turn) <= 0:
+
+            def miss(v: float) -> float:
+                got = _figures(make(v), bound_rad)[0]
+                return float("nan") if got is None else got - turn
+
+            try:
+                return repaired(make(brentq(miss, a, b, xtol=1e-3)), bound_rad)
+            except ValueError:  # a gait between them was refused: no root of a continuous turn there
+                continue
+    return None
+
+
+def start_gaits(turn: float, found: dict[float, np.ndarray], far: dict, bound_rad: float) -> list[np.ndarray]:
+    """The loops a search for ``turn`` starts from, each turning ``turn`` per cycle where one is found: the blend of
+    the straight gait towards each loop turning farthest that way, and the straight gait with its mean offset
+    along the shape-space diagonal (which steers, as the offset square does); with the gait found for the
+    nearest smaller turn that way and the mirror image of the gait found for the opposite turn."""
+    if turn == 0.0 or 0.0 not in found:
+        return []
+    straight, sense = found[0.0], math.copysign(1.0, turn)
+    starts = [
+        on_turn(lambda share, far=rows: blended(straight, far, share), SHARES, turn, bound_rad)
+        for rows, _ in far[sense]
+    ]
+    offset = np.zeros_like(straight)
+    offset[0] = 1.0
+    starts.append(on_turn(lambda c: straight + c * offset, OFFSETS_RAD, turn, bound_rad))
+    nearer = [t for t in found if t * sense >= 0 and abs(t) < abs(turn)]
+    starts.append(found[max(nearer, key=abs)])
+    if -turn in found:
+        starts.append(mirrored(found[-turn]))
+    return [rows for rows in starts if rows is not None]
+
+
+def periods(workers: int) -> dict:
+    """Per fixed period, the fastest straight three-harmonic loop and the best square (its baseline), on the twin
+    at the fastest gait's step, with the time each spends with a motor at its supply voltage: where the motors
+    follow, the loop's shape wins; as the period shortens towards the fastest gait's, both are limited alike."""
+    rows = []
+    for period in PERIODS_S:
+        top = {"plant": "twin", "objective": "speed", "family": "fourier", "harmonics": HARMONICS}
+        top |= {"max_evaluations": BUDGET["fourier"], "seed": 0}
+        s = _optimise(spec_text(top, {"fixed": {**FINE_STEP, "gait.period_s": period}}), workers)
+        row = {"period_s": period}
+        for name, twin in (("optimum", s["twin"]), ("baseline", s["baseline"])):
+            check = s["checks"][name]
+            row[name] = {"speed_mps": twin["speed_mps"], "feasible": s[name]["feasible"]}
+            row[name]["saturated_fraction"] = None if check is None else check["saturated_fraction"]
+        print(f"periods {period:g} s: {row}", flush=True)
+        rows.append(row)
+    return {"timestep_s": FINE_STEP["sim.timestep_s"], "rows": rows}
+
+
 def steering(workers: int) -> dict:
     """The steering family at the follower's period and amplitude bound: per turn, the fastest Fourier gait
-    and the fastest offset square (the baseline) that turn so much per cycle."""
+    and the fastest offset square (the baseline) that turn so much per cycle. The straight gait is searched
+    first, then the turns outwards, each search starting from :func:`start_gaits` as well."""
     f = config.load().follow
-    gaits = []
-    for turn in TURNS_RAD:
+    far, found, gaits = extremes(), {}, {}
+    for turn in sorted(TURNS_RAD, key=lambda t: (abs(t), t)):
         top = {"plant": "twin", "objective": "speed", "family": "fourier", "harmonics": HARMONICS}
         top |= {"max_evaluations": BUDGET["fourier"], "seed": 0}
         limits = {
@@ -121,27 +226,34 @@ def steering(workers: int) -> dict:
             "rotation_tolerance_rad": ROTATION_TOLERANCE_RAD,
             "amplitude_max_rad": f.amplitude_rad,
         }
-        s = _optimise(spec_text(top, {"fixed": {**FIXED, "gait.period_s": f.period_s}, "limits": limits}), workers)
+        starts = [
+            {"kind": "fourier", "direction": "ccw", "fourier": rows.tolist()}
+            for rows in start_gaits(turn, found, far, f.amplitude_rad)
+        ]
+        sections = {"fixed": {**FIXED, "gait.period_s": f.period_s}, "limits": limits, "start": starts}
+        s = _optimise(spec_text(top, sections), workers)
         print(f"steering {turn:+.2f}: {s['twin']} (offset square {s['baseline']})", flush=True)
         as_run = {k: v for k, v in s["optimum"]["overrides"].items() if k not in FIXED}
-        found = s["optimum"]["feasible"] and s["twin"]["speed_mps"] is not None  # a gait of the family, in the limits
-        gaits.append(
-            {
-                "turn_per_cycle_rad": turn,
-                "period_s": f.period_s,
-                "fourier": s["optimum"]["overrides"]["gait.fourier"],
-                "feasible": found,
-                "twin": s["twin"],
-                "cycles": as_run["gait.cycles"],
-                "twin_default_step": evaluate_gait(config.DEFAULT_PRESET, as_run)["figures"] if found else None,
-                "finer_timestep_change": s["checks"]["optimum"]["finer_timestep"]["relative_change"],
-                "offset_square": {
-                    k: s["baseline"][k]
-                    for k in ("amplitude_rad", "offset_rad", "feasible", "speed_mps", "net_rotation_per_cycle_rad")
-                },
-            }
-        )
-    return {"period_s": f.period_s, "amplitude_max_rad": f.amplitude_rad, "gaits": gaits}
+        feasible = s["optimum"]["feasible"] and s["twin"]["speed_mps"] is not None  # a gait of the family, in limits
+        if feasible:
+            found[turn] = np.array(s["optimum"]["overrides"]["gait.fourier"])
+        gaits[turn] = {
+            "turn_per_cycle_rad": turn,
+            "period_s": f.period_s,
+            "fourier": s["optimum"]["overrides"]["gait.fourier"],
+            "feasible": feasible,
+            "starts": len(starts),
+            "twin": s["twin"],
+            "cycles": as_run["gait.cycles"],
+            "twin_default_step": evaluate_gait(config.DEFAULT_PRESET, as_run)["figures"] if feasible else None,
+            "finer_timestep_change": s["checks"]["optimum"]["finer_timestep"]["relative_change"],
+            "offset_square": {
+                k: s["baseline"][k]
+                for k in ("amplitude_rad", "offset_rad", "feasible", "speed_mps", "net_rotation_per_cycle_rad")
+            },
+        }
+    ordered = [gaits[turn] for turn in TURNS_RAD]
+    return {"period_s": f.period_s, "amplitude_max_rad": f.amplitude_rad, "gaits": ordered}
 
 
 def family_toml(result: dict) -> str:
@@ -191,6 +303,16 @@ def write_steering(result: dict, folder: outputs.RunFolder) -> None:
     }
     path = folder.file("speed_against_turn.png")
     folder.record(figures.points(points, "net rotation per cycle (rad)", "speed (m/s)", path))
+
+
+def write_periods(result: dict, folder: outputs.RunFolder) -> None:
+    folder.write_json("periods.json", result)
+    points = {
+        label: [(r["period_s"], r[name]["speed_mps"]) for r in result["rows"] if r[name]["feasible"]]
+        for label, name in (("fourier (optimised)", "optimum"), ("square", "baseline"))
+    }
+    path = folder.file("speed_against_period.png")
+    folder.record(figures.points(points, "period (s)", "speed (m/s)", path))
 
 
 def write_front(result: dict, folder: outputs.RunFolder) -> None:
@@ -267,6 +389,64 @@ def optimum_table() -> str:
     return "\n".join(lines)
 
 
+def periods_table() -> str:
+    path = OPTIMISE / "periods" / "periods.json"
+    if not path.is_file():
+        return "Not measured yet: `python scripts/gait_design.py periods` measures it."
+    lines = [
+        "| period (s) | fastest straight loop (cm/s) | time at the supply voltage, rear / front | best square (cm/s) "
+        "| time at the supply voltage, rear / front | loop / square |",
+        "|---|---|---|---|---|---|",
+    ]
+    for r in json.loads(path.read_text())["rows"]:
+        cells = []
+        for name in ("optimum", "baseline"):
+            g, saturated = r[name], r[name]["saturated_fraction"]
+            cells += [f"{100 * g['speed_mps']:.2f}" if g["feasible"] else "none", _fractions(saturated)]
+        found = r["optimum"]["feasible"] and r["baseline"]["feasible"]
+        ratio = f"{r['optimum']['speed_mps'] / r['baseline']['speed_mps']:.2f}x" if found else "-"
+        lines.append(f"| {r['period_s']:g} | " + " | ".join(cells) + f" | {ratio} |")
+    fastest = OPTIMISE / "fastest" / "optimisation.json"
+    if fastest.is_file():  # the period searched too: each family at its own fastest period
+        f = json.loads(fastest.read_text())
+        loop, square = f["optimum"], f["baseline"]
+        cells = [
+            f"{100 * f['twin']['speed_mps']:.2f} at {loop['period_s']:.3g} s",
+            _fractions(f["checks"]["optimum"]["saturated_fraction"]),
+            f"{100 * square['speed_mps']:.2f} at {square['period_s']:.3g} s",
+            _fractions(f["checks"]["baseline"]["saturated_fraction"]),
+        ]
+        ratio = f["twin"]["speed_mps"] / square["speed_mps"]
+        lines.append("| free (`fastest.toml`) | " + " | ".join(cells) + f" | {ratio:.2f}x |")
+        lines += ["", _periods_verdict(json.loads(path.read_text())["rows"], f)]
+    return "\n".join(lines)
+
+
+def _periods_verdict(rows: list[dict], fastest: dict) -> str:
+    """The loop's advantage over the square at the longest fixed period and at the fastest, with the largest share
+    of the time a motor spends at its supply voltage under each."""
+    slow = max((r for r in rows if r["optimum"]["feasible"] and r["baseline"]["feasible"]), key=lambda r: r["period_s"])
+    saturation = {
+        "slow": max(slow["optimum"]["saturated_fraction"] + slow["baseline"]["saturated_fraction"]),
+        "fast": max(
+            fastest["checks"]["optimum"]["saturated_fraction"] + fastest["checks"]["baseline"]["saturated_fraction"]
+        ),
+    }
+    ratio = {
+        "slow": slow["optimum"]["speed_mps"] / slow["baseline"]["speed_mps"],
+        "fast": fastest["twin"]["speed_mps"] / fastest["baseline"]["speed_mps"],
+    }
+    return (
+        f"At {slow['period_s']:g} s the loop goes {ratio['slow']:.2f}x the square, a motor at its supply voltage at "
+        f"most {saturation['slow']:.0%} of the time; at each family's fastest period {ratio['fast']:.2f}x, a motor "
+        f"at its supply voltage up to {saturation['fast']:.0%} of the time."
+    )
+
+
+def _fractions(values: list | None) -> str:
+    return "-" if values is None else " / ".join(f"{v:.0%}" for v in values)
+
+
 def front_table() -> str:
     path = OPTIMISE / "front" / "front.json"
     if not path.is_file():
@@ -303,6 +483,9 @@ def main() -> None:
                 if part == "efficient":
                     write_efficient_spec()
                 run_command(part, args.workers)
+            elif part == "periods":
+                folder = folder_for(OPTIMISE / "periods", part)
+                write_periods(periods(args.workers), folder)
             elif part == "front":
                 folder = folder_for(OPTIMISE / "front", part)
                 write_front(front(args.workers), folder)
@@ -311,10 +494,11 @@ def main() -> None:
                 write_steering(steering(args.workers), folder)
     if args.write is not None:
         replace_block(args.write, "optimise", optimum_table())
+        replace_block(args.write, "periods", periods_table())
         replace_block(args.write, "front", front_table())
         replace_block(args.write, "steering", steering_table())
     else:
-        print(optimum_table(), front_table(), steering_table(), sep="\n\n")
+        print(optimum_table(), periods_table(), front_table(), steering_table(), sep="\n\n")
 
 
 if __name__ == "__main__":
