@@ -42,13 +42,13 @@ FRONT_FAMILIES = ("fourier", "circle")  # each run's baseline is the square's po
 BUDGET = {"fourier": 500, "circle": 200}  # evaluations per point of the front, the periods and the steering family
 HARMONICS = 3  # two harmonics could not match the square's speed (0.98x in 2000 evaluations); three pass it
 ROTATION_TOLERANCE_RAD = 0.01
-COMMANDS = ("fastest", "efficient", "analytic", "turn_left", "turn_right")  # each its SPEC, run by the command
+COMMANDS = ("fastest", "fastest_twice_the_voltage", "efficient", "analytic", "turn_left", "turn_right")  # SPECs
 PARTS = (*COMMANDS, "periods", "front", "steering")
-# the fastest and the most efficient gaits' physics step (in their SPECs): at the default 2.5 ms a fast gait's speed
-# is 2 % short, and a slow gait's cost of transport 1.9 %, of their values at a five times finer step; at 1 ms both
-# agree within 1 %. The front and the steering family run at the default step (each check says how far it holds).
+# the physics step of the fastest and the most efficient gaits (in their SPECs), the periods and the front: at the
+# default 2.5 ms a fast gait's speed is 2 % short, and a slow gait's cost of transport 1.9 %, of their values at a five
+# times finer step; at 1 ms both agree within 1 %. The steering family's slow gaits run at the default step, as the
+# follower runs them (each check says how far it holds).
 FINE_STEP = {"sim.timestep_s": 0.001}
-FIXED: dict = {}
 
 
 def translation_speed_mps() -> float:
@@ -95,6 +95,13 @@ def _optimise(text: str, workers: int, baseline: bool = True) -> dict:
         return optimise(load_spec(path), workers, baseline=baseline)["summary"]
 
 
+def largest_change(check: dict | None) -> float | None:
+    """The largest relative change (absolute) of a checked gait's figures at the five times finer step."""
+    changes = None if check is None else check["finer_timestep"]["relative_change"]
+    values = [abs(v) for v in (changes or {}).values() if v is not None]
+    return max(values) if values else None
+
+
 def front(workers: int) -> dict:
     """Per speed_min_mps, the least cost of transport of each family (its twin figures at the optimum)."""
     rows = []
@@ -104,14 +111,15 @@ def front(workers: int) -> dict:
             if name == "fourier":
                 top["harmonics"] = HARMONICS
             top |= {"max_evaluations": BUDGET[name], "seed": 0}
-            sections = {"fixed": FIXED, "free": {"period_s": {"low": 0.3, "high": 4.0}}}
+            sections = {"fixed": FINE_STEP, "free": {"period_s": {"low": 0.3, "high": 4.0}}}
             limits = {"speed_min_mps": speed}
             s = _optimise(spec_text(top, {**sections, "limits": limits}), workers, baseline=name == "fourier")
-            families = {name: (s["twin"], s["optimum"])}
+            families = {name: (s["twin"], s["optimum"], s["checks"]["optimum"])}
             if name == "fourier":
-                families["square"] = (s["baseline"], s["baseline"])
-            for fam, (twin, point) in families.items():
-                rows.append({"speed_min_mps": speed, "family": fam, "period_s": point["period_s"], **(twin or {})})
+                families["square"] = (s["baseline"], s["baseline"], s["checks"]["baseline"])
+            for fam, (twin, point, check) in families.items():
+                row = {"speed_min_mps": speed, "family": fam, "period_s": point["period_s"], **(twin or {})}
+                rows.append(row | {"finer_step_change": largest_change(check)})
                 print(f"front: {fam} at >= {speed} m/s: {twin}", flush=True)
     return {"rows": rows}
 
@@ -207,6 +215,7 @@ def periods(workers: int) -> dict:
             check = s["checks"][name]
             row[name] = {"speed_mps": twin["speed_mps"], "feasible": s[name]["feasible"]}
             row[name]["saturated_fraction"] = None if check is None else check["saturated_fraction"]
+            row[name]["swept_share"] = None if check is None else check["swept_share"]
         print(f"periods {period:g} s: {row}", flush=True)
         rows.append(row)
     return {"timestep_s": FINE_STEP["sim.timestep_s"], "rows": rows}
@@ -230,10 +239,10 @@ def steering(workers: int) -> dict:
             {"kind": "fourier", "direction": "ccw", "fourier": rows.tolist()}
             for rows in start_gaits(turn, found, far, f.amplitude_rad)
         ]
-        sections = {"fixed": {**FIXED, "gait.period_s": f.period_s}, "limits": limits, "start": starts}
+        sections = {"fixed": {"gait.period_s": f.period_s}, "limits": limits, "start": starts}
         s = _optimise(spec_text(top, sections), workers)
         print(f"steering {turn:+.2f}: {s['twin']} (offset square {s['baseline']})", flush=True)
-        as_run = {k: v for k, v in s["optimum"]["overrides"].items() if k not in FIXED}
+        as_run = s["optimum"]["overrides"]
         feasible = s["optimum"]["feasible"] and s["twin"]["speed_mps"] is not None  # a gait of the family, in limits
         if feasible:
             found[turn] = np.array(s["optimum"]["overrides"]["gait.fourier"])
@@ -370,13 +379,7 @@ def optimum_table() -> str:
         s = json.loads(path.read_text())
         t, b = s["twin"], s["baseline"]
         key = objective_figure(s["objective"])
-        changes = [
-            abs(v)
-            for check in s["checks"].values()
-            if check is not None
-            for v in check["finer_timestep"]["relative_change"].values()
-            if v is not None
-        ]
+        changes = [largest_change(check) for check in s["checks"].values()]
         lines.append(
             f"| `examples/optimise/{name}.toml` | {s['plant']} | {s['objective']} | {100 * t['speed_mps']:.2f} | "
             f"{_num(t['cost_of_transport'])} | {t['net_rotation_per_cycle_rad']:+.3f} | "
@@ -384,7 +387,7 @@ def optimum_table() -> str:
             f"{100 * s['optimum']['figures']['speed_mps']:.2f} | {100 * b['speed_mps']:.2f} | "
             f"{_num(b['cost_of_transport'])} | {b['net_rotation_per_cycle_rad']:+.3f} | {b['amplitude_rad']:.3g} | "
             f"{b['period_s']:.3g} | "
-            f"{t[key] / b[key]:.2f}x | {max(changes):.2%} |"
+            f"{t[key] / b[key]:.2f}x | {max(c for c in changes if c is not None):.2%} |"
         )
     return "\n".join(lines)
 
@@ -394,15 +397,16 @@ def periods_table() -> str:
     if not path.is_file():
         return "Not measured yet: `python scripts/gait_design.py periods` measures it."
     lines = [
-        "| period (s) | fastest straight loop (cm/s) | time at the supply voltage, rear / front | best square (cm/s) "
-        "| time at the supply voltage, rear / front | loop / square |",
-        "|---|---|---|---|---|---|",
+        "| period (s) | fastest straight loop (cm/s) | time at the supply voltage, rear / front | range of motion "
+        "made, of the asked | best square (cm/s) | time at the supply voltage | range of motion made | loop / square |",
+        "|---|---|---|---|---|---|---|---|",
     ]
     for r in json.loads(path.read_text())["rows"]:
         cells = []
         for name in ("optimum", "baseline"):
-            g, saturated = r[name], r[name]["saturated_fraction"]
-            cells += [f"{100 * g['speed_mps']:.2f}" if g["feasible"] else "none", _fractions(saturated)]
+            g = r[name]
+            cells += [f"{100 * g['speed_mps']:.2f}" if g["feasible"] else "none", _fractions(g["saturated_fraction"])]
+            cells.append(_fractions(g["swept_share"]))
         found = r["optimum"]["feasible"] and r["baseline"]["feasible"]
         ratio = f"{r['optimum']['speed_mps'] / r['baseline']['speed_mps']:.2f}x" if found else "-"
         lines.append(f"| {r['period_s']:g} | " + " | ".join(cells) + f" | {ratio} |")
@@ -410,11 +414,14 @@ def periods_table() -> str:
     if fastest.is_file():  # the period searched too: each family at its own fastest period
         f = json.loads(fastest.read_text())
         loop, square = f["optimum"], f["baseline"]
+        checks = f["checks"]
         cells = [
             f"{100 * f['twin']['speed_mps']:.2f} at {loop['period_s']:.3g} s",
-            _fractions(f["checks"]["optimum"]["saturated_fraction"]),
+            _fractions(checks["optimum"]["saturated_fraction"]),
+            _fractions(checks["optimum"].get("swept_share")),
             f"{100 * square['speed_mps']:.2f} at {square['period_s']:.3g} s",
-            _fractions(f["checks"]["baseline"]["saturated_fraction"]),
+            _fractions(checks["baseline"]["saturated_fraction"]),
+            _fractions(checks["baseline"].get("swept_share")),
         ]
         ratio = f["twin"]["speed_mps"] / square["speed_mps"]
         lines.append("| free (`fastest.toml`) | " + " | ".join(cells) + f" | {ratio:.2f}x |")
@@ -423,28 +430,35 @@ def periods_table() -> str:
 
 
 def _periods_verdict(rows: list[dict], fastest: dict) -> str:
-    """The loop's advantage over the square at the longest fixed period and at the fastest, with the largest share
-    of the time a motor spends at its supply voltage under each."""
+    """The loop's advantage over the square at the longest fixed period and at each family's fastest, with the
+    largest share of the time a motor spends at its supply voltage and the joints' range of motion made (the
+    least and the most share of the asked) under each."""
     slow = max((r for r in rows if r["optimum"]["feasible"] and r["baseline"]["feasible"]), key=lambda r: r["period_s"])
-    saturation = {
-        "slow": max(slow["optimum"]["saturated_fraction"] + slow["baseline"]["saturated_fraction"]),
-        "fast": max(
-            fastest["checks"]["optimum"]["saturated_fraction"] + fastest["checks"]["baseline"]["saturated_fraction"]
-        ),
+    runs = {
+        "slow": (slow["optimum"], slow["baseline"]),
+        "fast": (fastest["checks"]["optimum"], fastest["checks"]["baseline"]),
+    }
+    saturation = {k: max(run["saturated_fraction"][j] for run in pair for j in (0, 1)) for k, pair in runs.items()}
+    swept = {
+        k: [v for run in pair for v in (run.get("swept_share") or []) if v is not None] for k, pair in runs.items()
     }
     ratio = {
         "slow": slow["optimum"]["speed_mps"] / slow["baseline"]["speed_mps"],
         "fast": fastest["twin"]["speed_mps"] / fastest["baseline"]["speed_mps"],
     }
+    made = {
+        k: f", the joints making {min(v):.0%}-{max(v):.0%} of the range asked" if v else "" for k, v in swept.items()
+    }
     return (
         f"At {slow['period_s']:g} s the loop goes {ratio['slow']:.2f}x the square, a motor at its supply voltage at "
-        f"most {saturation['slow']:.0%} of the time; at each family's fastest period {ratio['fast']:.2f}x, a motor "
-        f"at its supply voltage up to {saturation['fast']:.0%} of the time."
+        f"most {saturation['slow']:.0%} of the time{made['slow']}; at each family's fastest period "
+        f"{ratio['fast']:.2f}x, a motor at its supply voltage up to {saturation['fast']:.0%} of the time{made['fast']}."
     )
 
 
 def _fractions(values: list | None) -> str:
-    return "-" if values is None else " / ".join(f"{v:.0%}" for v in values)
+    """Rear / front shares as percentages."""
+    return "-" if values is None else " / ".join("-" if v is None else f"{v:.0%}" for v in values)
 
 
 def front_table() -> str:
@@ -453,16 +467,19 @@ def front_table() -> str:
         return "Not measured yet: `python scripts/gait_design.py front` measures it."
     rows = json.loads(path.read_text())["rows"]
     lines = [
-        "| speed at least (cm/s) | fourier: CoT | speed | square: CoT | speed | circle: CoT | speed |",
-        "|---|---|---|---|---|---|---|",
+        "| speed at least (cm/s) | fourier: CoT | speed | square: CoT | speed | circle: CoT | speed "
+        "| 5x finer step: largest change |",
+        "|---|---|---|---|---|---|---|---|",
     ]
     for speed in dict.fromkeys(r["speed_min_mps"] for r in rows):
-        cells = []
+        cells, changes = [], []
         for fam in ("fourier", "square", "circle"):
             r = next((r for r in rows if r["speed_min_mps"] == speed and r["family"] == fam), {})
             feasible = r.get("speed_mps") is not None and r["speed_mps"] >= speed * 0.999
             cells += [_num(r.get("cost_of_transport")), f"{100 * r['speed_mps']:.2f}"] if feasible else ["none", "-"]
-        lines.append(f"| {100 * speed:.1f} | " + " | ".join(cells) + " |")
+            changes += [r["finer_step_change"]] if feasible and r.get("finer_step_change") is not None else []
+        largest = f"{max(changes):.2%}" if changes else "-"
+        lines.append(f"| {100 * speed:.1f} | " + " | ".join(cells) + f" | {largest} |")
     return "\n".join(lines)
 
 

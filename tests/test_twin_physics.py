@@ -236,6 +236,8 @@ def test_twin_gait_json_has_the_common_schema_and_motor_statistics(tmp_path):
     error = series["alpha"] - series["alpha_ref"]
     np.testing.assert_allclose(twin["joint_tracking"]["rms_error_rad"], np.sqrt(np.mean(error**2, axis=0)))
     np.testing.assert_allclose(twin["joint_tracking"]["max_abs_error_rad"], np.max(np.abs(error), axis=0))
+    for key, alpha in (("swept_rad", series["alpha"]), ("asked_rad", series["alpha_ref"])):
+        np.testing.assert_allclose(twin["joint_tracking"][key], alpha.max(axis=0) - alpha.min(axis=0))
     motors = twin["motors"]
     assert motors["joints"] == ["rear", "front"]
     for name, unit in (("voltage", "v"), ("current", "a")):

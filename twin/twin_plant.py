@@ -374,10 +374,13 @@ class TwinPlant:
 
 
 class JointTracking(TypedDict):
-    """RMS and largest joint error (rad), rear then front."""
+    """RMS and largest joint error (rad), and each joint's range of motion over the run (its largest less its
+    smallest angle, rad) as the joint made it and as the reference asked it; rear then front."""
 
     rms_error_rad: list[float]
     max_abs_error_rad: list[float]
+    swept_rad: list[float]
+    asked_rad: list[float]
 
 
 class MotorStatistics(TypedDict):
@@ -404,6 +407,8 @@ def run_statistics(traj: Trajectory, v_max: float) -> RunStatistics:
         "joint_tracking": {
             "rms_error_rad": np.sqrt(np.mean(err**2, axis=0)).tolist(),
             "max_abs_error_rad": np.max(np.abs(err), axis=0).tolist(),
+            "swept_rad": np.ptp(traj.alpha, axis=0).tolist(),
+            "asked_rad": np.ptp(traj.alpha_ref, axis=0).tolist(),
         },
         "motors": {
             "joints": list(JOINTS),

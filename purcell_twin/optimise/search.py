@@ -43,9 +43,10 @@ def cycles_for(period_s: float, min_duration_s: float, least: int) -> int:
 
 def evaluate_gait(preset: str, dotted: dict) -> dict:
     """One gait run (in a worker), its steady figures: speed (m/s), costs of transport, distance (m) and rotation
-    (rad) per cycle, and on the twin each motor's fraction of the time at its supply voltage and the joints' RMS
-    tracking error (rad). A gait :func:`refused` is a result without a run (``status`` refused, ``violation``),
-    a diverged or failed run a result with its error: not an exception."""
+    (rad) per cycle, and on the twin each motor's fraction of the time at its supply voltage, the joints' RMS
+    tracking error (rad) and the share of the asked range of motion each joint made. A gait :func:`refused` is a
+    result without a run (``status`` refused, ``violation``), a diverged or failed run a result with its error:
+    not an exception."""
 
     def run() -> dict:
         params = config.load(preset, dotted=dotted)
@@ -54,7 +55,8 @@ def evaluate_gait(preset: str, dotted: dict) -> dict:
             return {"status": "refused", "error": refusal[0], "violation": refusal[1]}
         return _steady_figures(params)
 
-    return {"figures": None, "saturated_fraction": None, "tracking_rms_rad": None, **commands.guarded(run)}
+    empty = {"figures": None, "saturated_fraction": None, "tracking_rms_rad": None, "swept_share": None}
+    return {**empty, **commands.guarded(run)}
 
 
 def refused(params) -> tuple[str, float] | None:
@@ -94,7 +96,14 @@ def _steady_figures(params) -> dict:
         "figures": figures,
         "saturated_fraction": None if motors is None else motors["saturated_fraction"],
         "tracking_rms_rad": None if tracking is None else tracking["rms_error_rad"],
+        "swept_share": None if tracking is None else swept_share(tracking),
     }
+
+
+def swept_share(tracking: dict) -> list[float | None]:
+    """Each joint's range of motion as made, a share of the range the reference asked (None for a joint asked
+    to stay still)."""
+    return [swept / asked if asked > 0 else None for swept, asked in zip(tracking["swept_rad"], tracking["asked_rad"])]
 
 
 MINIMISED = ("cost_of_transport", "turn_right")  # the objectives whose lower value is the better gait

@@ -56,6 +56,7 @@ def _check(search: Search, best: dict, plant: str | None = None) -> dict:
         "figures": at_step["figures"],
         "saturated_fraction": at_step["saturated_fraction"],
         "tracking_rms_rad": at_step["tracking_rms_rad"],
+        "swept_share": at_step["swept_share"],
         "status": at_step["status"],
         "error": at_step["error"],
         "finer_timestep": {
