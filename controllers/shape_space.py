@@ -82,6 +82,18 @@ def commandable_limit(params) -> float:
     return g.joint_limit_rad - max(abs(g.rear_joint_zero_rad), abs(g.front_joint_zero_rad))
 
 
+def gait_peak(kind: str, amplitude_rad: float, corners, ellipse_ratio: float, fourier=()) -> float:
+    """The largest |alpha| (rad) a gait of these (valid) parameters reaches at any instant: a polygon's largest
+    corner, a Fourier series' peak, a circle's larger semi-axis, a square's or bi-square's amplitude."""
+    if kind == "polygon":
+        return float(np.max(np.abs(np.asarray(corners, dtype=float))))
+    if kind == "fourier":
+        return fourier_peak(fourier)
+    if kind == "circle":
+        return amplitude_rad * max(1.0, ellipse_ratio)
+    return amplitude_rad  # square and bisquare reach +-A on both joints
+
+
 def check_gait_shape(
     kind: str, amplitude_rad: float, corners, ellipse_ratio: float, limit_rad: float, fourier=()
 ) -> None:
@@ -95,13 +107,9 @@ def check_gait_shape(
             raise ConfigError(f"gait.corners: a polygon gait needs at least 3 distinct corners, got {len(distinct)}")
         if np.any(np.linalg.norm(np.roll(pts, -1, axis=0) - pts, axis=1) == 0):
             raise ConfigError("gait.corners: two consecutive corners are equal")
-        peak = float(np.max(np.abs(pts)))
     elif kind == "fourier":
-        peak = fourier_peak(check_fourier_rows(fourier))
-    elif kind == "circle":
-        peak = amplitude_rad * max(1.0, ellipse_ratio)
-    else:  # square and bisquare reach +-A on both joints
-        peak = amplitude_rad
+        check_fourier_rows(fourier)
+    peak = gait_peak(kind, amplitude_rad, corners, ellipse_ratio, fourier)
     if peak > limit_rad + 1e-12:
         field = {"polygon": "gait.corners", "fourier": "gait.fourier"}.get(kind, "gait.amplitude_rad")
         raise ConfigError(

@@ -97,7 +97,32 @@ def _spec(tmp_path, text: str, name: str = "spec.toml"):
             '[[start]]\nkind = "square"\namplitude_rad = 1.2\n[limits]\namplitude_max_rad = 1.0',
             "start[1]: its loop reaches 1.2 rad, beyond the amplitude bound 1",
         ),
-        ("harmonics = 1" + '\n[[start]]\nkind = "circle"' * 41, "start: 41 gaits: at most 40, the first generation"),
+        (
+            "harmonics = 1" + '\n[[start]]\nkind = "circle"' * 41,
+            "start: 41 gaits: at most 40 (the first generation's 42 less",
+        ),
+        (
+            '[free.period_s]\nlow = 1\nhigh = 2\n[[start]]\nkind = "square"',
+            "start[1].period_s: missing (the period is free: a period in [1, 2] s)",
+        ),
+        (
+            '[free.period_s]\nlow = 1\nhigh = 2\n[[start]]\nkind = "square"\nperiod_s = -1',
+            "start[1].period_s: -1 s: within the free period's [1, 2] s",
+        ),
+        (  # a corner between the samples of an even traversal (the longest edges first) still counts
+            '[limits]\namplitude_max_rad = 1.0\n[[start]]\nkind = "polygon"\n'
+            "corners = [[0.0, 1.0], [-1.0, 0.2], [0.0, -1.0], [1.002, 0.0]]",
+            "start[1]: its loop reaches 1.002 rad, beyond the amplitude bound 1",
+        ),
+        (
+            'harmonics = 2\n[[start]]\nkind = "fourier"\nfourier = [[0, 0], [0.5, 0], [0, 0.5], [1, 0], [0, 1]]',
+            "start[1]: as 2 harmonic(s) a higher harmonic outweighs the first",
+        ),
+        (
+            'harmonics = 3\n[[start]]\nkind = "bisquare"\namplitude_rad = 1.5\n[[start]]\nkind = "fourier"\n'
+            "fourier = [[0, 0], [0.6, 0], [0, 0.6], [0.4, 0], [0, 0.4]]",  # an inner loop: 0.4 > 0.6 / 2
+            "start[2]: as 3 harmonic(s) its loop winds 2 times",
+        ),
     ],
 )
 def test_spec_errors_are_one_line_naming_the_entry(tmp_path, text, message):
@@ -256,7 +281,8 @@ def _fastest_found(tmp_path, starts: str) -> float:
     "gait.period_s" = 1.0
     """
     summary = optimise(load_spec(_spec(tmp_path, textwrap.dedent(text) + starts)), workers=1, baseline=False)["summary"]
-    assert summary["status"] == "completed" and summary["starts"] == starts.count("[[start]]")
+    assert summary["status"] == "completed" and len(summary["starts"]) == starts.count("[[start]]")
+    assert all(s["evaluated"] and s["status"] == "completed" for s in summary["starts"]), summary["starts"]
     return summary["optimum"]["value"]
 
 

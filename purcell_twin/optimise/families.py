@@ -100,6 +100,12 @@ def gait_loop(preset: str, overrides: dict, samples: int = 400) -> np.ndarray:
     return gait(np.arange(samples) * gait.period_s / samples)[0]
 
 
+def start_rows(preset: str, overrides: dict, harmonics: int) -> np.ndarray:
+    """The first ``harmonics`` Fourier rows ((2H + 1, 2) rad) of the loop the overrides select: a start gait as
+    the fourier family writes it (a loop with corners rounded by the truncation)."""
+    return fourier_of(gait_loop(preset, overrides), harmonics)
+
+
 def _pairs(rows: np.ndarray) -> list[list[float]]:
     return [[float(a), float(b)] for a, b in rows]
 

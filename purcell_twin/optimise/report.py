@@ -141,7 +141,7 @@ def markdown(spec: OptimiseSpec, summary: dict) -> str:
         f"{summary['family']} family"
         + (f" ({summary['harmonics']} harmonics)" if summary["harmonics"] else "")
         + f", searched on the {summary['plant']}"
-        + (f" from {summary['starts']} start gait(s) of the SPEC and a Latin hypercube" if summary["starts"] else "")
+        + (f" from {len(summary['starts'])} start gait(s) of the SPEC and a hypercube" if summary["starts"] else "")
         + f"; {summary['evaluations']} evaluations in "
         f"{summary['wall_time_s']:.1f} s on {summary['workers']} worker(s). Limits: speed at least "
         f"{limits['speed_min_mps']:g} m/s, "
@@ -172,6 +172,8 @@ def markdown(spec: OptimiseSpec, summary: dict) -> str:
         md.append(
             f"| {name} | {point['period_s']:.4g} | " + " | ".join(_num(f.get(k)) for k in FIGURES) + f" | {shown} |"
         )
+    if summary["starts"]:
+        md += ["", "## Start gaits", "", *_start_rows(summary["starts"])]
     optimum = summary["optimum"]
     if optimum is not None:
         md += ["", "## The optimum", "", "| coordinate | value (rad) |", "|---|---|"]
@@ -186,6 +188,25 @@ def markdown(spec: OptimiseSpec, summary: dict) -> str:
         "",
     ]
     return "\n".join(md)
+
+
+def _start_rows(starts: list[dict]) -> list[str]:
+    """The [[start]] gaits as the search evaluated them, a table."""
+    rows = [
+        "| start | kind | period (s) | status | within the limits | speed (m/s) | rotation per cycle (rad) |",
+        "|---|---|---|---|---|---|---|",
+    ]
+    for r in starts:
+        if not r["evaluated"]:
+            rows.append(f"| {r['start']} | {r['kind']} | {r['period_s']:.4g} | not evaluated (stopped) | - | - | - |")
+            continue
+        f = r["figures"] or {}
+        within = "yes" if r["feasible"] else "no"
+        rows.append(
+            f"| {r['start']} | {r['kind']} | {r['period_s']:.4g} | {r['status']} | {within} | "
+            f"{_num(f.get('speed_mps'))} | {_num(f.get('net_rotation_per_cycle_rad'))} |"
+        )
+    return rows
 
 
 def _loop(overrides: dict, preset: str) -> np.ndarray:

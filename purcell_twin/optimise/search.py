@@ -13,12 +13,10 @@ from scipy.optimize import differential_evolution, minimize
 from scipy.stats import qmc
 from tqdm import tqdm
 
-from controllers.gaits import gait_from_params
-from controllers.shape_space import largest_winding
+from purcell_twin.optimise.admissible import refused
 from purcell_twin.optimise.families import Family
 from purcell_twin.optimise.spec import GLOBAL_SHARE, OptimiseSpec, first_generation
 from purcell_twin.runs import commands
-from purcell_twin.runs.plants import plant_kind
 from purcell_twin.runs.pool import WorkerPool
 from purcell_twin.settings import config
 from twin.stop import StopToken
@@ -26,7 +24,6 @@ from twin.stop import StopToken
 INFEASIBLE = 1e6  # the penalised objective of a gait outside the limits: 1e6 (1 + its relative violation)
 LARGEST_VIOLATION = 999.0  # beyond it gaits outside the limits rank alike, and all before a failed run
 FAILED = 2e9  # of a run that diverged or failed
-TURN_SAMPLES = 720  # joint angles per period for the winding number: half a degree of phase apart
 FIGURES = (
     "speed_mps",
     "cost_of_transport",
@@ -57,25 +54,6 @@ def evaluate_gait(preset: str, dotted: dict) -> dict:
 
     empty = {"figures": None, "saturated_fraction": None, "tracking_rms_rad": None, "swept_share": None}
     return {**empty, **commands.guarded(run)}
-
-
-def refused(params) -> tuple[str, float] | None:
-    """Why a gait is not one of the search's, before any run, and how far from it (relative); None if it is.
-    Its loop may wind around no part of shape space more than once per cycle: at a given period, a loop
-    traversed twice, or with an inner loop of the same sense, is a faster gait in disguise. On a plant without
-    motors (the analytic model's joints follow any reference) its joints may not be asked to move faster than
-    the motors' no-load speed, which no motor of the robot exceeds (docs/design.md §9.2)."""
-    gait = gait_from_params(params)
-    alpha, alpha_dot, _ = gait(np.arange(TURN_SAMPLES) * gait.period_s / TURN_SAMPLES)
-    winds = largest_winding(alpha)
-    if winds > 1:
-        return f"its loop winds {winds} times around a part of shape space per cycle", winds - 1.0
-    fastest = float(np.max(np.abs(alpha_dot)))
-    limit = params.motor.no_load_speed_rad_s
-    if not plant_kind(params.gait.plant).motors and fastest > limit:
-        why = f"it asks a joint for {fastest:.3g} rad/s, beyond the motors' no-load {limit:.3g} rad/s"
-        return why, fastest / limit - 1
-    return None
 
 
 def _steady_figures(params) -> dict:

@@ -9,9 +9,10 @@ from pathlib import Path
 
 import numpy as np
 
-from controllers.gaits import gait_from_params
-from controllers.shape_space import commandable_limit
+from controllers.shape_space import commandable_limit, gait_peak
+from purcell_twin.optimise.admissible import refused
 from purcell_twin.optimise.families import family as gait_family
+from purcell_twin.optimise.families import fourier_rows, once_per_period, start_rows
 from purcell_twin.runs.plants import PLANTS
 from purcell_twin.settings import config
 from purcell_twin.settings.input_files import read_toml_input
@@ -63,7 +64,6 @@ EVALUATIONS_PER_COORDINATE = 4  # the least budget: a first generation and a Nel
 MAX_HARMONICS = 8
 # a [[start]] gait's own entries: what draws its loop (the plant, the cycles and the family's choices are the SPEC's)
 START_ENTRIES = {"kind", "fourier", "corners", "amplitude_rad", "ellipse_ratio", "direction", "period_s"}
-LOOP_SAMPLES = 720  # a start gait's loop sampled half a degree of phase apart (a polygon's corners among them)
 POPULATION = 40  # about this many points in differential evolution's generation (at least 5 per coordinate)
 GLOBAL_SHARE = 0.75  # of the budget for differential evolution; the rest polishes with Nelder-Mead
 DEFAULT_ROTATION_TOLERANCE_RAD = 0.01
@@ -203,41 +203,70 @@ def first_generation(dimension: int, budget: int) -> int:
 
 
 def _starts(
-    file: str, entries, preset: str, fixed: dict, period: tuple[float, float] | None, bound_rad: float, room: int
+    file: str,
+    entries,
+    preset: str,
+    base: dict,
+    period: tuple[float, float] | None,
+    harmonics: int,
+    bound_rad: float,
+    room: int,
 ) -> tuple[dict, ...]:
-    """The [[start]] gaits as dotted overrides, each checked: its entries gait parameters that draw a loop (a
-    period only where the period is free, within its range), the gait they select within the amplitude bound,
-    and no more of them than the first generation holds."""
+    """The [[start]] gaits as dotted overrides, each checked: its entries gait parameters that draw a loop (its
+    period where, and only where, the period is free, within its range), the gait within the amplitude bound,
+    and its first ``harmonics`` terms a gait the search admits (a loop traversed once per period, winding once,
+    on a plant without motors no faster than they go); no more of them than the first generation holds.
+    ``base``: the fixed overrides and the plant."""
     if not isinstance(entries, list) or not all(isinstance(e, dict) for e in entries):
         raise entry_error(file, "start", "expected tables ([[start]] with a gait's entries)")
     if len(entries) > room:
-        raise entry_error(file, "start", f"{len(entries)} gaits: at most {room}, the first generation's size")
+        why = f"{len(entries)} gaits: at most {room} (the first generation's {room + 2} less the best square's two)"
+        raise entry_error(file, "start", why)
     starts = []
     for i, entry in enumerate(entries, start=1):
         name = f"start[{i}]"
         refuse_unknown(file, f"{name}.", entry, START_ENTRIES)
         if "kind" not in entry:
             raise entry_error(file, f"{name}.kind", "missing (the gait kind that draws the loop, as gait.kind)")
-        if "period_s" in entry:
-            if period is None:
-                raise entry_error(file, f"{name}.period_s", "applies where the period is free ([free.period_s])")
-            low, high = period
-            given = number(file, f"{name}.period_s", entry["period_s"], positive=True)
-            if not low <= given <= high:
-                why = f"{given:g} s: within the free period's [{low:g}, {high:g}]"
-                raise entry_error(file, f"{name}.period_s", why)
+        _start_period(file, name, entry, period)
         dotted = {f"gait.{key}": value for key, value in entry.items()}
         try:
-            params = config.load(preset, dotted={**fixed, **dotted})
+            gait = config.load(preset, dotted={**base, **dotted}).gait
         except ConfigError as exc:
             raise entry_error(file, name, str(exc)) from None
-        gait = gait_from_params(params)
-        peak = float(np.max(np.abs(gait(np.linspace(0.0, gait.period_s, LOOP_SAMPLES, endpoint=False))[0])))
-        if peak > bound_rad + 1e-9:
+        peak = gait_peak(gait.kind, gait.amplitude_rad, gait.corners, gait.ellipse_ratio, gait.fourier)
+        if peak > bound_rad + 1e-12:
             why = f"its loop reaches {peak:.4g} rad, beyond the amplitude bound {bound_rad:.4g}"
             raise entry_error(file, name, why)
+        rows = start_rows(preset, {**base, **dotted}, harmonics)
+        x = rows.T.reshape(-1)
+        if not np.allclose(once_per_period(x), x, rtol=0.0, atol=1e-9):
+            why = f"as {harmonics} harmonic(s) a higher harmonic outweighs the first: a loop traversed more than once"
+            raise entry_error(file, name, why + " per period, which the search refuses")
+        as_run = fourier_rows(gait_family("fourier", bound_rad, harmonics).repaired(x))  # within the bound
+        series = {**base, **dotted, "gait.kind": "fourier", "gait.fourier": as_run.tolist(), "gait.direction": "ccw"}
+        try:
+            refusal = refused(config.load(preset, dotted=series))
+        except ConfigError as exc:
+            raise entry_error(file, name, f"as {harmonics} harmonic(s): {exc}") from None
+        if refusal is not None:
+            raise entry_error(file, name, f"as {harmonics} harmonic(s) {refusal[0]}, which the search refuses")
         starts.append(dotted)
     return tuple(starts)
+
+
+def _start_period(file: str, name: str, entry: dict, period: tuple[float, float] | None) -> None:
+    """A start's period_s: given where the period is free (within its range), not given where it is fixed."""
+    if period is None:
+        if "period_s" in entry:
+            raise entry_error(file, f"{name}.period_s", "applies where the period is free ([free.period_s])")
+        return
+    low, high = period
+    if "period_s" not in entry:
+        raise entry_error(file, f"{name}.period_s", f"missing (the period is free: a period in [{low:g}, {high:g}] s)")
+    given = number(file, f"{name}.period_s", entry["period_s"])
+    if not low <= given <= high:
+        raise entry_error(file, f"{name}.period_s", f"{given:g} s: within the free period's [{low:g}, {high:g}] s")
 
 
 def load_spec(file: str | Path) -> OptimiseSpec:
@@ -292,7 +321,8 @@ def load_spec(file: str | Path) -> OptimiseSpec:
         if family != "fourier":
             raise entry_error(name, "start", f"applies to the fourier family, and the family is {family}")
         room = first_generation(dimension, max_evaluations) - 2  # the best square's two seeds come first
-        starts = _starts(name, top["start"], preset, fixed, period, bound, room)
+        base = {**fixed, "gait.plant": plant}
+        starts = _starts(name, top["start"], preset, base, period, harmonics, bound, room)
     return OptimiseSpec(
         file=name,
         preset=preset,

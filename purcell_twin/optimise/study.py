@@ -12,7 +12,7 @@ import numpy as np
 from tqdm import tqdm
 
 from controllers.shape_space import fourier_peak
-from purcell_twin.optimise.families import family, fourier_of, gait_loop
+from purcell_twin.optimise.families import family, fourier_of, gait_loop, start_rows
 from purcell_twin.optimise.search import FIGURES, Search, evaluate_gait, objective_value
 from purcell_twin.optimise.spec import OptimiseSpec
 from purcell_twin.runs.pool import WorkerPool
@@ -88,17 +88,56 @@ def _seeds(spec: OptimiseSpec, baseline: Search, main: Search) -> tuple:
     return tuple(main.unit(main.family.repaired(x), best["period_s"]) for x in points)
 
 
-def _start_points(spec: OptimiseSpec, main: Search) -> tuple:
-    """The SPEC's [[start]] gaits as points of the Fourier family: each loop's first ``harmonics`` terms (a
-    loop with corners, such as a square, rounded by the truncation), at its own period where the period is free
-    (else the fixed one)."""
-    points = []
+def _start_gaits(spec: OptimiseSpec, main: Search) -> list[tuple[np.ndarray, float]]:
+    """The SPEC's [[start]] gaits as points of the Fourier family (repaired into its bound) and their periods:
+    each loop's first ``harmonics`` terms, at its own period where the period is free (else the fixed one)."""
+    gaits = []
     for overrides in spec.starts:
         dotted = {**spec.base(), **overrides}
         period = config.load(spec.preset, dotted=dotted).gait.period_s
-        x = fourier_of(gait_loop(spec.preset, dotted), spec.harmonics).T.reshape(-1)
-        points.append(main.unit(main.family.repaired(x), period))
-    return tuple(points)
+        x = start_rows(spec.preset, dotted, spec.harmonics).T.reshape(-1)
+        gaits.append((main.family.repaired(x), period))
+    return gaits
+
+
+class StartResult(TypedDict):
+    """A [[start]] gait as the search evaluated it (``evaluated`` false: stopped before its generation ran)."""
+
+    start: int
+    kind: str
+    period_s: float
+    evaluated: bool
+    status: str | None
+    feasible: bool | None
+    figures: dict | None
+
+
+def _start_results(spec: OptimiseSpec, main: Search, gaits: list[tuple[np.ndarray, float]]) -> list[StartResult]:
+    """Each start gait's evaluation, found in the family search's history by its coordinates and period."""
+    results: list[StartResult] = []
+    for i, ((x, period), overrides) in enumerate(zip(gaits, spec.starts), start=1):
+        coordinates = main.family.describe(x)
+        entry = next(
+            (
+                e
+                for e in main.history
+                if e["period_s"] == period
+                and np.allclose(list(e["coordinates"].values()), list(coordinates.values()), rtol=0.0, atol=1e-12)
+            ),
+            None,
+        )
+        results.append(
+            {
+                "start": i,
+                "kind": overrides["gait.kind"],
+                "period_s": period,
+                "evaluated": entry is not None,
+                "status": None if entry is None else entry["status"],
+                "feasible": None if entry is None else entry["feasible"],
+                "figures": None if entry is None else entry["figures"],
+            }
+        )
+    return results
 
 
 class Limits(TypedDict):
@@ -162,7 +201,7 @@ class OptimisationSummary(TypedDict):
     objective: str
     family: str
     harmonics: int | None
-    starts: int  # the SPEC's [[start]] gaits, in the family search's first generation
+    starts: list[StartResult]  # the SPEC's [[start]] gaits, in the family search's first generation
     limits: Limits
     period: Period
     workers: int
@@ -267,6 +306,7 @@ def optimise(spec: OptimiseSpec, workers: int, stop: StopToken | None = None, ba
         pool or contextlib.nullcontext(),
     ):
         main = Search(spec, family(spec.family, spec.bound_rad, spec.harmonics), "optimum", pool, bar, stop)
+        starts = _start_gaits(spec, main)
         square = main
         if spec.family != "square" and baseline:
             square = Search(spec, family("square", spec.bound_rad), "baseline", pool, bar, stop)
@@ -279,7 +319,8 @@ def optimise(spec: OptimiseSpec, workers: int, stop: StopToken | None = None, ba
                 seeds = _seeds(spec, square, main)
             elif spec.family == "square":
                 seeds = _square_seeds(main)
-            messages["optimum"] = main.run(spec.max_evaluations, seeds + _start_points(spec, main))
+            points = tuple(main.unit(x, period) for x, period in starts)
+            messages["optimum"] = main.run(spec.max_evaluations, seeds + points)
             for search in searches:
                 if search.best is not None:
                     checks[search.label] = _check(search, search.best, "twin")
@@ -297,7 +338,7 @@ def optimise(spec: OptimiseSpec, workers: int, stop: StopToken | None = None, ba
         "objective": spec.objective,
         "family": spec.family,
         "harmonics": spec.harmonics if spec.family == "fourier" else None,
-        "starts": len(spec.starts),
+        "starts": _start_results(spec, main, starts),
         "limits": _limits(spec),
         "period": _period(spec),
         "workers": workers,
