@@ -372,9 +372,10 @@ def test_a_stopped_optimisation_reports_its_best_point(tmp_path, family, sig, co
     """Ctrl-C or SIGTERM mid-search: the exit code says which, and the outputs hold the best point reached
     (its figures as evaluated, and its optimum.toml), with no worker left behind. A fourier search stopped
     while its baseline (the square's search, 120 runs first) is still running has no optimum yet: its report
-    gives the best square so far and says so, and writes no optimum.toml."""
+    gives the best square so far and says so, writes no optimum.toml, and reports its start gait unevaluated."""
     text = SQUARE_AT_ONE_SECOND.replace("max_evaluations = 150", "max_evaluations = 100000")
-    spec = _spec(tmp_path, text.replace('family = "square"', f'family = "{family}"'))
+    text = text.replace('family = "square"', f'family = "{family}"')
+    spec = _spec(tmp_path, text + ('[[start]]\nkind = "circle"\n' if family == "fourier" else ""))
     out = tmp_path / "out"
     proc = subprocess.Popen(
         [sys.executable, "-m", "purcell_twin.cli", "optimise", str(spec), "--out", str(out), "--workers", "2"],
@@ -405,6 +406,18 @@ def test_a_stopped_optimisation_reports_its_best_point(tmp_path, family, sig, co
         assert summary["optimum"] is None and not (out / "optimum.toml").exists()
         assert summary["baseline"]["value"] > 0 and summary["baseline"]["evaluations"] == len(rows) > 0
         assert "the optimum was not found yet" in (out / "report.md").read_text()
+        assert summary["starts"] == [  # its start gait waits for the family's first generation
+            {
+                "start": 1,
+                "kind": "circle",
+                "period_s": 1.0,
+                "evaluated": False,
+                "status": None,
+                "feasible": None,
+                "figures": None,
+            }
+        ]
+        assert "| 1 | circle | 1 | not evaluated (stopped) |" in (out / "report.md").read_text()
     leftover = subprocess.run(["pgrep", "-g", str(proc.pid)], capture_output=True, text=True)
     assert leftover.stdout.strip() == "", "workers left behind"
 

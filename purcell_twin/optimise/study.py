@@ -89,14 +89,15 @@ def _seeds(spec: OptimiseSpec, baseline: Search, main: Search) -> tuple:
 
 
 def _start_gaits(spec: OptimiseSpec, main: Search) -> list[tuple[np.ndarray, float]]:
-    """The SPEC's [[start]] gaits as points of the Fourier family (repaired into its bound) and their periods:
-    each loop's first ``harmonics`` terms, at its own period where the period is free (else the fixed one)."""
+    """The SPEC's [[start]] gaits as the search evaluates them: each loop's first ``harmonics`` terms, at its own
+    period where the period is free (else the fixed one), as a point of the search's box (within its bound and
+    its coordinates' ranges, the period a whole number of control periods)."""
     gaits = []
     for overrides in spec.starts:
         dotted = {**spec.base(), **overrides}
         period = config.load(spec.preset, dotted=dotted).gait.period_s
         x = start_rows(spec.preset, dotted, spec.harmonics).T.reshape(-1)
-        gaits.append((main.family.repaired(x), period))
+        gaits.append(main.point(main.unit(main.family.repaired(x), period)))
     return gaits
 
 
