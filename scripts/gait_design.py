@@ -183,7 +183,8 @@ def start_gaits(turn: float, found: dict[float, np.ndarray], far: dict, bound_ra
     """The loops a search for ``turn`` starts from, each turning ``turn`` per cycle where one is found: the blend of
     the straight gait towards each loop turning farthest that way, and the straight gait with its mean offset
     along the shape-space diagonal (which steers, as the offset square does); with the gait found for the
-    nearest smaller turn that way and the mirror image of the gait found for the opposite turn."""
+    nearest smaller turn that way and the mirror image of the gait found for the opposite turn; only gaits that
+    run (a blend the search would refuse, which the root may land on, is left out)."""
     if turn == 0.0 or 0.0 not in found:
         return []
     straight, sense = found[0.0], math.copysign(1.0, turn)
@@ -198,7 +199,7 @@ def start_gaits(turn: float, found: dict[float, np.ndarray], far: dict, bound_ra
     starts.append(found[max(nearer, key=abs)])
     if -turn in found:
         starts.append(mirrored(found[-turn]))
-    return [rows for rows in starts if rows is not None]
+    return [rows for rows in starts if rows is not None and _figures(rows, bound_rad)[0] is not None]  # each runs
 
 
 def periods(workers: int) -> dict:
