@@ -76,6 +76,11 @@ REJECTIONS = [
         "gait.corners: the gait reaches |alpha| = 2 rad, beyond the joint range",
     ),
     ({"gait.corners": "0.1,0.2"}, "gait.corners = '0.1,0.2': expected a list of [alpha1, alpha2] pairs"),
+    (
+        {"gait.kind": "fourier", "gait.fourier": [[False, False], [True, False], [False, True]]},
+        "gait.fourier = [[False, False], [True, False], [False, True]]: expected a list of [alpha1, alpha2] pairs",
+    ),
+    ({"gait.corners": [["1", "0"], [0, 1], [-1, 0]]}, "gait.corners = [['1', '0'], [0, 1], [-1, 0]]: expected a list"),
     ({"geometry.joint_limit_rad": 0.5}, "gait.amplitude_rad: the gait reaches |alpha| = 0.7854 rad"),
     ({"fluid.current_x_mps": float("nan")}, "fluid.current_x_mps = nan is out of range"),
     ({"hydro.C_D.x": 1}, "hydro.C_D is a setting, not a table"),

@@ -87,6 +87,10 @@ def _spec(tmp_path, text: str, name: str = "spec.toml"):
         ('[[start]]\nkind = "square"\nspeed = 1', "start[1].speed: unknown entry"),
         ('[[start]]\nkind = "square"\n[[start]]\nplant = "twin"', "start[2].plant: unknown entry"),
         ("[[start]]\namplitude_rad = 1.0", "start[1].kind: missing"),
+        (
+            '[[start]]\nkind = "square"\ncorners = [[1, 1], [-1, 1], [-1, -1]]',
+            "start[1].corners: does not apply to a square gait (its entries: amplitude_rad, direction, kind, period_s)",
+        ),
         ('[[start]]\nkind = "blob"', "start[1]: gait.kind"),
         ('[[start]]\nkind = "square"\nperiod_s = 1.0', "start[1].period_s: applies where the period is free"),
         (

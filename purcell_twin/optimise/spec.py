@@ -62,8 +62,16 @@ MIN_AMPLITUDE_RAD = 0.05  # limits.amplitude_max_rad: below it no gait swims mea
 MAX_SPEED_MPS = 1.0  # limits.speed_min_mps: ten times the fastest gait the motors drive
 EVALUATIONS_PER_COORDINATE = 4  # the least budget: a first generation and a Nelder-Mead simplex
 MAX_HARMONICS = 8
-# a [[start]] gait's own entries: what draws its loop (the plant, the cycles and the family's choices are the SPEC's)
-START_ENTRIES = {"kind", "fourier", "corners", "amplitude_rad", "ellipse_ratio", "direction", "period_s"}
+# a [[start]] gait's own entries: what draws its loop (the plant, the cycles and the family's choices are the SPEC's),
+# by the gait kind that reads them (controllers.gaits.make_gait)
+SHAPE_ENTRIES = {
+    "square": {"amplitude_rad"},
+    "bisquare": {"amplitude_rad"},
+    "circle": {"amplitude_rad", "ellipse_ratio"},
+    "polygon": {"corners"},
+    "fourier": {"fourier"},
+}
+START_ENTRIES = {"kind", "direction", "period_s"} | set().union(*SHAPE_ENTRIES.values())
 POPULATION = 40  # about this many points in differential evolution's generation (at least 5 per coordinate)
 GLOBAL_SHARE = 0.75  # of the budget for differential evolution; the rest polishes with Nelder-Mead
 DEFAULT_ROTATION_TOLERANCE_RAD = 0.01
@@ -228,6 +236,12 @@ def _starts(
         refuse_unknown(file, f"{name}.", entry, START_ENTRIES)
         if "kind" not in entry:
             raise entry_error(file, f"{name}.kind", "missing (the gait kind that draws the loop, as gait.kind)")
+        if entry["kind"] in SHAPE_ENTRIES:
+            own = SHAPE_ENTRIES[entry["kind"]] | {"kind", "direction", "period_s"}
+            extra = sorted(set(entry) - own)
+            if extra:
+                why = f"does not apply to a {entry['kind']} gait (its entries: {', '.join(sorted(own))})"
+                raise entry_error(file, f"{name}.{extra[0]}", why)
         _start_period(file, name, entry, period)
         dotted = {f"gait.{key}": value for key, value in entry.items()}
         try:

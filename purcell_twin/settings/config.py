@@ -62,10 +62,15 @@ def preset_table(name: str) -> dict:
     return _read_toml(text, f"preset {name}")
 
 
+def _is_number(value: Any) -> bool:
+    """A number as a parameter file writes one: an int or a float, not a flag (nor a string of digits)."""
+    return isinstance(value, (int, float)) and not isinstance(value, bool)
+
+
 def _check_value(path: str, meta: Mapping[str, Any], value: Any) -> Any:
     kind = meta["kind"]
     if kind in ("num", "optnum"):
-        if isinstance(value, bool) or not isinstance(value, (int, float)):
+        if not _is_number(value):
             raise ConfigError(
                 f"{path} = {value!r}: expected a number" + ("" if meta["unit"] == "-" else f" in {meta['unit']}")
             )
@@ -98,11 +103,12 @@ def _check_value(path: str, meta: Mapping[str, Any], value: Any) -> Any:
         return value
     if kind == "pairs":
         try:
-            pairs = tuple((float(a), float(b)) for a, b in value)
+            pairs = tuple((a, b) for a, b in value)
         except (TypeError, ValueError):
-            raise ConfigError(
-                f"{path} = {value!r}: expected a list of [{meta['names']}] pairs in {meta['unit']}"
-            ) from None
+            pairs = ((None, None),)
+        if isinstance(value, str) or not all(_is_number(c) for pair in pairs for c in pair):
+            raise ConfigError(f"{path} = {value!r}: expected a list of [{meta['names']}] pairs in {meta['unit']}")
+        pairs = tuple((float(a), float(b)) for a, b in pairs)
         if not all(math.isfinite(c) for pair in pairs for c in pair):
             raise ConfigError(f"{path}: every value must be a finite number in {meta['unit']}")
         return pairs
