@@ -124,6 +124,16 @@ def reverse(corners: np.ndarray) -> np.ndarray:
     return np.concatenate([corners[:1], corners[:0:-1]])
 
 
+# the parameters (beside the period, the direction and the profile) each gait kind reads in make_gait
+SHAPE_PARAMETERS = {
+    "square": ("amplitude_rad",),
+    "bisquare": ("amplitude_rad",),
+    "circle": ("amplitude_rad", "ellipse_ratio"),
+    "polygon": ("corners",),
+    "fourier": ("fourier",),
+}
+
+
 def make_gait(
     kind: str,
     amplitude_rad: float,

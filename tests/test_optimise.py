@@ -88,6 +88,19 @@ def _spec(tmp_path, text: str, name: str = "spec.toml"):
         ('[[start]]\nkind = "square"\n[[start]]\nplant = "twin"', "start[2].plant: unknown entry"),
         ("[[start]]\namplitude_rad = 1.0", "start[1].kind: missing"),
         (
+            '[[start]]\nkind = ["square"]',
+            "start[1].kind: ['square']: one of square, bisquare, circle, polygon, fourier",
+        ),
+        (
+            '[free.period_s]\nlow = 1\nhigh = 2\n[[start]]\nkind = "square"\nperiod_s = 1.2345',
+            "start[1].period_s: 1.2345 s: a whole number of control periods",
+        ),
+        (  # within the bound at every instant, yet a coefficient beyond the search's box
+            'harmonics = 3\n[limits]\namplitude_max_rad = 1.0\n[[start]]\nkind = "fourier"\n'
+            "fourier = [[0, 0], [1.15, 0], [0, 1.15], [0, 0], [0, 0], [-0.2, 0], [0, 0.2]]",
+            "start[1]: as 3 harmonic(s) its alpha1.cos1 is 1.15 rad, beyond the search's +-1 for every coefficient",
+        ),
+        (
             '[[start]]\nkind = "square"\ncorners = [[1, 1], [-1, 1], [-1, -1]]',
             "start[1].corners: does not apply to a square gait (its entries: amplitude_rad, direction, kind, period_s)",
         ),

@@ -100,6 +100,12 @@ def gait_loop(preset: str, overrides: dict, samples: int = 400) -> np.ndarray:
     return gait(np.arange(samples) * gait.period_s / samples)[0]
 
 
+def searched_rows(rows: np.ndarray, bound_rad: float) -> np.ndarray:
+    """Fourier rows as the fourier family's search runs them: within the bound, traversed once per period."""
+    harmonics = (len(rows) - 1) // 2
+    return fourier_rows(family("fourier", bound_rad, harmonics).repaired(np.asarray(rows, dtype=float).T.reshape(-1)))
+
+
 def start_rows(preset: str, overrides: dict, harmonics: int) -> np.ndarray:
     """The first ``harmonics`` Fourier rows ((2H + 1, 2) rad) of the loop the overrides select: a start gait as
     the fourier family writes it (a loop with corners rounded by the truncation)."""

@@ -27,7 +27,8 @@ def started_later(rows: np.ndarray, phase_rad: float) -> np.ndarray:
 
 
 def _distance(rows: np.ndarray, reference: np.ndarray) -> float:
-    """The mean square distance between two loops over a period, about their means (Parseval)."""
+    """Twice the mean square distance between two loops over a period, about their means (Parseval: the sum of
+    the squared differences of their cos and sin coefficients)."""
     return float(np.sum((rows[1:] - reference[1:]) ** 2))
 
 

@@ -141,7 +141,7 @@ def markdown(spec: OptimiseSpec, summary: dict) -> str:
         f"{summary['family']} family"
         + (f" ({summary['harmonics']} harmonics)" if summary["harmonics"] else "")
         + f", searched on the {summary['plant']}"
-        + (f" from {len(summary['starts'])} start gait(s) of the SPEC and a hypercube" if summary["starts"] else "")
+        + (f", {len(summary['starts'])} start gait(s) of the SPEC in its first generation" if summary["starts"] else "")
         + f"; {summary['evaluations']} evaluations in "
         f"{summary['wall_time_s']:.1f} s on {summary['workers']} worker(s). Limits: speed at least "
         f"{limits['speed_min_mps']:g} m/s, "

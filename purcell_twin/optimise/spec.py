@@ -9,10 +9,11 @@ from pathlib import Path
 
 import numpy as np
 
+from controllers.gaits import SHAPE_PARAMETERS
 from controllers.shape_space import commandable_limit, gait_peak
 from purcell_twin.optimise.admissible import refused
 from purcell_twin.optimise.families import family as gait_family
-from purcell_twin.optimise.families import fourier_rows, once_per_period, start_rows
+from purcell_twin.optimise.families import once_per_period, searched_rows, start_rows
 from purcell_twin.runs.plants import PLANTS
 from purcell_twin.settings import config
 from purcell_twin.settings.input_files import read_toml_input
@@ -62,16 +63,10 @@ MIN_AMPLITUDE_RAD = 0.05  # limits.amplitude_max_rad: below it no gait swims mea
 MAX_SPEED_MPS = 1.0  # limits.speed_min_mps: ten times the fastest gait the motors drive
 EVALUATIONS_PER_COORDINATE = 4  # the least budget: a first generation and a Nelder-Mead simplex
 MAX_HARMONICS = 8
-# a [[start]] gait's own entries: what draws its loop (the plant, the cycles and the family's choices are the SPEC's),
-# by the gait kind that reads them (controllers.gaits.make_gait)
-SHAPE_ENTRIES = {
-    "square": {"amplitude_rad"},
-    "bisquare": {"amplitude_rad"},
-    "circle": {"amplitude_rad", "ellipse_ratio"},
-    "polygon": {"corners"},
-    "fourier": {"fourier"},
-}
-START_ENTRIES = {"kind", "direction", "period_s"} | set().union(*SHAPE_ENTRIES.values())
+# a [[start]] gait's own entries: what draws its loop (the plant, the cycles and the family's choices are the SPEC's)
+START_COMMON = {"kind", "direction", "period_s"}
+START_ENTRIES = START_COMMON | {name for names in SHAPE_PARAMETERS.values() for name in names}
+DEFAULT_MIN_DURATION_S = 10.0  # each evaluation at least: its steady second half past the start from rest
 POPULATION = 40  # about this many points in differential evolution's generation (at least 5 per coordinate)
 GLOBAL_SHARE = 0.75  # of the budget for differential evolution; the rest polishes with Nelder-Mead
 DEFAULT_ROTATION_TOLERANCE_RAD = 0.01
@@ -218,6 +213,7 @@ def _starts(
     period: tuple[float, float] | None,
     harmonics: int,
     bound_rad: float,
+    control_period_s: float,
     room: int,
 ) -> tuple[dict, ...]:
     """The [[start]] gaits as dotted overrides, each checked: its entries gait parameters that draw a loop (its
@@ -236,13 +232,15 @@ def _starts(
         refuse_unknown(file, f"{name}.", entry, START_ENTRIES)
         if "kind" not in entry:
             raise entry_error(file, f"{name}.kind", "missing (the gait kind that draws the loop, as gait.kind)")
-        if entry["kind"] in SHAPE_ENTRIES:
-            own = SHAPE_ENTRIES[entry["kind"]] | {"kind", "direction", "period_s"}
+        if not isinstance(entry["kind"], str):
+            raise entry_error(file, f"{name}.kind", f"{entry['kind']!r}: one of {', '.join(SHAPE_PARAMETERS)}")
+        if entry["kind"] in SHAPE_PARAMETERS:
+            own = START_COMMON | set(SHAPE_PARAMETERS[entry["kind"]])
             extra = sorted(set(entry) - own)
             if extra:
                 why = f"does not apply to a {entry['kind']} gait (its entries: {', '.join(sorted(own))})"
                 raise entry_error(file, f"{name}.{extra[0]}", why)
-        _start_period(file, name, entry, period)
+        _start_period(file, name, entry, period, control_period_s)
         dotted = {f"gait.{key}": value for key, value in entry.items()}
         try:
             gait = config.load(preset, dotted={**base, **dotted}).gait
@@ -257,7 +255,13 @@ def _starts(
         if not np.allclose(once_per_period(x), x, rtol=0.0, atol=1e-9):
             why = f"as {harmonics} harmonic(s) a higher harmonic outweighs the first: a loop traversed more than once"
             raise entry_error(file, name, why + " per period, which the search refuses")
-        as_run = fourier_rows(gait_family("fourier", bound_rad, harmonics).repaired(x))  # within the bound
+        as_run = searched_rows(rows, bound_rad)
+        box = dict(zip(gait_family("fourier", bound_rad, harmonics).coordinates, as_run.T.reshape(-1)))
+        beyond = next((k for k, v in box.items() if abs(v) > bound_rad + 1e-12), None)
+        if beyond is not None:  # the search's box holds each coefficient within the bound
+            why = f"as {harmonics} harmonic(s) its {beyond} is {box[beyond]:.4g} rad, beyond the search's "
+            why += f"+-{bound_rad:.4g} for every coefficient"
+            raise entry_error(file, name, why)
         series = {**base, **dotted, "gait.kind": "fourier", "gait.fourier": as_run.tolist(), "gait.direction": "ccw"}
         try:
             refusal = refused(config.load(preset, dotted=series))
@@ -269,8 +273,11 @@ def _starts(
     return tuple(starts)
 
 
-def _start_period(file: str, name: str, entry: dict, period: tuple[float, float] | None) -> None:
-    """A start's period_s: given where the period is free (within its range), not given where it is fixed."""
+def _start_period(
+    file: str, name: str, entry: dict, period: tuple[float, float] | None, control_period_s: float
+) -> None:
+    """A start's period_s: given where the period is free (within its range, a whole number of control periods, as
+    the search's periods are), not given where it is fixed."""
     if period is None:
         if "period_s" in entry:
             raise entry_error(file, f"{name}.period_s", "applies where the period is free ([free.period_s])")
@@ -281,6 +288,11 @@ def _start_period(file: str, name: str, entry: dict, period: tuple[float, float]
     given = number(file, f"{name}.period_s", entry["period_s"])
     if not low <= given <= high:
         raise entry_error(file, f"{name}.period_s", f"{given:g} s: within the free period's [{low:g}, {high:g}] s")
+    periods = given / control_period_s
+    if abs(periods - round(periods)) > 1e-9:
+        whole = f"{math.floor(periods) * control_period_s:g} or {math.ceil(periods) * control_period_s:g} s"
+        why = f"{given:g} s: a whole number of control periods ({control_period_s:g} s), e.g. {whole}"
+        raise entry_error(file, f"{name}.period_s", why)
 
 
 def load_spec(file: str | Path) -> OptimiseSpec:
@@ -302,7 +314,7 @@ def load_spec(file: str | Path) -> OptimiseSpec:
     harmonics = whole_number(name, "harmonics", top.get("harmonics", 2), 1, MAX_HARMONICS)
     max_evaluations = whole_number(name, "max_evaluations", top.get("max_evaluations", 2000), 1, 1_000_000)
     seed = whole_number(name, "seed", top.get("seed", 0), 0)
-    min_duration_s = number(name, "min_duration_s", top.get("min_duration_s", 10.0), positive=True)
+    min_duration_s = number(name, "min_duration_s", top.get("min_duration_s", DEFAULT_MIN_DURATION_S), positive=True)
     if min_duration_s > 600:
         raise entry_error(name, "min_duration_s", f"{min_duration_s:g} s: at most 600 s per evaluation")
     fixed = _fixed(name, table(name, "fixed", top.get("fixed", {})), preset)
@@ -336,7 +348,8 @@ def load_spec(file: str | Path) -> OptimiseSpec:
             raise entry_error(name, "start", f"applies to the fourier family, and the family is {family}")
         room = first_generation(dimension, max_evaluations) - 2  # the best square's two seeds come first
         base = {**fixed, "gait.plant": plant}
-        starts = _starts(name, top["start"], preset, base, period, harmonics, bound, room)
+        control = params.pd.period_s
+        starts = _starts(name, top["start"], preset, base, period, harmonics, bound, control, room)
     return OptimiseSpec(
         file=name,
         preset=preset,

@@ -102,12 +102,13 @@ def _check_value(path: str, meta: Mapping[str, Any], value: Any) -> Any:
             raise ConfigError(f"{path} = {value!r}: valid choices are {', '.join(meta['options'])}")
         return value
     if kind == "pairs":
+        wrong = ConfigError(f"{path} = {value!r}: expected a list of [{meta['names']}] pairs in {meta['unit']}")
         try:
             pairs = tuple((a, b) for a, b in value)
         except (TypeError, ValueError):
-            pairs = ((None, None),)
+            raise wrong from None
         if isinstance(value, str) or not all(_is_number(c) for pair in pairs for c in pair):
-            raise ConfigError(f"{path} = {value!r}: expected a list of [{meta['names']}] pairs in {meta['unit']}")
+            raise wrong
         pairs = tuple((float(a), float(b)) for a, b in pairs)
         if not all(math.isfinite(c) for pair in pairs for c in pair):
             raise ConfigError(f"{path}: every value must be a finite number in {meta['unit']}")
