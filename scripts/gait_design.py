@@ -24,10 +24,10 @@ from readme_block import add_write_option, replace_block
 from scipy.optimize import brentq
 
 from purcell_twin import cli
-from purcell_twin.optimise.families import family, fourier_rows
+from purcell_twin.optimise.families import searched_rows
 from purcell_twin.optimise.loops import blended, mirrored
 from purcell_twin.optimise.search import cycles_for, evaluate_gait, objective_figure
-from purcell_twin.optimise.spec import load_spec
+from purcell_twin.optimise.spec import DEFAULT_MIN_DURATION_S, load_spec
 from purcell_twin.optimise.study import optimise
 from purcell_twin.output import figures, outputs
 from purcell_twin.settings import config
@@ -54,8 +54,9 @@ FINE_STEP = {"sim.timestep_s": 0.001}
 def translation_speed_mps() -> float:
     """The follower's translation primitive on the twin: the square of follow.amplitude_rad at follow.period_s."""
     f = config.load().follow
+    cycles = cycles_for(f.period_s, DEFAULT_MIN_DURATION_S, config.load().gait.cycles)
     dotted = {"gait.plant": "twin", "gait.kind": "square", "gait.amplitude_rad": f.amplitude_rad}
-    dotted |= {"gait.period_s": f.period_s, "gait.cycles": cycles_for(f.period_s, 10.0, config.load().gait.cycles)}
+    dotted |= {"gait.period_s": f.period_s, "gait.cycles": cycles}
     result = evaluate_gait(config.DEFAULT_PRESET, dotted)
     return result["figures"]["speed_mps"]
 
@@ -124,39 +125,29 @@ def front(workers: int) -> dict:
     return {"rows": rows}
 
 
-def turn_optimum(name: str) -> tuple[np.ndarray, float]:
-    """The Fourier rows of examples/optimise/NAME/ (turn_left or turn_right) and its turn per cycle on the twin."""
-    rows = tomllib.loads((OPTIMISE / name / "optimum.toml").read_text())["gait"]["fourier"]
-    turn = json.loads((OPTIMISE / name / "optimisation.json").read_text())["twin"]["net_rotation_per_cycle_rad"]
-    return np.array(rows), turn
+def turn_optimum(name: str) -> np.ndarray:
+    """The Fourier rows of the optimum of examples/optimise/NAME/ (turn_left or turn_right)."""
+    return np.array(tomllib.loads((OPTIMISE / name / "optimum.toml").read_text())["gait"]["fourier"])
 
 
-def extremes() -> dict[float, list[tuple[np.ndarray, float]]]:
-    """Per sense (+1 left, -1 right), the loops turning farthest that way: the turn optima and the mirror image of
-    the other sense's (its turn taken as the opposite, as for a symmetric swimmer)."""
+def extremes() -> dict[float, list[np.ndarray]]:
+    """Per sense (+1 left, -1 right), the loops turning farthest that way: the turn optimum of that sense and the
+    mirror image of the other sense's (which, for a symmetric swimmer, turns as far the other way)."""
     left, right = turn_optimum("turn_left"), turn_optimum("turn_right")
-    return {
-        1.0: [left, (mirrored(right[0]), -right[1])],
-        -1.0: [right, (mirrored(left[0]), -left[1])],
-    }
+    return {1.0: [left, mirrored(right)], -1.0: [right, mirrored(left)]}
 
 
 SHARES = np.linspace(0.1, 1.0, 10)  # the blend's shares tried for a bracket of the turn
 OFFSETS_RAD = np.linspace(-0.6, 0.6, 13)  # the diagonal offsets of the straight gait's mean tried likewise
 
 
-def repaired(rows: np.ndarray, bound_rad: float) -> np.ndarray:
-    """The loop as a search of the three-harmonic family would run it: within the bound, once per period."""
-    return fourier_rows(family("fourier", bound_rad, HARMONICS).repaired(rows.T.reshape(-1)))
-
-
 def _figures(rows: np.ndarray, bound_rad: float) -> tuple[float | None, float | None]:
     """The turn per cycle (rad) and speed (m/s) of a three-harmonic loop (repaired into the bound) at the
     follower's period on the twin, as a search evaluates it; None for a refused or failed gait."""
     f = config.load().follow
-    cycles = cycles_for(f.period_s, 10.0, config.load().gait.cycles)
+    cycles = cycles_for(f.period_s, DEFAULT_MIN_DURATION_S, config.load().gait.cycles)
     dotted = {"gait.plant": "twin", "gait.kind": "fourier", "gait.direction": "ccw", "gait.period_s": f.period_s}
-    dotted |= {"gait.fourier": repaired(rows, bound_rad).tolist(), "gait.cycles": cycles}
+    dotted |= {"gait.fourier": searched_rows(rows, bound_rad).tolist(), "gait.cycles": cycles}
     figures = evaluate_gait(config.DEFAULT_PRESET, dotted)["figures"]
     return (None, None) if figures is None else (figures["net_rotation_per_cycle_rad"], figures["speed_mps"])
 
@@ -173,7 +164,7 @@ def on_turn(make, values: np.ndarray, turn: float, bound_rad: float) -> np.ndarr
                 return float("nan") if got is None else got - turn
 
             try:
-                return repaired(make(brentq(miss, a, b, xtol=1e-3)), bound_rad)
+                return searched_rows(make(brentq(miss, a, b, xtol=1e-3)), bound_rad)
             except ValueError:  # a gait between them was refused: no root of a continuous turn there
                 continue
     return None
@@ -189,8 +180,7 @@ def start_gaits(turn: float, found: dict[float, np.ndarray], far: dict, bound_ra
         return []
     straight, sense = found[0.0], math.copysign(1.0, turn)
     starts = [
-        on_turn(lambda share, far=rows: blended(straight, far, share), SHARES, turn, bound_rad)
-        for rows, _ in far[sense]
+        on_turn(lambda share, far=rows: blended(straight, far, share), SHARES, turn, bound_rad) for rows in far[sense]
     ]
     offset = np.zeros_like(straight)
     offset[0] = 1.0
@@ -204,8 +194,8 @@ def start_gaits(turn: float, found: dict[float, np.ndarray], far: dict, bound_ra
 
 def periods(workers: int) -> dict:
     """Per fixed period, the fastest straight three-harmonic loop and the best square (its baseline), on the twin
-    at the fastest gait's step, with the time each spends with a motor at its supply voltage: where the motors
-    follow, the loop's shape wins; as the period shortens towards the fastest gait's, both are limited alike."""
+    at the fastest gait's step, with the time each spends with a motor at its supply voltage and the share of the
+    asked range of motion its joints make."""
     rows = []
     for period in PERIODS_S:
         top = {"plant": "twin", "objective": "speed", "family": "fourier", "harmonics": HARMONICS}
@@ -222,48 +212,71 @@ def periods(workers: int) -> dict:
     return {"timestep_s": FINE_STEP["sim.timestep_s"], "rows": rows}
 
 
+def steering_search(turn: float, starts: list[np.ndarray], workers: int) -> dict:
+    """The fastest three-harmonic gait turning ``turn`` per cycle at the follower's period and amplitude bound,
+    searched from ``starts`` too, and the offset square found by the same command: the family's entry."""
+    f = config.load().follow
+    top = {"plant": "twin", "objective": "speed", "family": "fourier", "harmonics": HARMONICS}
+    top |= {"max_evaluations": BUDGET["fourier"], "seed": 0}
+    limits = {
+        "net_rotation_per_cycle_rad": turn,
+        "rotation_tolerance_rad": ROTATION_TOLERANCE_RAD,
+        "amplitude_max_rad": f.amplitude_rad,
+    }
+    tables = [{"kind": "fourier", "direction": "ccw", "fourier": rows.tolist()} for rows in starts]
+    s = _optimise(spec_text(top, {"fixed": {"gait.period_s": f.period_s}, "limits": limits, "start": tables}), workers)
+    print(f"steering {turn:+.2f}: {s['twin']} (offset square {s['baseline']})", flush=True)
+    as_run = s["optimum"]["overrides"]
+    feasible = s["optimum"]["feasible"] and s["twin"]["speed_mps"] is not None  # a gait of the family, in limits
+    return {
+        "turn_per_cycle_rad": turn,
+        "period_s": f.period_s,
+        "fourier": as_run["gait.fourier"],
+        "feasible": feasible,
+        "starts": len(starts),
+        "twin": s["twin"],
+        "cycles": as_run["gait.cycles"],
+        "twin_default_step": evaluate_gait(config.DEFAULT_PRESET, as_run)["figures"] if feasible else None,
+        "finer_timestep_change": s["checks"]["optimum"]["finer_timestep"]["relative_change"],
+        "offset_square": {
+            k: s["baseline"][k]
+            for k in ("amplitude_rad", "offset_rad", "feasible", "speed_mps", "net_rotation_per_cycle_rad")
+        },
+    }
+
+
+def between_gaits(turn: float, found: dict[float, np.ndarray], far: dict, bound_rad: float) -> list[np.ndarray]:
+    """The loops a second search for ``turn`` starts from: the gait found for it, and the blend, turning ``turn``,
+    of the gaits found for the nearest turns either side of it that way (beyond the family's largest, each loop
+    turning farthest that way)."""
+    sense = math.copysign(1.0, turn)
+    inner = max((t for t in found if t * sense >= 0 and abs(t) < abs(turn)), key=abs)
+    outer = [t for t in found if t * sense > abs(turn)]
+    beyond = [found[min(outer, key=abs)]] if outer else far[sense]
+    starts = [found[turn]] if turn in found else []
+    for rows in beyond:
+        starts.append(on_turn(lambda share, far=rows: blended(found[inner], far, share), SHARES, turn, bound_rad))
+    return [rows for rows in starts if rows is not None and _figures(rows, bound_rad)[0] is not None]
+
+
 def steering(workers: int) -> dict:
     """The steering family at the follower's period and amplitude bound: per turn, the fastest Fourier gait
     and the fastest offset square (the baseline) that turn so much per cycle. The straight gait is searched
-    first, then the turns outwards, each search starting from :func:`start_gaits` as well."""
-    f = config.load().follow
+    first, then the turns outwards, each search starting from :func:`start_gaits` as well; then the turns inwards
+    again from :func:`between_gaits`, keeping the faster of each turn's two gaits."""
+    bound = config.load().follow.amplitude_rad
     far, found, gaits = extremes(), {}, {}
     for turn in sorted(TURNS_RAD, key=lambda t: (abs(t), t)):
-        top = {"plant": "twin", "objective": "speed", "family": "fourier", "harmonics": HARMONICS}
-        top |= {"max_evaluations": BUDGET["fourier"], "seed": 0}
-        limits = {
-            "net_rotation_per_cycle_rad": turn,
-            "rotation_tolerance_rad": ROTATION_TOLERANCE_RAD,
-            "amplitude_max_rad": f.amplitude_rad,
-        }
-        starts = [
-            {"kind": "fourier", "direction": "ccw", "fourier": rows.tolist()}
-            for rows in start_gaits(turn, found, far, f.amplitude_rad)
-        ]
-        sections = {"fixed": {"gait.period_s": f.period_s}, "limits": limits, "start": starts}
-        s = _optimise(spec_text(top, sections), workers)
-        print(f"steering {turn:+.2f}: {s['twin']} (offset square {s['baseline']})", flush=True)
-        as_run = s["optimum"]["overrides"]
-        feasible = s["optimum"]["feasible"] and s["twin"]["speed_mps"] is not None  # a gait of the family, in limits
-        if feasible:
-            found[turn] = np.array(s["optimum"]["overrides"]["gait.fourier"])
-        gaits[turn] = {
-            "turn_per_cycle_rad": turn,
-            "period_s": f.period_s,
-            "fourier": s["optimum"]["overrides"]["gait.fourier"],
-            "feasible": feasible,
-            "starts": len(starts),
-            "twin": s["twin"],
-            "cycles": as_run["gait.cycles"],
-            "twin_default_step": evaluate_gait(config.DEFAULT_PRESET, as_run)["figures"] if feasible else None,
-            "finer_timestep_change": s["checks"]["optimum"]["finer_timestep"]["relative_change"],
-            "offset_square": {
-                k: s["baseline"][k]
-                for k in ("amplitude_rad", "offset_rad", "feasible", "speed_mps", "net_rotation_per_cycle_rad")
-            },
-        }
+        gaits[turn] = steering_search(turn, start_gaits(turn, found, far, bound), workers)
+        if gaits[turn]["feasible"]:
+            found[turn] = np.array(gaits[turn]["fourier"])
+    for turn in sorted((t for t in TURNS_RAD if t != 0.0), key=lambda t: (-abs(t), t)):
+        again = steering_search(turn, between_gaits(turn, found, far, bound), workers)
+        first = gaits[turn]
+        if again["feasible"] and (not first["feasible"] or again["twin"]["speed_mps"] > first["twin"]["speed_mps"]):
+            gaits[turn], found[turn] = again, np.array(again["fourier"])
     ordered = [gaits[turn] for turn in TURNS_RAD]
-    return {"period_s": f.period_s, "amplitude_max_rad": f.amplitude_rad, "gaits": ordered}
+    return {"period_s": config.load().follow.period_s, "amplitude_max_rad": bound, "gaits": ordered}
 
 
 def family_toml(result: dict) -> str:
@@ -434,7 +447,10 @@ def _periods_verdict(rows: list[dict], fastest: dict) -> str:
     """The loop's advantage over the square at the longest fixed period and at each family's fastest, with the
     largest share of the time a motor spends at its supply voltage and the joints' range of motion made (the
     least and the most share of the asked) under each."""
-    slow = max((r for r in rows if r["optimum"]["feasible"] and r["baseline"]["feasible"]), key=lambda r: r["period_s"])
+    both = [r for r in rows if r["optimum"]["feasible"] and r["baseline"]["feasible"]]
+    if not both:
+        return "No fixed period has both a loop and a square within the limits."
+    slow = max(both, key=lambda r: r["period_s"])
     runs = {
         "slow": (slow["optimum"], slow["baseline"]),
         "fast": (fastest["checks"]["optimum"], fastest["checks"]["baseline"]),
