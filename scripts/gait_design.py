@@ -154,7 +154,8 @@ def _figures(rows: np.ndarray, bound_rad: float) -> tuple[float | None, float | 
 
 def on_turn(make, values: np.ndarray, turn: float, bound_rad: float) -> np.ndarray | None:
     """The loop ``make(v)`` that turns ``turn`` per cycle: the first neighbours of ``values`` (each a gait that
-    runs) between which the turn crosses ``turn``, then scipy's brentq between them; None if none crosses."""
+    runs) between which the turn crosses ``turn``, then scipy's brentq between them; None if none crosses, or
+    if the root found is a gait that does not run (refused: a blend may be, between two that run)."""
     turns = [_figures(make(v), bound_rad)[0] for v in values]
     for (a, ta), (b, tb) in zip(zip(values, turns), zip(values[1:], turns[1:])):
         if ta is not None and tb is not None and (ta - turn) * (tb - turn) <= 0:
@@ -164,9 +165,10 @@ def on_turn(make, values: np.ndarray, turn: float, bound_rad: float) -> np.ndarr
                 return float("nan") if got is None else got - turn
 
             try:
-                return searched_rows(make(brentq(miss, a, b, xtol=1e-3)), bound_rad)
+                root = searched_rows(make(brentq(miss, a, b, xtol=1e-3)), bound_rad)
             except ValueError:  # a gait between them was refused: no root of a continuous turn there
                 continue
+            return root if _figures(root, bound_rad)[0] is not None else None
     return None
 
 
@@ -174,8 +176,8 @@ def start_gaits(turn: float, found: dict[float, np.ndarray], far: dict, bound_ra
     """The loops a search for ``turn`` starts from, each turning ``turn`` per cycle where one is found: the blend of
     the straight gait towards each loop turning farthest that way, and the straight gait with its mean offset
     along the shape-space diagonal (which steers, as the offset square does); with the gait found for the
-    nearest smaller turn that way and the mirror image of the gait found for the opposite turn; only gaits that
-    run (a blend the search would refuse, which the root may land on, is left out)."""
+    nearest smaller turn that way and the mirror image of the gait found for the opposite turn (both found by a
+    search, so gaits that run)."""
     if turn == 0.0 or 0.0 not in found:
         return []
     straight, sense = found[0.0], math.copysign(1.0, turn)
@@ -189,7 +191,7 @@ def start_gaits(turn: float, found: dict[float, np.ndarray], far: dict, bound_ra
     starts.append(found[max(nearer, key=abs)])
     if -turn in found:
         starts.append(mirrored(found[-turn]))
-    return [rows for rows in starts if rows is not None and _figures(rows, bound_rad)[0] is not None]  # each runs
+    return [rows for rows in starts if rows is not None]
 
 
 def periods(workers: int) -> dict:
@@ -256,7 +258,7 @@ def between_gaits(turn: float, found: dict[float, np.ndarray], far: dict, bound_
     starts = [found[turn]] if turn in found else []
     for rows in beyond:
         starts.append(on_turn(lambda share, far=rows: blended(found[inner], far, share), SHARES, turn, bound_rad))
-    return [rows for rows in starts if rows is not None and _figures(rows, bound_rad)[0] is not None]
+    return [rows for rows in starts if rows is not None]
 
 
 def steering(workers: int) -> dict:

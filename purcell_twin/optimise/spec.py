@@ -13,7 +13,7 @@ from controllers.gaits import SHAPE_PARAMETERS
 from controllers.shape_space import commandable_limit, gait_peak
 from purcell_twin.optimise.admissible import refused
 from purcell_twin.optimise.families import family as gait_family
-from purcell_twin.optimise.families import once_per_period, searched_rows, start_rows
+from purcell_twin.optimise.families import once_per_period, start_rows
 from purcell_twin.runs.plants import PLANTS
 from purcell_twin.settings import config
 from purcell_twin.settings.input_files import read_toml_input
@@ -73,6 +73,16 @@ DEFAULT_ROTATION_TOLERANCE_RAD = 0.01
 
 
 @dataclass(frozen=True)
+class StartGait:
+    """A [[start]] gait as the fourier family's search runs it: its kind as the SPEC gave it, its period (s) and
+    its point (the first harmonics' coefficients, rad, within the family's bound)."""
+
+    kind: str
+    period_s: float
+    point: np.ndarray
+
+
+@dataclass(frozen=True)
 class OptimiseSpec:
     """A checked SPEC: ``period`` is (low, high) s where the period is free, else None (``fixed_period_s``);
     ``rotation`` the turn per cycle (rad) the gait must make and its tolerance (by default 0 +- 0.01 rad: a
@@ -97,7 +107,7 @@ class OptimiseSpec:
     rotation: tuple[float, float] | None
     bound_rad: float
     source: str
-    starts: tuple[dict, ...] = ()  # [[start]]: each a gait's dotted overrides (gait.kind, gait.fourier, ...)
+    starts: tuple[StartGait, ...] = ()  # [[start]], as the fourier family's points
 
     def base(self, plant: str | None = None) -> dict:
         """The overrides every evaluation shares: the fixed ones and the plant (``plant``, else the SPEC's)."""
@@ -215,8 +225,8 @@ def _starts(
     bound_rad: float,
     control_period_s: float,
     room: int,
-) -> tuple[dict, ...]:
-    """The [[start]] gaits as dotted overrides, each checked: its entries gait parameters that draw a loop (its
+) -> tuple[StartGait, ...]:
+    """The [[start]] gaits as the search runs them, each checked: its entries gait parameters that draw a loop (its
     period where, and only where, the period is free, within its range), the gait within the amplitude bound,
     and its first ``harmonics`` terms a gait the search admits (a loop traversed once per period, winding once,
     on a plant without motors no faster than they go); no more of them than the first generation holds.
@@ -226,7 +236,7 @@ def _starts(
     if len(entries) > room:
         why = f"{len(entries)} gaits: at most {room} (the first generation's {room + 2} less the best square's two)"
         raise entry_error(file, "start", why)
-    starts = []
+    fourier, starts = gait_family("fourier", bound_rad, harmonics), []
     for i, entry in enumerate(entries, start=1):
         name = f"start[{i}]"
         refuse_unknown(file, f"{name}.", entry, START_ENTRIES)
@@ -250,26 +260,23 @@ def _starts(
         if peak > bound_rad + 1e-12:
             why = f"its loop reaches {peak:.4g} rad, beyond the amplitude bound {bound_rad:.4g}"
             raise entry_error(file, name, why)
-        rows = start_rows(preset, {**base, **dotted}, harmonics)
-        x = rows.T.reshape(-1)
+        x = start_rows(preset, {**base, **dotted}, harmonics).T.reshape(-1)
         if not np.allclose(once_per_period(x), x, rtol=0.0, atol=1e-9):
             why = f"as {harmonics} harmonic(s) a higher harmonic outweighs the first: a loop traversed more than once"
             raise entry_error(file, name, why + " per period, which the search refuses")
-        as_run = searched_rows(rows, bound_rad)
-        box = dict(zip(gait_family("fourier", bound_rad, harmonics).coordinates, as_run.T.reshape(-1)))
+        box = fourier.describe(x)  # the coefficients as the search runs them, within the bound
         beyond = next((k for k, v in box.items() if abs(v) > bound_rad + 1e-12), None)
         if beyond is not None:  # the search's box holds each coefficient within the bound
             why = f"as {harmonics} harmonic(s) its {beyond} is {box[beyond]:.4g} rad, beyond the search's "
             why += f"+-{bound_rad:.4g} for every coefficient"
             raise entry_error(file, name, why)
-        series = {**base, **dotted, "gait.kind": "fourier", "gait.fourier": as_run.tolist(), "gait.direction": "ccw"}
         try:
-            refusal = refused(config.load(preset, dotted=series))
+            refusal = refused(config.load(preset, dotted={**base, **dotted, **fourier.overrides(x)}))
         except ConfigError as exc:
             raise entry_error(file, name, f"as {harmonics} harmonic(s): {exc}") from None
         if refusal is not None:
             raise entry_error(file, name, f"as {harmonics} harmonic(s) {refusal[0]}, which the search refuses")
-        starts.append(dotted)
+        starts.append(StartGait(kind=entry["kind"], period_s=gait.period_s, point=fourier.repaired(x)))
     return tuple(starts)
 
 
@@ -342,7 +349,7 @@ def load_spec(file: str | Path) -> OptimiseSpec:
     params = config.load(preset, dotted=fixed)
     limits = table(name, "limits", top.get("limits", {}))
     speed_min, rotation, bound = _limits(name, limits, commandable_limit(params), objective in TURN_OBJECTIVES)
-    starts: tuple[dict, ...] = ()
+    starts: tuple[StartGait, ...] = ()
     if "start" in top:
         if family != "fourier":
             raise entry_error(name, "start", f"applies to the fourier family, and the family is {family}")

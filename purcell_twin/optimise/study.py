@@ -12,7 +12,7 @@ import numpy as np
 from tqdm import tqdm
 
 from controllers.shape_space import fourier_peak
-from purcell_twin.optimise.families import family, fourier_of, gait_loop, start_rows
+from purcell_twin.optimise.families import family, start_rows
 from purcell_twin.optimise.search import FIGURES, Search, evaluate_gait, objective_value
 from purcell_twin.optimise.spec import OptimiseSpec
 from purcell_twin.runs.pool import WorkerPool
@@ -74,7 +74,7 @@ def _seeds(spec: OptimiseSpec, baseline: Search, main: Search) -> tuple:
     best = baseline.best
     if best is None or best["figures"] is None:
         return ()
-    rows = fourier_of(gait_loop(spec.preset, baseline.dotted(best["x"], best["period_s"])), spec.harmonics)
+    rows = start_rows(spec.preset, baseline.dotted(best["x"], best["period_s"]), spec.harmonics)
     ellipse = rows.copy()
     ellipse[3:] = 0.0
     harmonic = ellipse.copy()
@@ -89,16 +89,9 @@ def _seeds(spec: OptimiseSpec, baseline: Search, main: Search) -> tuple:
 
 
 def _start_gaits(spec: OptimiseSpec, main: Search) -> list[tuple[np.ndarray, float]]:
-    """The SPEC's [[start]] gaits as the search evaluates them: each loop's first ``harmonics`` terms, at its own
-    period where the period is free (else the fixed one), as a point of the search's box (within its bound and
-    its coordinates' ranges, the period a whole number of control periods)."""
-    gaits = []
-    for overrides in spec.starts:
-        dotted = {**spec.base(), **overrides}
-        period = config.load(spec.preset, dotted=dotted).gait.period_s
-        x = start_rows(spec.preset, dotted, spec.harmonics).T.reshape(-1)
-        gaits.append(main.point(main.unit(main.family.repaired(x), period)))
-    return gaits
+    """The SPEC's [[start]] gaits as the search evaluates them: each as a point of the search's box (its
+    coordinates' ranges, the period a whole number of control periods) and its period (s)."""
+    return [main.point(main.unit(start.point, start.period_s)) for start in spec.starts]
 
 
 class StartResult(TypedDict):
@@ -116,7 +109,7 @@ class StartResult(TypedDict):
 def _start_results(spec: OptimiseSpec, main: Search, gaits: list[tuple[np.ndarray, float]]) -> list[StartResult]:
     """Each start gait's evaluation, found in the family search's history by its coordinates and period."""
     results: list[StartResult] = []
-    for i, ((x, period), overrides) in enumerate(zip(gaits, spec.starts), start=1):
+    for i, ((x, period), start) in enumerate(zip(gaits, spec.starts), start=1):
         coordinates = main.family.describe(x)
         entry = next(
             (
@@ -130,7 +123,7 @@ def _start_results(spec: OptimiseSpec, main: Search, gaits: list[tuple[np.ndarra
         results.append(
             {
                 "start": i,
-                "kind": overrides["gait.kind"],
+                "kind": start.kind,
                 "period_s": period,
                 "evaluated": entry is not None,
                 "status": None if entry is None else entry["status"],
