@@ -87,6 +87,16 @@ class Follow:
         0.05,
         600.0,
     )
+    steer_period_s: float = num(
+        1.5,
+        "s",
+        "estimate",
+        "steer: the period of the steering family and of its rotations on the spot (follow.period_s is rotate's); "
+        "a shorter period swims and turns faster against a current, until the motors lag: 1.5 s kept the band in "
+        "the most currents of 1, 1.25, 1.5, 1.75 and 2 s (docs/design.md §7.6)",
+        0.05,
+        600.0,
+    )
     intercept_rad: float = num(
         0.22,
         "rad",
@@ -137,3 +147,9 @@ class Follow:
         0.5,
         100.0,
     )
+
+    @property
+    def primitive_period_s(self) -> float:
+        """The period of the primitives this correction runs, s: follow.steer_period_s to steer, else
+        follow.period_s."""
+        return self.steer_period_s if self.correction == "steer" else self.period_s

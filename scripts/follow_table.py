@@ -205,6 +205,8 @@ def seed_jobs() -> list[tuple[str, str, str, dict]]:
             for case, threshold in (("case 1", 0.10), ("case 2", 0.20)):
                 dotted = {"follow.threshold_m": threshold, "mocap.seed": seed}
                 jobs.append(("twin", path, f"seed {seed}|{case}|still|rotate", dotted))
+                alike = {**dotted, "follow.period_s": config.load().follow.steer_period_s}
+                jobs.append(("twin", path, f"seed {seed}|{case}|still|rotate at steering's period", alike))
     return jobs
 
 
@@ -213,8 +215,12 @@ def seed_verdicts(runs: dict) -> list[str]:
     steer = {key: s for key, s in runs.items() if key[1].endswith("|steer")}
     still = {(path, label.split("|")[0]): s for (path, label), s in steer.items() if "|still|" in label}
     rotate = {(path, *label.split("|")[:2]): s for (path, label), s in runs.items() if label.endswith("|rotate")}
+    alike = {
+        (path, *label.split("|")[:2]): s for (path, label), s in runs.items() if label.endswith("steering's period")
+    }
     current = {key: s for key, s in steer.items() if "|still|" not in key[1]}
     compared = [(still[(path, seed)], r) for (path, seed, _), r in rotate.items()]
+    compared_alike = [(still[(path, seed)], r) for (path, seed, _), r in alike.items()]
     in_time = [
         s["reached_end"] and s["time_to_end_s"] <= 1.5 * still[(path, label.split("|")[0])]["time_to_end_s"]
         for (path, label), s in current.items()
@@ -224,7 +230,11 @@ def seed_verdicts(runs: dict) -> list[str]:
         f"cycle-mean RMS at most 2 cm in {sum(s['rms_cycle_mean_error_m'] <= 0.02 for s in still.values())}; "
         f"against rotate on the same seed and path ({len(compared)} pairs, both cases), MSE at most 0.7x rotate's "
         f"in {sum(s['mse_m2'] <= 0.7 * r['mse_m2'] for s, r in compared)} and no slower in "
-        f"{sum(s['time_to_end_s'] <= r['time_to_end_s'] + 1e-6 for s, r in compared)}.",
+        f"{sum(s['time_to_end_s'] <= r['time_to_end_s'] + 1e-6 for s, r in compared)}; against rotate run at "
+        f"steering's period (follow.period_s = follow.steer_period_s, {config.load().follow.steer_period_s:g} s), "
+        f"MSE at most 0.7x in {sum(s['mse_m2'] <= 0.7 * r['mse_m2'] for s, r in compared_alike)} and no slower in "
+        f"{sum(s['time_to_end_s'] <= r['time_to_end_s'] + 1e-6 for s, r in compared_alike)} of "
+        f"{len(compared_alike)}.",
         f"- Over the same seeds in the eight currents ({len(current)} runs): cycle-mean RMS at most 3 cm in "
         f"{sum(s['rms_cycle_mean_error_m'] <= 0.03 for s in current.values())}, largest at most 10 cm in "
         f"{sum(s['max_abs_cycle_mean_error_m'] <= 0.10 for s in current.values())}, the end within 1.5x the "

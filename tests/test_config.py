@@ -91,6 +91,11 @@ REJECTIONS = [
     ),
     ({"follow.amplitude_rad": 1.56}, "follow.amplitude_rad = 1.56 rad is beyond the joint range +-1.5358 rad"),
     ({"follow.eval_every": 0}, "follow.eval_every = 0 is out of range: valid [1, 1000]"),
+    (
+        {"follow.steer_period_s": 1.003},
+        "follow.steer_period_s = 1.003 s is not a whole number of the twin's control periods (1/pd.rate_hz = 0.005 s)",
+    ),
+    ({"follow.period_s": 2.0001}, "follow.period_s = 2.0001 s is not a whole number of the twin's control periods"),
     ({"mocap.loss": 1.0}, "mocap.loss = 1.0 is out of range: valid [0, 0.95]"),
     ({"geometry.rear_joint_zero_rad": 0.5}, "geometry.rear_joint_zero_rad = 0.5 is out of range: valid [-0.2, 0.2]"),
 ]

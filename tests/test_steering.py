@@ -24,16 +24,17 @@ STEER = {"follow.correction": "steer"}
 
 @pytest.fixture(scope="module")
 def family():
-    params = config.load()
-    return library(make_plant(params, "twin"), params.follow.amplitude_rad, params.follow.period_s, "steer")
+    params = config.load(dotted=STEER)
+    return library(make_plant(params, "twin"), params.follow.amplitude_rad, params.follow.primitive_period_s, "steer")
 
 
 def test_the_family_chains_through_one_shape_and_turns_both_ways_without_swimming_sideways(family):
-    """Every member starts at the steering anchor (-A, 0); on the twin the family turns from below -0.15 to above
-    +0.15 rad per cycle; the members turning at most 0.1 rad per cycle off the straight gait keep at least 95 % of
-    its distance per cycle (measured: 100-112 %); and every member moves within 10 degrees of the straight gait's
-    direction (measured: 6.6 degrees at most; narrowing the rear joint's range instead moves it 22-54 degrees), so
-    that a member turns the swimmer without carrying it sideways."""
+    """Every member starts at the steering anchor (-A, 0); on the twin at follow.steer_period_s the family turns
+    from below -0.15 to above +0.15 rad per cycle (measured: -0.18 to +0.22); the members turning at most 0.1 rad per
+    cycle off the straight gait keep at least 95 % of its distance per cycle (measured: 97-108 %); and every member
+    moves within 10 degrees of the straight gait's direction (measured: 7.6 degrees at most; narrowing the rear
+    joint's range instead moves it 22-54 degrees), so that a member turns the swimmer without carrying it
+    sideways."""
     a = config.load().follow.amplitude_rad
     straight = family["translate"]
     assert all(np.allclose(p.gait.start, steering_anchor(a)) for p in family.values())
@@ -54,24 +55,42 @@ def test_the_family_chains_through_one_shape_and_turns_both_ways_without_swimmin
 def test_in_still_water_steering_keeps_2_cm_with_under_07x_rotates_mse_and_is_no_slower(path, seed):
     """The still-water target on two motion-capture seeds: steering reaches the end with a cycle-mean RMS error
     (after the first 10 s) of at most 2 cm, an MSE of at most 0.7x rotate's in both cases, and no later than
-    rotate in either case; and it steers more cycles than it rotates on the spot. Measured on the twin, seeds 0
-    and 1: RMS 0.8-1.4 cm; MSE 10.1-12.8 cm² against rotate's 34.9-107.2; the end in 54-64 s against 54-82 s
-    (the straight path in case 2 is as fast: 54 s both); 20-24 steering cycles against 3-7 rotations."""
+    rotate in either case; and it steers more cycles than it rotates on the spot. Steering swims at
+    follow.steer_period_s (1.5 s), rotate at follow.period_s (2 s), so the MSE is also held against rotate run at
+    steering's period, where the shorter cycle does not favour steering. Measured on the twin, seeds 0 and 1: RMS
+    0.4-1.2 cm; MSE 9.4-11.7 cm² against rotate's 34.9-107.2 (49.5-155.5 at 1.5 s); the end in 39-52.5 s against
+    54-82 s (37.5-61.5 s at 1.5 s); 16-23 steering cycles against 3-11 rotations."""
     steer, _ = run_follow(config.load(dotted={**STEER, "follow.path": path, "mocap.seed": seed}))
     assert steer["reached_end"] and steer["correction"] == "steer"
     assert steer["rms_cycle_mean_error_m"] <= 0.02
     assert steer["n_steering_primitives"] > steer["n_rotation_primitives"]
+    steer_period = config.load(dotted=STEER).follow.steer_period_s
     for threshold in (0.10, 0.20):
         dotted = {"follow.path": path, "mocap.seed": seed, "follow.threshold_m": threshold}
         rotate, _ = run_follow(config.load(dotted=dotted))
         assert steer["mse_m2"] <= 0.7 * rotate["mse_m2"], threshold
         assert steer["time_to_end_s"] <= rotate["time_to_end_s"] + 1e-6, threshold
+        alike, _ = run_follow(config.load(dotted={**dotted, "follow.period_s": steer_period}))
+        assert steer["mse_m2"] <= 0.7 * alike["mse_m2"], threshold
+
+
+def test_a_run_characterises_and_runs_its_primitives_at_its_corrections_period():
+    """Steering's gaits last follow.steer_period_s, rotate's follow.period_s, and each run's characterisation time
+    says so; setting the other correction's period changes nothing."""
+    for correction, own, other in (("steer", "steer_period_s", "period_s"), ("rotate", "period_s", "steer_period_s")):
+        dotted = {"follow.correction": correction, "follow.path": "straight", "follow.time_limit_s": 12.0}
+        base, series = run_follow(config.load(dotted={**dotted, f"follow.{own}": 1.25}))
+        durations = np.diff(np.r_[series["primitive_start_t"], base["sim_time_s"]])
+        np.testing.assert_allclose(durations, 1.25, atol=1e-9)
+        moved, _ = run_follow(config.load(dotted={**dotted, f"follow.{own}": 1.25, f"follow.{other}": 1.75}))
+        assert moved["final_pose"] == base["final_pose"], correction
+        assert moved["characterisation_sim_time_s"] == base["characterisation_sim_time_s"], correction
 
 
 def test_the_current_is_measured_from_the_drift_on_a_straight_run(monkeypatch):
     """A 1 cm/s current across the straight path: the estimator's drift, averaged over the run's second half,
-    is the current within 0.3 cm/s in each axis (measured: 0.13 and 0.98 cm/s for 0 and 1; in still water the same
-    average is 0.11 and -0.00 cm/s, the characterised motion's own error)."""
+    is the current within 0.3 cm/s in each axis (measured: 0.23 and 0.96 cm/s for 0 and 1; in still water the same
+    average is 0.24 and -0.00 cm/s, the characterised motion's own error)."""
     seen = []
     choose = follow_run.EventTriggeredFollower.steering_choice
 
@@ -90,7 +109,7 @@ def test_the_current_is_measured_from_the_drift_on_a_straight_run(monkeypatch):
 
 def test_without_the_family_the_straight_gait_alone_does_not_keep_the_band(monkeypatch):
     """A 1 cm/s current across the straight path: with the family (and the rotations on the spot) the cycle mean
-    keeps within 15 cm (measured 8.9 cm); with the straight gait alone it is carried off (measured 2.0 m)."""
+    keeps within 6 cm (measured 1.9 cm); with the straight gait alone it is carried off (measured 3.1 m)."""
     dotted = {**STEER, "follow.path": "straight", "fluid.current_y_mps": -0.01, "follow.time_limit_s": 120.0}
     steered, _ = run_follow(config.load(dotted=dotted))
     real = follow_run.library
@@ -101,7 +120,7 @@ def test_without_the_family_the_straight_gait_alone_does_not_keep_the_band(monke
     monkeypatch.setattr(follow_run, "library", straight_only)
     unsteered, _ = run_follow(config.load(dotted=dotted))
     assert unsteered["n_steering_primitives"] == 0
-    assert steered["max_abs_cycle_mean_error_m"] < 0.15
+    assert steered["max_abs_cycle_mean_error_m"] < 0.06
     assert unsteered["max_abs_cycle_mean_error_m"] > 2 * steered["max_abs_cycle_mean_error_m"]
     assert math.isfinite(unsteered["max_abs_cycle_mean_error_m"])
 

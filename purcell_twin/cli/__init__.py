@@ -263,7 +263,7 @@ def cmd_follow(args) -> int:
     _refuse_unless(args.threshold is None or not f.open_loop, "--threshold", "an open-loop run fires no events")
     _refuse_unless(args.correction is None or not f.open_loop, "--correction", "an open-loop run corrects nothing")
     kind.check(params)
-    characterisation_s = characterisation_time_s(f.amplitude_rad, f.period_s, f.correction)
+    characterisation_s = characterisation_time_s(f.amplitude_rad, f.primitive_period_s, f.correction)
     check_record_fits(
         "follow.time_limit_s", f.time_limit_s, f.time_limit_s + characterisation_s, params.sim.sample_rate_hz
     )
@@ -281,7 +281,7 @@ def cmd_follow(args) -> int:
             if summary["mse_m2"] is not None:
                 band = None if f.open_loop else f.threshold_m
                 out.record(figures.error_band(series, band, out.file("error.png"), f"cross-track error, {label}"))
-            out.record(figures.joints(series, out.file("joints.png"), f.period_s))
+            out.record(figures.joints(series, out.file("joints.png"), f.primitive_period_s))
         mode = "open loop" if f.open_loop else f"threshold {f.threshold_m:g} m, {f.correction}"
         if summary["mse_m2"] is None:
             _say(args, f"{f.plant}: stopped in the {summary['stopped_in']}, before the path")

@@ -156,7 +156,9 @@ def run_follow(
 
             recording = watcher.recording = RunRecording(stream, params, frame_xy=path.points)
             recording.path(path.points, None if f.open_loop else f.threshold_m)
-        primitives = library(still_water_plant(params, plant, stop), f.amplitude_rad, f.period_s, f.correction)
+        primitives = library(
+            still_water_plant(params, plant, stop), f.amplitude_rad, f.primitive_period_s, f.correction
+        )
         stage = "path"
         follower = EventTriggeredFollower(f, path, primitives, mocap, observer=watcher)
         follower.run(plant, (*path.points[0], 0.0))
@@ -214,7 +216,7 @@ def run_follow(
             **mocap.statistics(),
         },
         "sim_time_s": float(traj.t[-1]) if follower is not None else 0.0,
-        "characterisation_sim_time_s": characterisation_time_s(f.amplitude_rad, f.period_s, f.correction),
+        "characterisation_sim_time_s": characterisation_time_s(f.amplitude_rad, f.primitive_period_s, f.correction),
         "wall_time_s": wall,
         "params": config.to_dict(params),
     }

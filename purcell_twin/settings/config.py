@@ -20,6 +20,7 @@ from purcell_twin.settings.params import Params
 from purcell_twin.settings.waypoint_files import read_waypoints
 from twin.errors import ConfigError
 from twin.params import steps_per_control
+from twin.plant import whole_periods
 from twin.waypoints import SCENARIOS, check_points, is_waypoint_file
 
 DEFAULT_PRESET = "prototype"
@@ -202,6 +203,8 @@ def resolve_waypoints(params: Params) -> Params:
 def validate(params: Params) -> None:
     """Cross-field checks that no single range can express."""
     steps_per_control(params)
+    for name in ("period_s", "steer_period_s"):  # the follower's primitives run whole control periods
+        whole_periods(getattr(params.follow, name), params.pd.period_s, f"follow.{name}")
     if params.follow.path == "waypoints":
         check_points(np.asarray(params.follow.waypoints, dtype=float).reshape(-1, 2), "follow.waypoints")
     limit = commandable_limit(params)
