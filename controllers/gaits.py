@@ -109,6 +109,66 @@ class FourierGait:
         return self.motion(t)
 
 
+def started_later(rows: np.ndarray, phase_rad: float) -> np.ndarray:
+    """Fourier rows ((2H + 1, 2), as FourierGait's) of the same loop started ``phase_rad`` of the period later:
+    alpha(t) -> alpha(t + phase T / 2 pi)."""
+    out = np.array(rows, dtype=float)
+    for n in range(1, (len(out) - 1) // 2 + 1):
+        c, s = out[2 * n - 1].copy(), out[2 * n].copy()
+        out[2 * n - 1] = c * np.cos(n * phase_rad) + s * np.sin(n * phase_rad)
+        out[2 * n] = s * np.cos(n * phase_rad) - c * np.sin(n * phase_rad)
+    return out
+
+
+ANCHOR_PULL_SHARE = 0.2  # of an AnchoredLoop's period, at either end, over which it is pulled onto its anchor
+ANCHOR_PHASES = 3600  # the phases of a loop searched for its point nearest the anchor: a tenth of a degree apart
+
+
+@dataclass(frozen=True)
+class AnchoredLoop:
+    """A Fourier loop (``coefficients`` as FourierGait's, counter-clockwise as written) that starts and ends at the
+    shape ``anchor``: started at its point nearest the anchor, and pulled onto it by that point's offset, fading
+    linearly to nothing over the first ANCHOR_PULL_SHARE of the period and back over the last, so that it chains with
+    any gait through the anchor. The same loop in between; smooth but where the pull starts and ends."""
+
+    coefficients: np.ndarray
+    anchor: np.ndarray
+    period_s: float
+    motion: JointMotion = field(init=False, repr=False, compare=False)
+
+    def __post_init__(self):
+        c = np.ascontiguousarray(self.coefficients, dtype=float).reshape(-1, 2)
+        anchor = np.asarray(self.anchor, dtype=float)
+        object.__setattr__(self, "coefficients", c)
+        object.__setattr__(self, "anchor", anchor)
+        phases = np.arange(ANCHOR_PHASES) * 2 * math.pi / ANCHOR_PHASES
+        points = FourierGait(c, 2 * math.pi)(phases)[0]  # the loop at each phase
+        rows = started_later(c, float(phases[np.argmin(np.linalg.norm(points - anchor, axis=1))]))
+        offset = anchor - FourierGait(rows, self.period_s).start
+        period, pull = self.period_s, ANCHOR_PULL_SHARE * self.period_s
+        starts = np.array([0.0, pull, period - pull, period])
+        harmonics = (len(rows) - 1) // 2
+        poly, harmonic = np.zeros((3, 4, 2)), np.zeros((3, harmonics, 2, 2))
+        for k, t0 in enumerate(starts[:-1]):  # each piece's series from its own start
+            piece = started_later(rows, 2 * math.pi * t0 / period)
+            poly[k, 0], harmonic[k, :, 0], harmonic[k, :, 1] = piece[0], piece[1::2], piece[2::2]
+        poly[0, 0] += offset
+        poly[0, 1], poly[2, 1] = -offset / pull, offset / pull  # the pull fades out, then back in
+        omega = np.tile(2 * math.pi / period * np.arange(1, harmonics + 1), (3, 1))
+        object.__setattr__(self, "motion", JointMotion(starts, poly, harmonic, omega))
+
+    @property
+    def start(self) -> np.ndarray:
+        return self.anchor.copy()
+
+    @property
+    def breakpoints(self) -> np.ndarray:
+        return self.motion.starts[:-1].copy()
+
+    def __call__(self, t):
+        return self.motion(t)
+
+
 def square_corners(a: float) -> np.ndarray:
     """Counter-clockwise square of half-side a: one joint moves per edge."""
     return np.array([[a, a], [-a, a], [-a, -a], [a, -a]])

@@ -138,6 +138,40 @@ class Follow:
         "how the swimmer corrects: rotate (the paper's: stop and turn with rotation primitives after an event) or "
         "steer (every cycle a gait of the steering family, by line-of-sight guidance, docs/design.md §7.6)",
     )
+    turn_left_fourier: tuple = pair_list(
+        "alpha1, alpha2",
+        "rad",
+        "steer: the rotation on the spot to the left (theta increases), a fourier loop (rows as gait.fourier's) "
+        "entered at the family's anchor (-A, 0): the loop turning the most per cycle at 1.5 s within 1.4 rad at most "
+        "1 cm/s (examples/turns/turns.toml, by scripts/gait_design.py turns; docs/design.md §7.6)",
+        default=(
+            (-0.6447126230140364, -0.2640740680794853),
+            (-0.624706611493923, -0.3762068123895903),
+            (-0.3115097807423081, -0.5113671335335399),
+            (0.604170722506651, -0.4743695726265424),
+            (0.44805566332990543, -0.315471035245531),
+            (-0.05239798439523943, -0.0690302695870997),
+            (-0.24238870220890726, 0.6593932387766624),
+        ),
+        prov="derived",
+    )
+    turn_right_fourier: tuple = pair_list(
+        "alpha1, alpha2",
+        "rad",
+        "steer: the rotation on the spot to the right, a fourier loop (rows as gait.fourier's) entered at the "
+        "family's anchor (-A, 0): the loop turning the most per cycle at 1.5 s within 1.4 rad at most 1 cm/s "
+        "(examples/turns/turns.toml, by scripts/gait_design.py turns; docs/design.md §7.6)",
+        default=(
+            (0.4964964933778866, -0.08254518771842473),
+            (0.45684029340018195, 0.3846755597141034),
+            (-0.5692586049946493, -0.6634603732954885),
+            (0.6021058327452662, 0.2789816600959338),
+            (0.06877398676798666, 0.2379309613119823),
+            (-0.5402424407441397, 0.6026305036265382),
+            (0.4097329211639955, -0.5459000648847959),
+        ),
+        prov="derived",
+    )
     lookahead_cycles: float = num(
         6.0,
         "-",

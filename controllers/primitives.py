@@ -1,8 +1,8 @@
 """The follower's motion primitives: the square that translates and the two senses of the bi-square that
-rotate, all starting and ending at the shape (A, A); or, to steer, the square, the steering family and the
-bi-square, all entered at the midpoint (-A, 0) of one of the square's edges. Each is characterised on the plant
-beforehand (by the application, which may read the plant's truth, as a tank's tracker would) and given its role
-here."""
+rotate, all starting and ending at the shape (A, A); or, to steer, the square, the steering family and two
+loops that turn nearly on the spot, all entered at the midpoint (-A, 0) of one of the square's edges. Each is
+characterised on the plant beforehand (by the application, which may read the plant's truth, as a tank's tracker
+would) and given its role here."""
 
 from __future__ import annotations
 
@@ -12,7 +12,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from controllers.gaits import PolygonGait, bisquare_corners, make_gait, reverse
+from controllers.gaits import AnchoredLoop, PolygonGait, bisquare_corners, make_gait, reverse
+from twin.joint_motion import JointReference
 from twin.se2 import relative
 
 CHARACTERISATION_CYCLES = 2  # the last of these (steady, not started from rest) is the primitive's profile
@@ -23,7 +24,7 @@ class Primitive:
     """A gait run whole, and its measured motion over one steady cycle in the body frame at its start."""
 
     name: str  # translate, rotate_left (theta increases), rotate_right
-    gait: PolygonGait
+    gait: JointReference
     profile_t: np.ndarray  # (m,) s, 0 .. period
     profile: np.ndarray  # (m, 3) body-frame dx (m), dy (m), dtheta (rad) since the cycle's start
 
@@ -134,24 +135,27 @@ def _steering_loops(amplitude_rad: float, period_s: float) -> dict[str, dict[str
     return loops
 
 
-def anchor_rotations(amplitude_rad: float, period_s: float) -> dict[str, PolygonGait]:
-    """Both senses of the bi-square entered at :func:`steering_anchor`, where its figure-eight passes; named
-    ``eight_a`` and ``eight_b``, the way each turns measured."""
-    eight = np.roll(bisquare_corners(amplitude_rad), -7, axis=0)  # the figure-eight entered at (-a, 0)
-    return {"eight_a": PolygonGait(eight, period_s), "eight_b": PolygonGait(reverse(eight), period_s)}
+ANCHOR_TURNS = ("turn_left", "turn_right")  # steering's rotations on the spot, before their roles are measured
+
+
+def anchor_rotations(amplitude_rad: float, period_s: float, loops) -> dict[str, AnchoredLoop]:
+    """Steering's rotations on the spot: the two loops ``loops`` (Fourier rows, follow.turn_left_fourier and
+    follow.turn_right_fourier) entered at :func:`steering_anchor`, named as ANCHOR_TURNS; which turns which way is
+    measured when they are characterised."""
+    anchor = steering_anchor(amplitude_rad)
+    return {
+        name: AnchoredLoop(np.asarray(rows, dtype=float), anchor, period_s) for name, rows in zip(ANCHOR_TURNS, loops)
+    }
 
 
 def characterisation_time_s(amplitude_rad: float, period_s: float, correction: str = "rotate") -> float:
     """Simulated time (s) spent characterising every candidate gait before a run: the squares and bi-squares to
     rotate; to steer, both senses of the straight square, the rest of the family in the forward one and the
-    rotations from its anchor (purcell_twin.runs.characterisation.library)."""
+    rotations from its anchor, all of one period (purcell_twin.runs.characterisation.library)."""
     if correction != "steer":
         return len(candidate_gaits(amplitude_rad, period_s)) * CHARACTERISATION_CYCLES * period_s
-    gaits = [
-        *steering_gaits(amplitude_rad, period_s, "a").values(),
-        *anchor_rotations(amplitude_rad, period_s).values(),
-    ]
-    return (period_s + sum(g.period_s for g in gaits)) * CHARACTERISATION_CYCLES
+    gaits = 1 + len(steering_gaits(amplitude_rad, period_s, "a")) + len(ANCHOR_TURNS)
+    return gaits * period_s * CHARACTERISATION_CYCLES
 
 
 def forward_sense(measured: dict[str, Primitive], senses: tuple[str, ...]) -> str:
@@ -162,14 +166,14 @@ def forward_sense(measured: dict[str, Primitive], senses: tuple[str, ...]) -> st
 def assign_roles(
     measured: dict[str, Primitive],
     squares: tuple[str, str] = ("square_ccw", "square_cw"),
-    eights: tuple[str, str] = ("bisquare_a", "bisquare_b"),
+    rotations: tuple[str, str] = ("bisquare_a", "bisquare_b"),
 ) -> dict[str, Primitive]:
     """The follower's translation and rotations from gaits as measured (by default ``candidate_gaits``' names):
-    of the square's two senses (``squares``) the one that moves forward (+x of the body), and the bi-square's
-    (``eights``) by the way they turn."""
+    of the square's two senses (``squares``) the one that moves forward (+x of the body), and the two rotations
+    (``rotations``) by the way they turn."""
     forward = forward_sense(measured, squares)
-    left = max(eights, key=lambda n: measured[n].net[2])
-    right = next(n for n in eights if n != left)
+    left = max(rotations, key=lambda n: measured[n].net[2])
+    right = next(n for n in rotations if n != left)
     return {
         role: dataclasses.replace(measured[n], name=role)
         for role, n in (("translate", forward), ("rotate_left", left), ("rotate_right", right))

@@ -63,16 +63,16 @@ def fourier_peak(coefficients) -> float:
     return peak
 
 
-def check_fourier_rows(coefficients) -> np.ndarray:
-    """The Fourier coefficients as a (2H + 1, 2) array, or a one-line ConfigError naming gait.fourier."""
+def check_fourier_rows(coefficients, field: str = "gait.fourier") -> np.ndarray:
+    """The Fourier coefficients as a (2H + 1, 2) array, or a one-line ConfigError naming ``field``."""
     c = np.asarray(coefficients, dtype=float).reshape(-1, 2) if len(coefficients) else np.zeros((0, 2))
     if len(c) < 3 or len(c) % 2 == 0:
         raise ConfigError(
-            f"gait.fourier: a fourier gait needs 2 H + 1 rows (alpha1, alpha2): the mean, then cos n phi and "
+            f"{field}: a fourier gait needs 2 H + 1 rows (alpha1, alpha2): the mean, then cos n phi and "
             f"sin n phi for n = 1..H, H >= 1; got {len(c)} rows"
         )
     if not np.any(c[1:]):
-        raise ConfigError("gait.fourier: every harmonic is zero, so the gait does not move")
+        raise ConfigError(f"{field}: every harmonic is zero, so the gait does not move")
     return c
 
 

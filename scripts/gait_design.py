@@ -5,8 +5,10 @@ largest turns per cycle either way at the follower's period (examples/optimise/t
 straight loop against the best square at fixed periods (examples/optimise/periods/), the front
 of cost of transport against speed for the Fourier, square and circle families (examples/optimise/front/), and the
 follower's steering family (examples/steering/: family.toml, the gaits that turn -0.3 .. 0.3 rad per cycle, each
-the fastest that turns so much). With ``--write README.md`` the README's tables, read from the JSON these write,
-replace the blocks between the markers; ``--tables-only`` rewrites them from the results already there."""
+the fastest that turns so much), and steering's rotations on the spot (examples/turns/turns.toml: per sense, the
+loop that turns the most per cycle swimming at most 1 cm/s). With ``--write README.md`` the README's tables, read
+from the JSON these write, replace the blocks between the markers; ``--tables-only`` rewrites them from the results
+already there."""
 
 from __future__ import annotations
 
@@ -43,7 +45,10 @@ BUDGET = {"fourier": 500, "circle": 200}  # evaluations per point of the front, 
 HARMONICS = 3  # two harmonics could not match the square's speed (0.98x in 2000 evaluations); three pass it
 ROTATION_TOLERANCE_RAD = 0.01
 COMMANDS = ("fastest", "fastest_twice_the_voltage", "efficient", "analytic", "turn_left", "turn_right")  # SPECs
-PARTS = (*COMMANDS, "periods", "front", "steering")
+PARTS = (*COMMANDS, "periods", "front", "steering", "turns")
+TURNS = ROOT / "examples" / "turns"  # steering's rotations on the spot
+TURN_SPEED_CAP_MPS = 0.01  # a rotation on the spot swims at most this: 1.5 cm a cycle at 1.5 s
+TURN_BUDGET = 1500  # evaluations per sense
 # the physics step of the fastest and the most efficient gaits (in their SPECs), the periods and the front: at the
 # default 2.5 ms a fast gait's speed is 2 % short, and a slow gait's cost of transport 1.9 %, of their values at a five
 # times finer step; at 1 ms both agree within 1 %. The steering family's slow gaits run at the default step, as the
@@ -279,6 +284,36 @@ def steering(workers: int) -> dict:
             gaits[turn], found[turn] = again, np.array(again["fourier"])
     ordered = [gaits[turn] for turn in TURNS_RAD]
     return {"period_s": config.load().follow.period_s, "amplitude_max_rad": bound, "gaits": ordered}
+
+
+def turns(workers: int) -> dict:
+    """Steering's rotations on the spot: per sense, the Fourier loop that turns the most per cycle at steering's
+    period (follow.steer_period_s) within the follower's amplitude bound while it swims at most TURN_SPEED_CAP_MPS,
+    searched without the square's seeds (no square turns as much on the spot)."""
+    f = config.load().follow
+    found = {}
+    for side in ("left", "right"):
+        top = {"plant": "twin", "objective": f"turn_{side}", "family": "fourier", "harmonics": HARMONICS}
+        top |= {"max_evaluations": TURN_BUDGET, "seed": 0}
+        limits = {"amplitude_max_rad": f.amplitude_rad, "speed_max_mps": TURN_SPEED_CAP_MPS}
+        s = _optimise(spec_text(top, {"fixed": {"gait.period_s": f.steer_period_s}, "limits": limits}), workers, False)
+        optimum = s["optimum"]
+        found[side] = {"feasible": optimum["feasible"], "fourier": optimum["overrides"]["gait.fourier"], **s["twin"]}
+        print(f"turns: {side}: {found[side]}", flush=True)
+    setting = {"period_s": f.steer_period_s, "amplitude_max_rad": f.amplitude_rad, "speed_max_mps": TURN_SPEED_CAP_MPS}
+    return setting | {"turns": found}
+
+
+def turns_toml(result: dict) -> str:
+    """Steering's rotations as a parameter file (follow.turn_left_fourier and turn_right_fourier, the defaults),
+    with what the twin measured of each loop run alone."""
+    head = "# Steering's rotations on the spot, made by scripts/gait_design.py turns: per sense, the loop that turns\n"
+    head += f"# the most per cycle at {result['period_s']:g} s within {result['amplitude_max_rad']:g} rad, swimming "
+    head += f"at most {100 * result['speed_max_mps']:g} cm/s.\n"
+    for side, t in result["turns"].items():
+        head += f"# {side}: {t['net_rotation_per_cycle_rad']:+.4f} rad per cycle at {100 * t['speed_mps']:.3f} cm/s\n"
+    rows = {f"turn_{side}_fourier": t["fourier"] for side, t in result["turns"].items()}
+    return head + tomli_w.dumps({"follow": rows})
 
 
 def family_toml(result: dict) -> str:
@@ -522,6 +557,10 @@ def main() -> None:
             elif part == "periods":
                 folder = folder_for(OPTIMISE / "periods", part)
                 write_periods(periods(args.workers), folder)
+            elif part == "turns":
+                folder = folder_for(TURNS, part)
+                folder.write_json("turns.json", (result := turns(args.workers)))
+                folder.write_text("turns.toml", turns_toml(result))
             elif part == "front":
                 folder = folder_for(OPTIMISE / "front", part)
                 write_front(front(args.workers), folder)

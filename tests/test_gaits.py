@@ -7,7 +7,7 @@ import math
 import numpy as np
 import pytest
 
-from controllers.gaits import make_gait, parse_corners
+from controllers.gaits import ANCHOR_PULL_SHARE, AnchoredLoop, FourierGait, make_gait, parse_corners
 from twin.errors import ConfigError
 
 A = 0.6
@@ -184,3 +184,29 @@ def test_the_motor_bench_profile_is_linear_between_its_knots_and_held_outside():
     alpha = profile(t)[0]
     np.testing.assert_allclose(alpha[:, 1], np.interp(t, knots, angles), atol=1e-12)
     assert np.all(alpha[:, 0] == 0.0)
+
+
+def test_an_anchored_loop_starts_and_ends_at_its_anchor_and_runs_the_loop_between_its_pulls():
+    """An AnchoredLoop is its anchor at the start and the end of its period, so it chains with any gait through that
+    shape; it is continuous where its pull starts and ends, with consistent derivatives; and between the pulls every
+    instant lies on the loop itself (within 1e-4 rad of 200 000 samples of it, 3e-5 rad apart), started where the
+    loop comes nearest the anchor."""
+    anchor, period = np.array([-0.9, 0.3]), 2.0
+    loop = AnchoredLoop(np.array(FOURIER_TWO_HARMONICS), anchor, period)
+    np.testing.assert_allclose(loop.start, anchor)
+    np.testing.assert_allclose(loop(np.array([0.0, period]))[0], [anchor, anchor], atol=1e-12)
+    pull = ANCHOR_PULL_SHARE * period
+    for join in (pull, period - pull):
+        before, after = loop(np.array([join - 1e-9]))[0], loop(np.array([join + 1e-9]))[0]
+        np.testing.assert_allclose(before, after, atol=1e-7)
+    t = np.linspace(0.01, period - 0.01, 397)
+    t = t[np.min(np.abs(t[:, None] - np.array([pull, period - pull])[None]), axis=1) > 1e-3]
+    h = 1e-6
+    np.testing.assert_allclose((loop(t + h)[0] - loop(t - h)[0]) / (2 * h), loop(t)[1], atol=1e-6)
+    curve = FourierGait(np.array(FOURIER_TWO_HARMONICS), 2 * math.pi)(np.linspace(0, 2 * math.pi, 200_000))[0]
+    between = loop(np.linspace(pull, period - pull, 101))[0]
+    gaps = np.min(np.linalg.norm(between[:, None] - curve[None], axis=2), axis=1)
+    assert gaps.max() < 1e-4
+    nearest = float(np.min(np.linalg.norm(curve - anchor, axis=1)))  # the pull is no larger than this
+    pulled = loop(np.r_[np.linspace(0.0, pull, 51), np.linspace(period - pull, period, 51)])[0]
+    assert np.min(np.linalg.norm(pulled[:, None] - curve[None], axis=2), axis=1).max() <= nearest + 1e-3

@@ -16,7 +16,7 @@ import pytest
 from scipy.optimize import minimize_scalar
 
 from purcell_twin.optimise.families import family, fourier_rows
-from purcell_twin.optimise.search import cycles_for
+from purcell_twin.optimise.search import cycles_for, misses
 from purcell_twin.optimise.spec import load_spec
 from purcell_twin.optimise.study import optimise
 from purcell_twin.runs.commands import evaluate
@@ -39,6 +39,17 @@ def _spec(tmp_path, text: str, name: str = "spec.toml"):
     path = tmp_path / name
     path.write_text(textwrap.dedent(text))
     return path
+
+
+def test_a_speed_cap_is_missed_by_a_faster_gait_only(tmp_path):
+    """limits.speed_max_mps: a gait faster than the cap misses it by its excess relative to the cap; one at or below
+    it misses nothing; without the entry there is no cap."""
+    capped = load_spec(_spec(tmp_path, SQUARE_AT_ONE_SECOND + "\n[limits]\nspeed_max_mps = 0.01\n", "capped.toml"))
+    figures = {"net_rotation_per_cycle_rad": 0.0}
+    assert misses(capped, {**figures, "speed_mps": 0.015}) == {"speed_cap": pytest.approx(0.5)}
+    assert misses(capped, {**figures, "speed_mps": 0.01}) == {}
+    free = load_spec(_spec(tmp_path, SQUARE_AT_ONE_SECOND, "free.toml"))
+    assert free.speed_max_mps is None and misses(free, {**figures, "speed_mps": 5.0}) == {}
 
 
 @pytest.mark.parametrize(
@@ -71,6 +82,12 @@ def _spec(tmp_path, text: str, name: str = "spec.toml"):
         ("[free.period_s]\nlow = 0.5", "free.period_s.high: missing"),
         ("[free.amplitude]\nlow = 0.5", "free.amplitude: unknown entry"),
         ("[limits]\nspeed_min_mps = -0.1", "limits.speed_min_mps: -0.1: a speed"),
+        ("[limits]\nspeed_max_mps = 0", "limits.speed_max_mps: 0: a speed above limits.speed_min_mps (0)"),
+        (
+            "[limits]\nspeed_min_mps = 0.02\nspeed_max_mps = 0.01",
+            "limits.speed_max_mps: 0.01: a speed above limits.speed_min_mps (0.02) and at most 1 m/s",
+        ),
+        ("[limits]\nspeed_max_mps = 2", "limits.speed_max_mps: 2: a speed above"),
         ('[limits]\nnet_rotation_per_cycle_rad = "any"\nrotation_tolerance_rad = 0.1', "tolerance_rad: applies to"),
         ('[limits]\nnet_rotation_per_cycle_rad = "some"', "net_rotation_per_cycle_rad: 'some': a number in [-3, 3]"),
         (

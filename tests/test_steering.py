@@ -5,27 +5,32 @@ and the steering is what keeps the band (the straight gait alone does not)."""
 from __future__ import annotations
 
 import math
+import pathlib
+import tomllib
 
 import numpy as np
 import pytest
 
 from controllers.follower import STEER_ROTATE_RAD, EventTriggeredFollower
+from controllers.gaits import PolygonGait, bisquare_corners, reverse
 from controllers.path import Path
 from controllers.primitives import STEERING_PREFIX, Primitive, candidate_gaits, steering_anchor
 from purcell_twin.runs import follow_run
-from purcell_twin.runs.characterisation import library
+from purcell_twin.runs.characterisation import library, measured
 from purcell_twin.runs.follow_run import run_follow
 from purcell_twin.runs.gait_runs import make_plant
 from purcell_twin.settings import config
 from twin.se2 import wrap
 
 STEER = {"follow.correction": "steer"}
+ROOT = pathlib.Path(__file__).resolve().parents[1]
 
 
 @pytest.fixture(scope="module")
 def family():
-    params = config.load(dotted=STEER)
-    return library(make_plant(params, "twin"), params.follow.amplitude_rad, params.follow.primitive_period_s, "steer")
+    f = config.load(dotted=STEER).follow
+    loops = (f.turn_left_fourier, f.turn_right_fourier)
+    return library(make_plant(config.load(), "twin"), f.amplitude_rad, f.primitive_period_s, "steer", loops)
 
 
 def test_the_family_chains_through_one_shape_and_turns_both_ways_without_swimming_sideways(family):
@@ -48,6 +53,36 @@ def test_the_family_chains_through_one_shape_and_turns_both_ways_without_swimmin
     for name in turns:
         off = math.atan2(family[name].net[1], family[name].net[0]) - direction
         assert abs(math.degrees(off)) < 10.0, name
+
+
+def test_steerings_rotations_turn_twice_as_fast_as_the_bisquare_nearly_on_the_spot(family):
+    """The rotations on the spot (follow.turn_left_fourier and turn_right_fourier, entered at the anchor) turn each
+    way at least twice as much per cycle as the bi-square entered there at the same period, and move at most 2.5 cm
+    a cycle, less than half the straight gait's step (measured on the twin at 1.5 s: +0.33 and -0.28 rad against
+    the bi-square's +0.12 and -0.12, moving 1.8 and 0.4 cm against its 0.2-0.4 and the straight gait's 6.1)."""
+    a = config.load().follow.amplitude_rad
+    period = family["translate"].period_s
+    eight = np.roll(bisquare_corners(a), -7, axis=0)  # the paper's rotation, through the anchor
+    bisquare = measured(
+        make_plant(config.load(), "twin"), {"a": PolygonGait(eight, period), "b": PolygonGait(reverse(eight), period)}
+    )
+    bisquare_turn = max(abs(float(p.net[2])) for p in bisquare.values())
+    step = float(np.linalg.norm(family["translate"].net[:2]))
+    for name, sense in (("rotate_left", 1.0), ("rotate_right", -1.0)):
+        rotation = family[name]
+        assert np.allclose(rotation.gait.start, steering_anchor(a)), name
+        assert sense * float(rotation.net[2]) >= 2 * bisquare_turn, (name, rotation.net, bisquare_turn)
+        moved = float(np.linalg.norm(rotation.net[:2]))
+        assert moved <= 0.025 and moved < 0.5 * step, (name, moved)
+
+
+def test_the_default_rotations_are_the_ones_gait_design_found():
+    """The defaults of follow.turn_left_fourier and turn_right_fourier are examples/turns/turns.toml,
+    which scripts/gait_design.py turns writes: one source for the loops."""
+    shipped = tomllib.loads((ROOT / "examples" / "turns" / "turns.toml").read_text())["follow"]
+    f = config.load().follow
+    for name in ("turn_left_fourier", "turn_right_fourier"):
+        np.testing.assert_array_equal(np.array(getattr(f, name)), np.array(shipped[name]), err_msg=name)
 
 
 @pytest.mark.parametrize("seed", [0, 1])

@@ -43,9 +43,9 @@ def choice(default, options, doc):
     )
 
 
-def pair_list(names, unit, doc):
+def pair_list(names, unit, doc, default=(), prov="option"):
     """A list of pairs of numbers: (alpha1, alpha2) shape-space corners in rad, (x, y) waypoints in m."""
-    return field(default=(), metadata=dict(kind="pairs", names=names, unit=unit, prov="option", doc=doc))
+    return field(default=default, metadata=dict(kind="pairs", names=names, unit=unit, prov=prov, doc=doc))
 
 
 def optional_num(unit, doc):

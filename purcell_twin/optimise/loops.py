@@ -7,6 +7,8 @@ from __future__ import annotations
 import numpy as np
 from scipy.optimize import minimize_scalar
 
+from controllers.gaits import started_later
+
 PHASE_SAMPLES = 360  # the phases tried before the local refinement: one degree apart
 
 
@@ -14,16 +16,6 @@ def mirrored(rows: np.ndarray) -> np.ndarray:
     """The loop reflected through the origin of shape space, alpha -> -alpha: the swimmer's mirror image about
     its central link, which (for a swimmer symmetric about that line) swims as fast and turns the other way."""
     return -np.asarray(rows, dtype=float)
-
-
-def started_later(rows: np.ndarray, phase_rad: float) -> np.ndarray:
-    """The same loop started ``phase_rad`` of the period later: alpha(t) -> alpha(t + phase T / 2 pi)."""
-    out = np.array(rows, dtype=float)
-    for n in range(1, (len(out) - 1) // 2 + 1):
-        c, s = out[2 * n - 1].copy(), out[2 * n].copy()
-        out[2 * n - 1] = c * np.cos(n * phase_rad) + s * np.sin(n * phase_rad)
-        out[2 * n] = s * np.cos(n * phase_rad) - c * np.sin(n * phase_rad)
-    return out
 
 
 def _distance(rows: np.ndarray, reference: np.ndarray) -> float:

@@ -83,6 +83,8 @@ def verdicts(spec: OptimiseSpec, summary: dict) -> list[str]:
             said = []
             if "speed" in missed:
                 said.append(f"speed {_num(measured['speed_mps'])} m/s below the floor {limits['speed_min_mps']:g}")
+            if "speed_cap" in missed:
+                said.append(f"speed {_num(measured['speed_mps'])} m/s above the cap {limits['speed_max_mps']:g}")
             if "turn" in missed:
                 said.append(
                     f"turn {measured['net_rotation_per_cycle_rad']:+.4f} rad per cycle outside "
@@ -144,7 +146,9 @@ def markdown(spec: OptimiseSpec, summary: dict) -> str:
         + (f", {len(summary['starts'])} start gait(s) of the SPEC in its first generation" if summary["starts"] else "")
         + f"; {summary['evaluations']} evaluations in "
         f"{summary['wall_time_s']:.1f} s on {summary['workers']} worker(s). Limits: speed at least "
-        f"{limits['speed_min_mps']:g} m/s, "
+        f"{limits['speed_min_mps']:g} m/s"
+        + ("" if limits["speed_max_mps"] is None else f" and at most {limits['speed_max_mps']:g} m/s")
+        + ", "
         + (
             "any turn per cycle"
             if turn is None

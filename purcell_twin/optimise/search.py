@@ -106,11 +106,13 @@ def objective_value(objective: str, figures: dict) -> float | None:
 
 
 def misses(spec: OptimiseSpec, figures: dict) -> dict[str, float]:
-    """Each limit the gait misses (``speed``: slower than the floor; ``turn``: turning too much or too little
-    per cycle), by how far relative to it (to the floor, to the tolerance)."""
+    """Each limit the gait misses (``speed``: slower than the floor; ``speed_cap``: faster than the cap; ``turn``:
+    turning too much or too little per cycle), by how far relative to it (to the floor, the cap, the tolerance)."""
     out = {}
     if spec.speed_min_mps > 0 and figures["speed_mps"] < spec.speed_min_mps:
         out["speed"] = (spec.speed_min_mps - figures["speed_mps"]) / spec.speed_min_mps
+    if spec.speed_max_mps is not None and figures["speed_mps"] > spec.speed_max_mps:
+        out["speed_cap"] = (figures["speed_mps"] - spec.speed_max_mps) / spec.speed_max_mps
     if spec.rotation is not None:
         turn, tol = spec.rotation
         beyond = abs(figures["net_rotation_per_cycle_rad"] - turn) - tol

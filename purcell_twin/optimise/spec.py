@@ -46,7 +46,7 @@ TOP_LEVEL = {
     "limits",
     "start",
 }
-LIMITS = {"speed_min_mps", "net_rotation_per_cycle_rad", "rotation_tolerance_rad", "amplitude_max_rad"}
+LIMITS = {"speed_min_mps", "speed_max_mps", "net_rotation_per_cycle_rad", "rotation_tolerance_rad", "amplitude_max_rad"}
 # the gait the family and the plant choose: a [fixed] override of one of them would be overwritten
 CHOSEN = (
     "gait.kind",
@@ -60,7 +60,7 @@ CHOSEN = (
 )
 MIN_TOLERANCE_RAD, MAX_TOLERANCE_RAD = 1e-5, 1.0  # of the turn per cycle
 MIN_AMPLITUDE_RAD = 0.05  # limits.amplitude_max_rad: below it no gait swims measurably
-MAX_SPEED_MPS = 1.0  # limits.speed_min_mps: ten times the fastest gait the motors drive
+MAX_SPEED_MPS = 1.0  # limits.speed_min_mps and speed_max_mps: ten times the fastest gait the motors drive
 EVALUATIONS_PER_COORDINATE = 4  # the least budget: a first generation and a Nelder-Mead simplex
 MAX_HARMONICS = 8
 # a [[start]] gait's own entries: what draws its loop (the plant, the cycles and the family's choices are the SPEC's)
@@ -104,6 +104,7 @@ class OptimiseSpec:
     control_period_s: float  # the twin runs whole control periods: a free period is a whole number of them
     least_cycles: int  # gait.cycles of the preset: every evaluation runs at least these
     speed_min_mps: float
+    speed_max_mps: float | None  # a gait may swim at most this fast (a turn on the spot); None: no cap
     rotation: tuple[float, float] | None
     bound_rad: float
     source: str
@@ -163,9 +164,10 @@ def _period(file: str, free: dict, fixed: dict) -> tuple[float, float] | None:
 
 def _limits(
     file: str, limits: dict, joint_range_rad: float, turning: bool
-) -> tuple[float, tuple[float, float] | None, float]:
-    """The speed floor, the turn per cycle a gait must make (with its tolerance; None for any) and the amplitude
-    bound; with a turn objective (``turning``) the turn is what is searched, so no turn limit applies."""
+) -> tuple[float, float | None, tuple[float, float] | None, float]:
+    """The speed floor, the speed cap (None: none), the turn per cycle a gait must make (with its tolerance; None
+    for any) and the amplitude bound; with a turn objective (``turning``) the turn is what is searched, so no turn
+    limit applies."""
     refuse_unknown(file, "limits.", limits, LIMITS)
     if turning and limits.get("net_rotation_per_cycle_rad", "any") != "any":
         raise entry_error(
@@ -176,6 +178,15 @@ def _limits(
         raise entry_error(file, "limits.speed_min_mps", f"{speed_min:g}: a speed, >= 0 m/s")
     if speed_min > MAX_SPEED_MPS:
         raise entry_error(file, "limits.speed_min_mps", f"{speed_min:g}: at most {MAX_SPEED_MPS:g} m/s")
+    speed_max = None
+    if "speed_max_mps" in limits:
+        speed_max = number(file, "limits.speed_max_mps", limits["speed_max_mps"])
+        if not max(speed_min, 0.0) < speed_max <= MAX_SPEED_MPS:
+            raise entry_error(
+                file,
+                "limits.speed_max_mps",
+                f"{speed_max:g}: a speed above limits.speed_min_mps ({speed_min:g}) and at most {MAX_SPEED_MPS:g} m/s",
+            )
     rotation = None
     turn_entry = limits.get("net_rotation_per_cycle_rad", "any" if turning else 0.0)
     if turn_entry != "any":
@@ -205,7 +216,7 @@ def _limits(
             f"{bound:g} rad: within [{MIN_AMPLITUDE_RAD:g}, {joint_range_rad:.4f}] rad, the joint range "
             "(geometry.joint_limit_rad less the joint zero offsets)",
         )
-    return speed_min, rotation, bound
+    return speed_min, speed_max, rotation, bound
 
 
 def first_generation(dimension: int, budget: int) -> int:
@@ -348,7 +359,9 @@ def load_spec(file: str | Path) -> OptimiseSpec:
         )
     params = config.load(preset, dotted=fixed)
     limits = table(name, "limits", top.get("limits", {}))
-    speed_min, rotation, bound = _limits(name, limits, commandable_limit(params), objective in TURN_OBJECTIVES)
+    speed_min, speed_max, rotation, bound = _limits(
+        name, limits, commandable_limit(params), objective in TURN_OBJECTIVES
+    )
     starts: tuple[StartGait, ...] = ()
     if "start" in top:
         if family != "fourier":
@@ -373,6 +386,7 @@ def load_spec(file: str | Path) -> OptimiseSpec:
         control_period_s=params.pd.period_s,
         least_cycles=params.gait.cycles,
         speed_min_mps=speed_min,
+        speed_max_mps=speed_max,
         rotation=rotation,
         bound_rad=bound,
         source=text,

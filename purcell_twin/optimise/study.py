@@ -136,6 +136,7 @@ def _start_results(spec: OptimiseSpec, main: Search, gaits: list[tuple[np.ndarra
 
 class Limits(TypedDict):
     speed_min_mps: float
+    speed_max_mps: float | None  # None: no cap
     net_rotation_per_cycle_rad: float | None  # None: any turn
     rotation_tolerance_rad: float | None
     amplitude_max_rad: float
@@ -271,6 +272,7 @@ def _limits(spec: OptimiseSpec) -> Limits:
     turn, tol = spec.rotation if spec.rotation is not None else (None, None)
     return {
         "speed_min_mps": spec.speed_min_mps,
+        "speed_max_mps": spec.speed_max_mps,
         "net_rotation_per_cycle_rad": turn,
         "rotation_tolerance_rad": tol,
         "amplitude_max_rad": spec.bound_rad,

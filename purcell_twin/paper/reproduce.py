@@ -14,6 +14,7 @@ from pathlib import Path
 
 import numpy as np
 
+from controllers.gaits import PolygonGait
 from controllers.primitives import candidate_gaits
 from purcell_twin.output import figures, outputs
 from purcell_twin.output.viewer import new_stream
@@ -158,6 +159,7 @@ def job_primitives(params: Params, plant_name: str, repetitions: int) -> dict:
     plant = make_plant(params, plant_name)
     lib = library(plant, f.amplitude_rad, f.period_s)
     forward = lib["translate"].gait
+    assert isinstance(forward, PolygonGait)  # rotate's library: the candidate squares
     backward = next(
         g
         for n, g in candidate_gaits(f.amplitude_rad, f.period_s).items()

@@ -3,10 +3,12 @@ precise tracker would measure them), then given their roles by the controllers."
 
 from __future__ import annotations
 
+from collections.abc import Mapping
+
 import numpy as np
 
-from controllers.gaits import PolygonGait
 from controllers.primitives import (
+    ANCHOR_TURNS,
     CHARACTERISATION_CYCLES,
     Primitive,
     anchor_rotations,
@@ -16,10 +18,11 @@ from controllers.primitives import (
     steering_gaits,
     steering_senses,
 )
+from twin.joint_motion import JointReference
 from twin.se2 import relative
 
 
-def characterise(plant, gait: PolygonGait) -> tuple[np.ndarray, np.ndarray]:
+def characterise(plant, gait: JointReference) -> tuple[np.ndarray, np.ndarray]:
     """Run a gait from rest on the plant; the body-frame profile of its last cycle (times, motions)."""
     plant.reset(shape=gait.start)
     for _ in range(CHARACTERISATION_CYCLES):
@@ -31,19 +34,22 @@ def characterise(plant, gait: PolygonGait) -> tuple[np.ndarray, np.ndarray]:
     return traj.t[last] - t0, relative(traj.pose[last][0], traj.pose[last])
 
 
-def measured(plant, gaits: dict[str, PolygonGait]) -> dict[str, Primitive]:
+def measured(plant, gaits: Mapping[str, JointReference]) -> dict[str, Primitive]:
     """Each gait characterised on ``plant``, by name."""
     return {name: Primitive(name, gait, *characterise(plant, gait)) for name, gait in gaits.items()}
 
 
-def library(plant, amplitude_rad: float, period_s: float, correction: str = "rotate") -> dict[str, Primitive]:
+def library(
+    plant, amplitude_rad: float, period_s: float, correction: str = "rotate", turn_loops=()
+) -> dict[str, Primitive]:
     """The follower's library characterised on ``plant``: to rotate, the candidate gaits with their roles; to
     steer, the straight square's senses from the steering anchor (-A, 0), then the family in the one that swims
-    forward (the square as ``translate``) and the bi-square's senses from the anchor as the rotations."""
+    forward (the square as ``translate``) and the two loops ``turn_loops`` (Fourier rows: follow.turn_left_fourier,
+    follow.turn_right_fourier) entered at the anchor as the rotations."""
     if correction != "steer":
         return assign_roles(measured(plant, candidate_gaits(amplitude_rad, period_s)))
     senses = measured(plant, steering_senses(amplitude_rad, period_s))
     gaits = steering_gaits(amplitude_rad, period_s, forward_sense(senses, ("a", "b")))
     family = measured(plant, {name: gait for name, gait in gaits.items() if name != "straight"})  # measured above
-    rotations = measured(plant, anchor_rotations(amplitude_rad, period_s))
-    return family | assign_roles({**senses, **rotations}, ("a", "b"), ("eight_a", "eight_b"))
+    rotations = measured(plant, anchor_rotations(amplitude_rad, period_s, turn_loops))
+    return family | assign_roles({**senses, **rotations}, ("a", "b"), ANCHOR_TURNS)

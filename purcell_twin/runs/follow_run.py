@@ -156,9 +156,9 @@ def run_follow(
 
             recording = watcher.recording = RunRecording(stream, params, frame_xy=path.points)
             recording.path(path.points, None if f.open_loop else f.threshold_m)
-        primitives = library(
-            still_water_plant(params, plant, stop), f.amplitude_rad, f.primitive_period_s, f.correction
-        )
+        loops = (f.turn_left_fourier, f.turn_right_fourier)
+        water = still_water_plant(params, plant, stop)
+        primitives = library(water, f.amplitude_rad, f.primitive_period_s, f.correction, loops)
         stage = "path"
         follower = EventTriggeredFollower(f, path, primitives, mocap, observer=watcher)
         follower.run(plant, (*path.points[0], 0.0))

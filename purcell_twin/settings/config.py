@@ -14,7 +14,7 @@ from typing import Any
 import numpy as np
 import tomli_w
 
-from controllers.shape_space import check_gait_shape, commandable_limit
+from controllers.shape_space import check_fourier_rows, check_gait_shape, commandable_limit, gait_peak
 from purcell_twin.settings.input_files import read_input
 from purcell_twin.settings.params import Params
 from purcell_twin.settings.waypoint_files import read_waypoints
@@ -210,6 +210,14 @@ def validate(params: Params) -> None:
     limit = commandable_limit(params)
     g = params.gait
     check_gait_shape(g.kind, g.amplitude_rad, g.corners, g.ellipse_ratio, limit, g.fourier)
+    for name in ("turn_left_fourier", "turn_right_fourier"):  # steering's rotations on the spot
+        rows = check_fourier_rows(getattr(params.follow, name), f"follow.{name}")
+        peak = gait_peak("fourier", 0.0, (), 1.0, rows)
+        if peak > limit + 1e-12:
+            raise ConfigError(
+                f"follow.{name}: the loop reaches |alpha| = {peak:.4g} rad, beyond the joint range +-{limit:.4f} rad "
+                "(geometry.joint_limit_rad less the joint zero offsets)"
+            )
     if params.follow.amplitude_rad > limit + 1e-12:
         raise ConfigError(
             f"follow.amplitude_rad = {params.follow.amplitude_rad:g} rad is beyond the joint range "
