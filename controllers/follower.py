@@ -14,7 +14,7 @@ from controllers.estimator import CycleMeanEstimator
 from controllers.measurement import Actuation, PoseMeasurements
 from controllers.params import Follow
 from controllers.path import Path
-from controllers.primitives import STEERING_PREFIX, Primitive
+from controllers.primitives import ROTATION_PREFIX, STEERING_PREFIX, Primitive
 from twin.se2 import compose, wrap
 
 EVENT_KINDS = ("segment", "deviation", "anticipated")
@@ -158,8 +158,9 @@ class EventTriggeredFollower:
     def steering_choice(self) -> str:
         """The gait for the next cycle (docs/design.md §7.6): of the straight gait and the steering family, the
         one after which the straight gait's course comes nearest the course that makes good the line-of-sight
-        direction over the ground, against the measured drift; a rotation of the needed sense while that course
-        is more than STEER_ROTATE_RAD away. Every member starts and ends in the same shape,
+        direction over the ground, against the measured drift; while that course is more than STEER_ROTATE_RAD away,
+        the rotation of the needed sense as well, if it comes nearer and no rotation is still unobserved
+        (:meth:`_rotation_unobserved`). Every member starts and ends in the same shape,
         so their turns add up between cycles' ends; the line of sight aims at the active segment
         ``follow.lookahead_cycles`` straight cycles' distance ahead of the swimmer's projection on it."""
         straight = self.primitives["translate"]
@@ -170,13 +171,24 @@ class EventTriggeredFollower:
         heading = self.cycle_end_yaw() + math.atan2(straight.net[1], straight.net[0])  # the straight gait's course
 
         needed = float(wrap(course - heading))
-        if abs(needed) > STEER_ROTATE_RAD and "rotate_left" in self.primitives:
-            return "rotate_left" if needed > 0 else "rotate_right"  # too far round to swim: turn on the spot
+        candidates = self.swimming
+        rotation = "rotate_left" if needed > 0 else "rotate_right"
+        if abs(needed) > STEER_ROTATE_RAD and rotation in self.primitives and not self._rotation_unobserved():
+            candidates += (rotation,)  # too far round to swim: turn on the spot, where that comes nearer
 
         def miss(name: str) -> float:
             return abs(float(wrap(heading + self.primitives[name].net[2] - course)))
 
-        return min(self.swimming, key=miss)
+        return min(candidates, key=miss)
+
+    def _rotation_unobserved(self) -> bool:
+        """Whether a rotation on the spot has run whose motion-capture samples are still too few and still to come:
+        its turn is then only predicted, and a rotation after one that started from swimming turns far less than
+        characterised (the swimmer's momentum; docs/design.md §7.6), so another is not decided on that prediction."""
+        return any(
+            run.primitive.name.startswith(ROTATION_PREFIX) and not (run.observed or run.final)
+            for run in self.estimator.history
+        )
 
     def cycle_end_yaw(self) -> float:
         """The estimated yaw at the last primitive's end (rad): the centred cycle mean's, less its offset from the

@@ -7,7 +7,14 @@ import math
 import numpy as np
 import pytest
 
-from controllers.gaits import ANCHOR_PULL_SHARE, AnchoredLoop, FourierGait, make_gait, parse_corners
+from controllers.gaits import (
+    ANCHOR_PULL_SHARE,
+    AnchoredLoop,
+    FourierGait,
+    make_gait,
+    parse_corners,
+    started_later,
+)
 from twin.errors import ConfigError
 
 A = 0.6
@@ -194,7 +201,7 @@ def test_an_anchored_loop_starts_and_ends_at_its_anchor_and_runs_the_loop_betwee
     anchor, period = np.array([-0.9, 0.3]), 2.0
     loop = AnchoredLoop(np.array(FOURIER_TWO_HARMONICS), anchor, period)
     np.testing.assert_allclose(loop.start, anchor)
-    np.testing.assert_allclose(loop(np.array([0.0, period]))[0], [anchor, anchor], atol=1e-12)
+    np.testing.assert_allclose(loop(np.array([0.0, period - 1e-9]))[0], [anchor, anchor], atol=1e-7)  # periodic
     pull = ANCHOR_PULL_SHARE * period
     for join in (pull, period - pull):
         before, after = loop(np.array([join - 1e-9]))[0], loop(np.array([join + 1e-9]))[0]
@@ -207,6 +214,8 @@ def test_an_anchored_loop_starts_and_ends_at_its_anchor_and_runs_the_loop_betwee
     between = loop(np.linspace(pull, period - pull, 101))[0]
     gaps = np.min(np.linalg.norm(between[:, None] - curve[None], axis=2), axis=1)
     assert gaps.max() < 1e-4
-    nearest = float(np.min(np.linalg.norm(curve - anchor, axis=1)))  # the pull is no larger than this
-    pulled = loop(np.r_[np.linspace(0.0, pull, 51), np.linspace(period - pull, period, 51)])[0]
-    assert np.min(np.linalg.norm(pulled[:, None] - curve[None], axis=2), axis=1).max() <= nearest + 1e-3
+    phases = np.linspace(0, 2 * math.pi, 200_000, endpoint=False)
+    nearest = float(phases[np.argmin(np.linalg.norm(curve[:-1] - anchor, axis=1))])  # where the loop is entered
+    expected = FourierGait(started_later(np.array(FOURIER_TWO_HARMONICS), nearest), period)
+    middle = np.linspace(pull, period - pull, 41)
+    np.testing.assert_allclose(loop(middle)[0], expected(middle)[0], atol=5e-3)  # the class searches 0.1 deg apart
