@@ -92,6 +92,20 @@ REJECTIONS = [
     ({"follow.amplitude_rad": 1.56}, "follow.amplitude_rad = 1.56 rad is beyond the joint range +-1.5358 rad"),
     ({"follow.eval_every": 0}, "follow.eval_every = 0 is out of range: valid [1, 1000]"),
     (
+        {  # the loop itself peaks at 1.381 rad; pulled onto the anchor, at 1.595
+            "follow.turn_left_fourier": [
+                [-0.271, 0.243],
+                [0.533, -0.448],
+                [0.438, -0.529],
+                [-0.143, -0.084],
+                [-0.013, 0.572],
+                [0.331, -0.229],
+                [-0.276, 0.436],
+            ]
+        },
+        "follow.turn_left_fourier: the loop, entered at the steering anchor (-follow.amplitude_rad, 0), reaches",
+    ),
+    (
         {"follow.steer_period_s": 1.003},
         "follow.steer_period_s = 1.003 s is not a whole number of the twin's control periods (1/pd.rate_hz = 0.005 s)",
     ),

@@ -14,6 +14,8 @@ from typing import Any
 import numpy as np
 import tomli_w
 
+from controllers.gaits import AnchoredLoop
+from controllers.primitives import steering_anchor
 from controllers.shape_space import check_fourier_rows, check_gait_shape, commandable_limit, gait_peak
 from purcell_twin.settings.input_files import read_input
 from purcell_twin.settings.params import Params
@@ -200,6 +202,9 @@ def resolve_waypoints(params: Params) -> Params:
     return apply(params, dotted={"follow.path": "waypoints", "follow.waypoints": points})
 
 
+PEAK_SAMPLES = 3001  # instants of a steering rotation's period at which its |alpha| is checked
+
+
 def validate(params: Params) -> None:
     """Cross-field checks that no single range can express."""
     steps_per_control(params)
@@ -210,19 +215,23 @@ def validate(params: Params) -> None:
     limit = commandable_limit(params)
     g = params.gait
     check_gait_shape(g.kind, g.amplitude_rad, g.corners, g.ellipse_ratio, limit, g.fourier)
-    for name in ("turn_left_fourier", "turn_right_fourier"):  # steering's rotations on the spot
-        rows = check_fourier_rows(getattr(params.follow, name), f"follow.{name}")
-        peak = gait_peak("fourier", 0.0, (), 1.0, rows)
-        if peak > limit + 1e-12:
-            raise ConfigError(
-                f"follow.{name}: the loop reaches |alpha| = {peak:.4g} rad, beyond the joint range +-{limit:.4f} rad "
-                "(geometry.joint_limit_rad less the joint zero offsets)"
-            )
     if params.follow.amplitude_rad > limit + 1e-12:
         raise ConfigError(
             f"follow.amplitude_rad = {params.follow.amplitude_rad:g} rad is beyond the joint range "
             f"+-{limit:.4f} rad (geometry.joint_limit_rad less the joint zero offsets)"
         )
+    f = params.follow
+    for name in ("turn_left_fourier", "turn_right_fourier"):  # steering's rotations on the spot, as entered
+        rows = check_fourier_rows(getattr(f, name), f"follow.{name}")
+        entered = AnchoredLoop(rows, steering_anchor(f.amplitude_rad), f.steer_period_s)
+        samples = entered(np.linspace(0.0, f.steer_period_s, PEAK_SAMPLES))[0]
+        peak = max(gait_peak("fourier", 0.0, (), 1.0, rows), float(np.max(np.abs(samples))))
+        if peak > limit + 1e-12:
+            raise ConfigError(
+                f"follow.{name}: the loop, entered at the steering anchor (-follow.amplitude_rad, 0), reaches "
+                f"|alpha| = {peak:.4g} rad, beyond the joint range +-{limit:.4f} rad (geometry.joint_limit_rad less "
+                "the joint zero offsets)"
+            )
 
 
 def field_meta(path: str) -> Mapping[str, Any]:
