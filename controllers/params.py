@@ -143,7 +143,8 @@ class Follow:
         "rad",
         "steer: the rotation on the spot to the left (theta increases), a fourier loop (rows as gait.fourier's) "
         "entered at the family's anchor (-A, 0): the loop turning the most per cycle at 1.5 s within 1.4 rad at most "
-        "1 cm/s (examples/turns/turns.toml, by scripts/gait_design.py turns; docs/design.md §7.6)",
+        "1 cm/s (examples/turns/turns.toml, by scripts/gait_design.py turns; docs/design.md §7.6); as entered it "
+        "must keep within the joint range, not within follow.amplitude_rad (it reaches 1.46 rad)",
         default=(
             (-0.6447126230140364, -0.2640740680794853),
             (-0.624706611493923, -0.3762068123895903),
@@ -160,7 +161,8 @@ class Follow:
         "rad",
         "steer: the rotation on the spot to the right, a fourier loop (rows as gait.fourier's) entered at the "
         "family's anchor (-A, 0): the loop turning the most per cycle at 1.5 s within 1.4 rad at most 1 cm/s "
-        "(examples/turns/turns.toml, by scripts/gait_design.py turns; docs/design.md §7.6)",
+        "(examples/turns/turns.toml, by scripts/gait_design.py turns; docs/design.md §7.6); as entered it must keep "
+        "within the joint range, not within follow.amplitude_rad (it reaches 1.41 rad)",
         default=(
             (0.4964964933778866, -0.08254518771842473),
             (0.45684029340018195, 0.3846755597141034),

@@ -144,7 +144,8 @@ def anchor_rotations(amplitude_rad: float, period_s: float, loops) -> dict[str, 
     measured when they are characterised."""
     anchor = steering_anchor(amplitude_rad)
     return {
-        name: AnchoredLoop(np.asarray(rows, dtype=float), anchor, period_s) for name, rows in zip(ANCHOR_TURNS, loops)
+        name: AnchoredLoop(np.asarray(rows, dtype=float), anchor, period_s)
+        for name, rows in zip(ANCHOR_TURNS, loops, strict=True)
     }
 
 

@@ -195,7 +195,8 @@ SEEDS = (0, 1, 2, 3)
 
 def seed_jobs() -> list[tuple[str, str, str, dict]]:
     """On every motion-capture seed of SEEDS: steering on every path in still water and in the eight currents,
-    and rotating in still water in both cases (case 1 for steering: the threshold changes only its logged events)."""
+    and rotating in still water in both cases, as it is and at steering's period (case 1 for steering: the
+    threshold changes only its logged events)."""
     jobs = []
     for seed in SEEDS:
         for path in PATHS:

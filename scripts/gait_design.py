@@ -298,7 +298,8 @@ def turns(workers: int) -> dict:
         limits = {"amplitude_max_rad": f.amplitude_rad, "speed_max_mps": TURN_SPEED_CAP_MPS}
         s = _optimise(spec_text(top, {"fixed": {"gait.period_s": f.steer_period_s}, "limits": limits}), workers, False)
         optimum = s["optimum"]
-        found[side] = {"feasible": optimum["feasible"], "fourier": optimum["overrides"]["gait.fourier"], **s["twin"]}
+        found[side] = {"feasible": optimum["feasible"], "fourier": optimum["overrides"]["gait.fourier"]}
+        found[side] |= s["twin"] or {}  # none where the search was stopped before its check
         print(f"turns: {side}: {found[side]}", flush=True)
     setting = {"period_s": f.steer_period_s, "amplitude_max_rad": f.amplitude_rad, "speed_max_mps": TURN_SPEED_CAP_MPS}
     return setting | {"turns": found}

@@ -210,12 +210,12 @@ def test_an_anchored_loop_starts_and_ends_at_its_anchor_and_runs_the_loop_betwee
     t = t[np.min(np.abs(t[:, None] - np.array([pull, period - pull])[None]), axis=1) > 1e-3]
     h = 1e-6
     np.testing.assert_allclose((loop(t + h)[0] - loop(t - h)[0]) / (2 * h), loop(t)[1], atol=1e-6)
-    curve = FourierGait(np.array(FOURIER_TWO_HARMONICS), 2 * math.pi)(np.linspace(0, 2 * math.pi, 200_000))[0]
+    phases = np.linspace(0, 2 * math.pi, 200_000, endpoint=False)
+    curve = FourierGait(np.array(FOURIER_TWO_HARMONICS), 2 * math.pi)(phases)[0]
     between = loop(np.linspace(pull, period - pull, 101))[0]
     gaps = np.min(np.linalg.norm(between[:, None] - curve[None], axis=2), axis=1)
     assert gaps.max() < 1e-4
-    phases = np.linspace(0, 2 * math.pi, 200_000, endpoint=False)
-    nearest = float(phases[np.argmin(np.linalg.norm(curve[:-1] - anchor, axis=1))])  # where the loop is entered
+    nearest = float(phases[np.argmin(np.linalg.norm(curve - anchor, axis=1))])  # where the loop is entered
     expected = FourierGait(started_later(np.array(FOURIER_TWO_HARMONICS), nearest), period)
     middle = np.linspace(pull, period - pull, 41)
-    np.testing.assert_allclose(loop(middle)[0], expected(middle)[0], atol=5e-3)  # the class searches 0.1 deg apart
+    np.testing.assert_allclose(loop(middle)[0], expected(middle)[0], atol=3e-3)  # the class searches 0.1 deg apart

@@ -20,6 +20,7 @@ from purcell_twin.runs.characterisation import library, measured
 from purcell_twin.runs.follow_run import run_follow
 from purcell_twin.runs.gait_runs import make_plant
 from purcell_twin.settings import config
+from twin.errors import ConfigError
 from twin.se2 import wrap
 
 STEER = {"follow.correction": "steer"}
@@ -74,6 +75,16 @@ def test_steerings_rotations_turn_twice_as_fast_as_the_bisquare_nearly_on_the_sp
         assert sense * float(rotation.net[2]) >= 2 * bisquare_turn, (name, rotation.net, bisquare_turn)
         moved = float(np.linalg.norm(rotation.net[:2]))
         assert moved <= 0.025 and moved < 0.5 * step, (name, moved)
+
+
+def test_two_rotations_that_turn_the_same_way_are_refused():
+    """Given the left loop for both rotations, steering's library refuses them in one line naming both parameters
+    (one would otherwise be the right rotation while it turns left)."""
+    f = config.load(dotted=STEER).follow
+    with pytest.raises(ConfigError, match="follow.turn_left_fourier and follow.turn_right_fourier must turn left"):
+        library(
+            make_plant(config.load(), "twin"), f.amplitude_rad, f.steer_period_s, "steer", (f.turn_left_fourier,) * 2
+        )
 
 
 def test_the_default_rotations_are_the_ones_gait_design_found():

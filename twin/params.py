@@ -369,6 +369,22 @@ class Robot(Protocol):
     def __hash__(self) -> int: ...  # frozen: the derived properties are cached on it
 
 
+def whole_periods(duration_s: float, period_s: float, name: str | None = None) -> int:
+    """The number of control periods in ``duration_s``; refused unless it is a whole number (the error names
+    the parameter ``name`` where the duration is one, and the nearest durations that are)."""
+    periods = duration_s / period_s
+    n = round(periods)
+    if abs(n - periods) > 1e-6:
+        if name is None:
+            raise ConfigError(f"advance({duration_s:g} s) is not a whole number of control periods ({period_s:g} s)")
+        nearest = " or ".join(f"{k * period_s:g} s" for k in sorted({max(math.floor(periods), 1), math.ceil(periods)}))
+        raise ConfigError(
+            f"{name} = {duration_s:g} s is not a whole number of the twin's control periods (1/pd.rate_hz = "
+            f"{period_s:g} s): {nearest}"
+        )
+    return n
+
+
 def steps_per_control(params: Robot) -> int:
     """Physics steps per PD period; refused unless the timestep divides the period exactly."""
     period = params.pd.period_s

@@ -3,7 +3,6 @@ the analytic model (ideal joints) as a plant."""
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass, field
 from typing import Protocol
 
@@ -12,26 +11,10 @@ import numpy as np
 from twin.analytic import AnalyticModel
 from twin.errors import ConfigError
 from twin.joint_motion import JointMotion, JointReference
-from twin.params import Robot
+from twin.params import Robot, whole_periods
 from twin.sensors import joint_zeros
 from twin.stop import StopToken
 from twin.trajectory import Trajectory
-
-
-def whole_periods(duration_s: float, period_s: float, name: str | None = None) -> int:
-    """The number of control periods in ``duration_s``; refused unless it is a whole number (the error names
-    the parameter ``name`` where the duration is one, and the nearest durations that are)."""
-    periods = duration_s / period_s
-    n = round(periods)
-    if abs(n - periods) > 1e-6:
-        if name is None:
-            raise ConfigError(f"advance({duration_s:g} s) is not a whole number of control periods ({period_s:g} s)")
-        nearest = " or ".join(f"{k * period_s:g} s" for k in sorted({max(math.floor(periods), 1), math.ceil(periods)}))
-        raise ConfigError(
-            f"{name} = {duration_s:g} s is not a whole number of the twin's control periods (1/pd.rate_hz = "
-            f"{period_s:g} s): {nearest}"
-        )
-    return n
 
 
 class Plant(Protocol):

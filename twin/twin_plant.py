@@ -13,8 +13,7 @@ from twin.errors import ConfigError, SimulationDiverged, stop_status
 from twin.firmware import JointPD
 from twin.joint_motion import JointReference
 from twin.mjcf import JOINTS, Addresses, compile_model, medium
-from twin.params import Robot, steps_per_control
-from twin.plant import whole_periods
+from twin.params import Robot, steps_per_control, whole_periods
 from twin.sensors import Encoder, joint_zeros
 from twin.stop import StopToken
 from twin.trajectory import Trajectory

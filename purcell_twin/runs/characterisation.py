@@ -18,6 +18,7 @@ from controllers.primitives import (
     steering_gaits,
     steering_senses,
 )
+from twin.errors import ConfigError
 from twin.joint_motion import JointReference
 from twin.se2 import relative
 
@@ -52,4 +53,10 @@ def library(
     gaits = steering_gaits(amplitude_rad, period_s, forward_sense(senses, ("a", "b")))
     family = measured(plant, {name: gait for name, gait in gaits.items() if name != "straight"})  # measured above
     rotations = measured(plant, anchor_rotations(amplitude_rad, period_s, turn_loops))
+    turns = {name: float(rotations[name].net[2]) for name in ANCHOR_TURNS}
+    if not turns["turn_left"] > 0 > turns["turn_right"]:
+        raise ConfigError(
+            "follow.turn_left_fourier and follow.turn_right_fourier must turn left and right on the plant, entered at "
+            f"the steering anchor; they turn {turns['turn_left']:+.3f} and {turns['turn_right']:+.3f} rad per cycle"
+        )
     return family | assign_roles({**senses, **rotations}, ("a", "b"), ANCHOR_TURNS)

@@ -13,7 +13,7 @@ from purcell_twin.settings import config
 from purcell_twin.settings.params import Params
 from twin.errors import ConfigError
 from twin.mass_properties import planar_bodies
-from twin.plant import whole_periods
+from twin.params import whole_periods
 from twin.stop import StopToken
 from twin.trajectory import GaitMetrics, Trajectory, gait_summary
 from twin.twin_plant import RECORD_WIDTHS, JointTracking, MotorStatistics

@@ -21,8 +21,7 @@ from purcell_twin.settings.input_files import read_input
 from purcell_twin.settings.params import Params
 from purcell_twin.settings.waypoint_files import read_waypoints
 from twin.errors import ConfigError
-from twin.params import steps_per_control
-from twin.plant import whole_periods
+from twin.params import steps_per_control, whole_periods
 from twin.waypoints import SCENARIOS, check_points, is_waypoint_file
 
 DEFAULT_PRESET = "prototype"
