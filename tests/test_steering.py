@@ -100,13 +100,13 @@ def test_the_default_rotations_are_the_ones_gait_design_found():
 @pytest.mark.parametrize("path", ["straight", "inclined", "combined"])
 def test_in_still_water_steering_keeps_25_cm_with_under_07x_rotates_mse_and_is_no_slower(path, seed):
     """The still-water target on two motion-capture seeds, but for its RMS: steering reaches the end with a
-    cycle-mean RMS error (after the first 10 s) of at most 2.5 cm (the target is 2 cm, which the straight path on
-    seed 1, 2.2 cm, and the combined path on seed 0, 2.1 cm, miss), an MSE of at most 0.7x rotate's in both cases,
+    cycle-mean RMS error (after the first 10 s) of at most 2.5 cm (the target is 2 cm, which the straight path,
+    2.05 and 2.18 cm, and the combined path on seed 0, 2.09 cm, miss), an MSE of at most 0.7x rotate's in both cases,
     and no later than rotate in either case; and it steers more cycles than it rotates on the spot. Steering swims at
     follow.steer_period_s (1.5 s), rotate at follow.period_s (2 s), so the MSE is also held against rotate run at
     steering's period, where the shorter cycle does not favour steering. Measured on the twin, seeds 0 and 1: RMS
-    0.4-1.2 cm; MSE 9.4-11.7 cm² against rotate's 34.9-107.2 (49.5-155.5 at 1.5 s); the end in 39-52.5 s against
-    54-82 s (37.5-61.5 s at 1.5 s); 16-23 steering cycles against 3-11 rotations."""
+    1.5-2.2 cm; MSE 9.5-12.5 cm² against rotate's 34.9-107.2 (49.5-155.5 at 1.5 s); the end in 40.5-46.5 s against
+    54-82 s (37.5-61.5 s at 1.5 s); 22-25 steering cycles against 2-6 rotations."""
     steer, _ = run_follow(config.load(dotted={**STEER, "follow.path": path, "mocap.seed": seed}))
     assert steer["reached_end"] and steer["correction"] == "steer"
     assert steer["rms_cycle_mean_error_m"] <= 0.025
