@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import dataclasses
+import functools
 import json
 import math
 import tomllib
@@ -16,7 +17,7 @@ import tomli_w
 
 from controllers.gaits import AnchoredLoop
 from controllers.primitives import steering_anchor
-from controllers.shape_space import check_fourier_rows, check_gait_shape, commandable_limit, gait_peak
+from controllers.shape_space import check_fourier_rows, check_gait_shape, commandable_limit, fourier_peak
 from purcell_twin.settings.input_files import read_input
 from purcell_twin.settings.params import Params
 from purcell_twin.settings.waypoint_files import read_waypoints
@@ -204,6 +205,16 @@ def resolve_waypoints(params: Params) -> Params:
 PEAK_SAMPLES = 3001  # instants of a steering rotation's period at which its |alpha| is checked
 
 
+@functools.lru_cache(maxsize=16)
+def _entered_peak_rad(rows: tuple, amplitude_rad: float, period_s: float) -> float:
+    """The largest |alpha| (rad) of a steering rotation's Fourier ``rows`` and of that loop as entered at the
+    steering anchor (an AnchoredLoop sampled at PEAK_SAMPLES instants); cached, since every load checks the same
+    defaults."""
+    entered = AnchoredLoop(np.array(rows), steering_anchor(amplitude_rad), period_s)
+    samples = entered(np.linspace(0.0, period_s, PEAK_SAMPLES))[0]
+    return max(fourier_peak(rows), float(np.max(np.abs(samples))))
+
+
 def validate(params: Params) -> None:
     """Cross-field checks that no single range can express."""
     steps_per_control(params)
@@ -222,9 +233,7 @@ def validate(params: Params) -> None:
     f = params.follow
     for name in ("turn_left_fourier", "turn_right_fourier"):  # steering's rotations on the spot, as entered
         rows = check_fourier_rows(getattr(f, name), f"follow.{name}")
-        entered = AnchoredLoop(rows, steering_anchor(f.amplitude_rad), f.steer_period_s)
-        samples = entered(np.linspace(0.0, f.steer_period_s, PEAK_SAMPLES))[0]
-        peak = max(gait_peak("fourier", 0.0, (), 1.0, rows), float(np.max(np.abs(samples))))
+        peak = _entered_peak_rad(tuple(map(tuple, rows.tolist())), f.amplitude_rad, f.steer_period_s)
         if peak > limit + 1e-12:
             raise ConfigError(
                 f"follow.{name}: the loop, entered at the steering anchor (-follow.amplitude_rad, 0), reaches "
