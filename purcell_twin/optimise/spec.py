@@ -181,7 +181,7 @@ def _limits(
     speed_max = None
     if "speed_max_mps" in limits:
         speed_max = number(file, "limits.speed_max_mps", limits["speed_max_mps"])
-        if not max(speed_min, 0.0) < speed_max <= MAX_SPEED_MPS:
+        if not speed_min < speed_max <= MAX_SPEED_MPS:  # the floor is >= 0 by now
             raise entry_error(
                 file,
                 "limits.speed_max_mps",
