@@ -115,6 +115,7 @@ STEER_HEADER = (
 
 
 LATE = "still, mocap 2 s late, 30 % lost"
+STEER_PERIOD_S = config.load().follow.steer_period_s  # rotate is also run at it, to compare at one period
 
 
 def steer_jobs() -> list[tuple[str, str, str, dict]]:
@@ -206,7 +207,7 @@ def seed_jobs() -> list[tuple[str, str, str, dict]]:
             for case, threshold in (("case 1", 0.10), ("case 2", 0.20)):
                 dotted = {"follow.threshold_m": threshold, "mocap.seed": seed}
                 jobs.append(("twin", path, f"seed {seed}|{case}|still|rotate", dotted))
-                alike = {**dotted, "follow.period_s": config.load().follow.steer_period_s}
+                alike = {**dotted, "follow.period_s": STEER_PERIOD_S}
                 jobs.append(("twin", path, f"seed {seed}|{case}|still|rotate at steering's period", alike))
     return jobs
 
@@ -232,7 +233,7 @@ def seed_verdicts(runs: dict) -> list[str]:
         f"against rotate on the same seed and path ({len(compared)} pairs, both cases), MSE at most 0.7x rotate's "
         f"in {sum(s['mse_m2'] <= 0.7 * r['mse_m2'] for s, r in compared)} and no slower in "
         f"{sum(s['time_to_end_s'] <= r['time_to_end_s'] + 1e-6 for s, r in compared)}; against rotate run at "
-        f"steering's period (follow.period_s = follow.steer_period_s, {config.load().follow.steer_period_s:g} s), "
+        f"steering's period (follow.period_s = follow.steer_period_s, {STEER_PERIOD_S:g} s), "
         f"MSE at most 0.7x in {sum(s['mse_m2'] <= 0.7 * r['mse_m2'] for s, r in compared_alike)} and no slower in "
         f"{sum(s['time_to_end_s'] <= r['time_to_end_s'] + 1e-6 for s, r in compared_alike)} of "
         f"{len(compared_alike)}.",

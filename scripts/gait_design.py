@@ -312,9 +312,17 @@ def turns_toml(result: dict) -> str:
     head += f"# the most per cycle at {result['period_s']:g} s within {result['amplitude_max_rad']:g} rad, swimming "
     head += f"at most {100 * result['speed_max_mps']:g} cm/s.\n"
     for side, t in result["turns"].items():
+        if "speed_mps" not in t:  # the search was stopped before its check on the twin
+            head += f"# {side}: not checked on the twin\n"
+            continue
         head += f"# {side}: {t['net_rotation_per_cycle_rad']:+.4f} rad per cycle at {100 * t['speed_mps']:.3f} cm/s\n"
     rows = {f"turn_{side}_fourier": t["fourier"] for side, t in result["turns"].items()}
     return head + tomli_w.dumps({"follow": rows})
+
+
+def write_turns(result: dict, folder: outputs.RunFolder) -> None:
+    folder.write_json("turns.json", result)
+    folder.write_text("turns.toml", turns_toml(result))
 
 
 def family_toml(result: dict) -> str:
@@ -560,8 +568,7 @@ def main() -> None:
                 write_periods(periods(args.workers), folder)
             elif part == "turns":
                 folder = folder_for(TURNS, part)
-                folder.write_json("turns.json", (result := turns(args.workers)))
-                folder.write_text("turns.toml", turns_toml(result))
+                write_turns(turns(args.workers), folder)
             elif part == "front":
                 folder = folder_for(OPTIMISE / "front", part)
                 write_front(front(args.workers), folder)
