@@ -50,9 +50,14 @@ class CycleMeanEstimator:
     """Cycle-mean poses of the primitives run so far: measured where enough samples have arrived, predicted
     from the previous one by the primitives' half steps where not (a delayed or lossy motion capture)."""
 
-    def __init__(self, mocap: PoseMeasurements, translate: Primitive, start_pose, drift_pairs: int):
-        """``drift_pairs``: how many consecutive observed pairs of primitives the drift is averaged over."""
-        self.mocap, self.drift_pairs = mocap, drift_pairs
+    def __init__(
+        self, mocap: PoseMeasurements, translate: Primitive, start_pose, drift_pairs: int, exact_steps: bool = False
+    ):
+        """``drift_pairs``: how many consecutive observed pairs of primitives the drift is averaged over;
+        ``exact_steps``: whether one cycle mean moves to the next by :meth:`Primitive.mean_step_to` (steering,
+        which changes gait every cycle) or by two half steps (rotate, the paper's, kept so that its runs stay the
+        same to the bit; the two agree while one gait repeats)."""
+        self.mocap, self.drift_pairs, self.exact_steps = mocap, drift_pairs, exact_steps
         # before any motion: the centre of the wobble a translation started at the start pose would have
         self.start_mean = compose(np.asarray(start_pose, dtype=float), translate.mean_pose)
         self.history: list[Executed] = []
@@ -99,9 +104,15 @@ class CycleMeanEstimator:
         drift over the time between their middles."""
         if previous is None or previous_mean is None:
             return self.start_mean.copy()
-        mean = compose(compose(previous_mean, previous.primitive.half_step), run.primitive.half_step)
+        mean = self._still(previous_mean, previous.primitive, run.primitive)
         mean[:2] += self.drift_mps * 0.5 * (run.t_end_s - previous.t_start_s)
         return mean
+
+    def _still(self, mean: np.ndarray, previous: Primitive, run: Primitive) -> np.ndarray:
+        """The cycle mean of ``run`` in still water, from ``mean``, that of the primitive ``previous`` before it."""
+        if self.exact_steps:
+            return compose(mean, previous.mean_step_to(run))
+        return compose(compose(mean, previous.half_step), run.half_step)
 
     def measured_drift_mps(self, pairs: int) -> np.ndarray | None:
         """The water's drift (a current, and whatever else carries the swimmer off its characterised
@@ -113,7 +124,7 @@ class CycleMeanEstimator:
             before, run = self.history[k - 1], self.history[k]
             if not (before.observed and run.observed) or before.measured is None or run.measured is None:
                 continue
-            still = compose(compose(before.measured, before.primitive.half_step), run.primitive.half_step)
+            still = self._still(before.measured, before.primitive, run.primitive)
             rates.append((run.measured[:2] - still[:2]) / (0.5 * (run.t_end_s - before.t_start_s)))
             if len(rates) == pairs:
                 break

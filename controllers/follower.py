@@ -123,7 +123,9 @@ class EventTriggeredFollower:
         log = self.log = FollowLog()
         start = np.asarray(start_pose, dtype=float)
         plant.reset(pose=start, shape=self.primitives["translate"].gait.start)
-        self.estimator = CycleMeanEstimator(self.mocap, self.primitives["translate"], start, s.eval_every)
+        self.estimator = CycleMeanEstimator(
+            self.mocap, self.primitives["translate"], start, s.eval_every, exact_steps=s.correction == "steer"
+        )
         self.segment, self.best_progress_m, self.since_progress = 0, 0.0, 0
         self.last_correction_s = plant.time_s()
         self._event(log, plant.time_s(), "segment")
@@ -180,6 +182,11 @@ class EventTriggeredFollower:
             return abs(float(wrap(heading + self.primitives[name].net[2] - course)))
 
         return min(candidates, key=miss)
+
+    def as_next(self, name: str) -> Primitive:
+        """The primitive ``name`` as it would run next: after the last one run (Primitive.after)."""
+        previous = self.estimator.history[-1].primitive.name if self.estimator.history else None
+        return self.primitives[name].after(previous)
 
     def _rotation_unobserved(self) -> bool:
         """Whether a rotation on the spot has run whose motion-capture samples are still too few and still to come:
@@ -344,7 +351,7 @@ class EventTriggeredFollower:
 
     def _run(self, plant, log: FollowLog, name: str) -> None:
         """One primitive, whole; then the mocap samples it produced, the new belief, segment bookkeeping."""
-        prim = self.primitives[name]
+        prim = self.as_next(name)
         t_start = plant.time_s()
         log.running = {"name": name, "t_start_s": t_start, "segment": self.segment}
         plant.set_reference(prim.gait)

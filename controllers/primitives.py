@@ -8,13 +8,14 @@ from __future__ import annotations
 
 import dataclasses
 import math
-from dataclasses import dataclass
+from collections.abc import Mapping
+from dataclasses import dataclass, field
 
 import numpy as np
 
 from controllers.gaits import AnchoredLoop, PolygonGait, bisquare_corners, make_gait, reverse
 from twin.joint_motion import JointReference
-from twin.se2 import relative
+from twin.se2 import compose, relative
 
 CHARACTERISATION_CYCLES = 2  # the last of these (steady, not started from rest) is the primitive's profile
 
@@ -27,6 +28,17 @@ class Primitive:
     gait: JointReference
     profile_t: np.ndarray  # (m,) s, 0 .. period
     profile: np.ndarray  # (m, 3) body-frame dx (m), dy (m), dtheta (rad) since the cycle's start
+    # (profile_t, profile) of a cycle run after CHARACTERISATION_CYCLES of another primitive, by that one's name
+    after_profiles: Mapping[str, tuple[np.ndarray, np.ndarray]] = field(default_factory=dict, repr=False)
+
+    def after(self, previous: str | None) -> Primitive:
+        """This primitive as it runs after the primitive named ``previous``: with the profile measured after that
+        one where it was characterised, else the steady one. The swimmer's momentum carries one cycle's motion into
+        the next, so a gait's cycle depends on the gait before it (docs/design.md §7.6)."""
+        measured = self.after_profiles.get(previous) if previous is not None else None
+        if measured is None:
+            return self
+        return dataclasses.replace(self, profile_t=measured[0], profile=measured[1], after_profiles={})
 
     @property
     def period_s(self) -> float:
@@ -51,6 +63,12 @@ class Primitive:
         c, s = np.cos(yaw), np.sin(yaw)
         dx, dy, dtheta = self.net / 2
         return np.array([c * dx + s * dy, -s * dx + c * dy, dtheta])
+
+    def mean_step_to(self, following: Primitive) -> np.ndarray:
+        """Where the cycle mean of ``following``, run next, lies in the frame of this one's: back from this cycle's
+        mean to its start, on by its net motion, then ``following``'s mean pose from its start (x m, y m, yaw rad).
+        Unlike two half steps this holds between gaits whose mean poses differ (docs/design.md §7.6)."""
+        return compose(compose(relative(self.mean_pose, np.zeros(3)), self.net), following.mean_pose)
 
     @property
     def end_yaw_from_centre_rad(self) -> float:
@@ -152,11 +170,13 @@ def anchor_rotations(amplitude_rad: float, period_s: float, loops) -> dict[str, 
 def characterisation_time_s(amplitude_rad: float, period_s: float, correction: str = "rotate") -> float:
     """Simulated time (s) spent characterising every candidate gait before a run: the squares and bi-squares to
     rotate; to steer, both senses of the straight square, the rest of the family in the forward one and the
-    rotations from its anchor, all of one period (purcell_twin.runs.characterisation.library)."""
+    rotations from its anchor, then each of those primitives after each (Primitive.after), all of one period
+    (purcell_twin.runs.characterisation.library)."""
     if correction != "steer":
         return len(candidate_gaits(amplitude_rad, period_s)) * CHARACTERISATION_CYCLES * period_s
-    gaits = 1 + len(steering_gaits(amplitude_rad, period_s, "a")) + len(ANCHOR_TURNS)
-    return gaits * period_s * CHARACTERISATION_CYCLES
+    primitives = len(steering_gaits(amplitude_rad, period_s, "a")) + len(ANCHOR_TURNS)
+    cycles = (1 + primitives) * CHARACTERISATION_CYCLES + primitives**2 * (CHARACTERISATION_CYCLES + 1)
+    return cycles * period_s
 
 
 def forward_sense(measured: dict[str, Primitive], senses: tuple[str, ...]) -> str:

@@ -21,7 +21,7 @@ from purcell_twin.runs.follow_run import run_follow
 from purcell_twin.runs.gait_runs import make_plant
 from purcell_twin.settings import config
 from twin.errors import ConfigError
-from twin.se2 import wrap
+from twin.se2 import compose, relative, wrap
 
 STEER = {"follow.correction": "steer"}
 ROOT = pathlib.Path(__file__).resolve().parents[1]
@@ -77,6 +77,48 @@ def test_steerings_rotations_turn_twice_as_fast_as_the_bisquare_nearly_on_the_sp
         assert moved <= 0.025 and moved < 0.5 * step, (name, moved)
 
 
+def test_each_cycle_is_predicted_from_the_gait_before_it(family):
+    """A sequence of the straight gait, the family and both rotations on the twin: each cycle's net motion is its
+    profile after the gait before it (Primitive.after) within 2.5 cm and 0.08 rad, under a third of what the steady
+    profiles miss by (measured: 1.8 cm and 0.052 rad, the gait two back still showing, against 5.4 cm and 0.30 rad);
+    and from each true cycle mean the next is Primitive.mean_step_to away within 1.5 cm and 0.05 rad, where two half
+    steps miss by over 2 cm and 0.5 rad, the gaits' mean poses differing (measured: 1.1 cm and 0.029 rad against
+    2.9 cm and 0.72 rad)."""
+    names = ["translate", "translate", "rotate_left", "rotate_left", "translate", "narrow_lower_0.50",
+             "narrow_upper_0.50", "rotate_right", "translate", "narrow_upper_0.20", "narrow_upper_0.20",
+             "rotate_left", "rotate_right", "narrow_lower_0.10", "translate"]  # fmt: skip
+    plant = make_plant(config.load(), "twin")
+    plant.reset(shape=family[names[0]].gait.start)
+    ends = [0.0]
+    for name in names:
+        plant.set_reference(family[name].gait)
+        plant.advance(family[name].period_s)
+        ends.append(plant.time_s())
+    traj = plant.trajectory()
+    k = [int(np.argmin(np.abs(traj.t - end))) for end in ends]
+    nets = [relative(traj.pose[i], traj.pose[j]) for i, j in zip(k, k[1:])]
+    means = [
+        np.trapezoid(traj.pose[i : j + 1], traj.t[i : j + 1], axis=0) / (traj.t[j] - traj.t[i])
+        for i, j in zip(k, k[1:])
+    ]
+
+    def worst(misses) -> tuple[float, float]:
+        misses = np.array(misses)
+        return float(np.max(np.hypot(misses[:, 0], misses[:, 1]))), float(np.max(np.abs(misses[:, 2])))
+
+    after = [family[names[0]]] + [family[b].after(a) for a, b in zip(names, names[1:])]
+    by_pair = worst([net - p.net for net, p in zip(nets[1:], after[1:])])
+    steady = worst([net - family[name].net for net, name in zip(nets[1:], names[1:])])
+    assert by_pair[0] <= 0.025 and by_pair[1] <= 0.08, by_pair
+    assert by_pair[0] < steady[0] / 3 and by_pair[1] < steady[1] / 3, (by_pair, steady)
+    exact = worst([compose(m, a.mean_step_to(b)) - n for m, n, a, b in zip(means, means[1:], after, after[1:])])
+    halves = worst(
+        [compose(compose(m, a.half_step), b.half_step) - n for m, n, a, b in zip(means, means[1:], after, after[1:])]
+    )
+    assert exact[0] <= 0.015 and exact[1] <= 0.05, exact
+    assert halves[0] > 0.02 and halves[1] > 0.5, halves
+
+
 def test_two_rotations_that_turn_the_same_way_are_refused():
     """Given the left loop for both rotations, steering's library refuses them in one line naming both parameters
     (one would otherwise be the right rotation while it turns left)."""
@@ -98,18 +140,18 @@ def test_the_default_rotations_are_the_ones_gait_design_found():
 
 @pytest.mark.parametrize("seed", [0, 1])
 @pytest.mark.parametrize("path", ["straight", "inclined", "combined"])
-def test_in_still_water_steering_keeps_25_cm_with_under_07x_rotates_mse_and_is_no_slower(path, seed):
-    """The still-water target on two motion-capture seeds, but for its RMS: steering reaches the end with a
-    cycle-mean RMS error (after the first 10 s) of at most 2.5 cm (the target is 2 cm, which the straight path,
-    2.05 and 2.18 cm, and the combined path on seed 0, 2.09 cm, miss), an MSE of at most 0.7x rotate's in both cases,
-    and no later than rotate in either case; and it steers more cycles than it rotates on the spot. Steering swims at
+def test_in_still_water_steering_keeps_1_cm_with_under_07x_rotates_mse_and_is_no_slower(path, seed):
+    """The still-water target on two motion-capture seeds: steering reaches the end with a cycle-mean RMS error
+    (after the first 10 s) of at most 1 cm (the target is 2 cm; 1 cm is what the measured figures allow, and it fails
+    with two half steps between cycle means, 1.2-2.0 cm), an MSE of at most 0.7x rotate's in both cases, and no
+    later than rotate in either case; and it steers more cycles than it rotates on the spot. Steering swims at
     follow.steer_period_s (1.5 s), rotate at follow.period_s (2 s), so the MSE is also held against rotate run at
     steering's period, where the shorter cycle does not favour steering. Measured on the twin, seeds 0 and 1: RMS
-    1.5-2.2 cm; MSE 9.5-12.5 cm² against rotate's 34.9-107.2 (49.5-155.5 at 1.5 s); the end in 40.5-46.5 s against
-    54-82 s (37.5-61.5 s at 1.5 s); 22-25 steering cycles against 2-6 rotations."""
+    0.4-0.7 cm; MSE 8.0-8.8 cm² against rotate's 34.9-107.2 (49.5-155.5 at 1.5 s); the end in 37.5-42 s against
+    54-82 s (37.5-61.5 s at 1.5 s); 20-23 steering cycles against 1-4 rotations."""
     steer, _ = run_follow(config.load(dotted={**STEER, "follow.path": path, "mocap.seed": seed}))
     assert steer["reached_end"] and steer["correction"] == "steer"
-    assert steer["rms_cycle_mean_error_m"] <= 0.025
+    assert steer["rms_cycle_mean_error_m"] <= 0.01
     assert steer["n_steering_primitives"] > steer["n_rotation_primitives"]
     steer_period = config.load(dotted=STEER).follow.steer_period_s
     for threshold in (0.10, 0.20):
@@ -119,6 +161,43 @@ def test_in_still_water_steering_keeps_25_cm_with_under_07x_rotates_mse_and_is_n
         assert steer["time_to_end_s"] <= rotate["time_to_end_s"] + 1e-6, threshold
         alike, _ = run_follow(config.load(dotted={**dotted, "follow.period_s": steer_period}))
         assert steer["mse_m2"] <= 0.7 * alike["mse_m2"], threshold
+
+
+def current_run(path: str, toward_deg: float | None, seed: int) -> dict:
+    """Steering on ``path`` in a 1 cm/s current toward ``toward_deg`` from world x (still water for None)."""
+    toward = 0.0 if toward_deg is None else math.radians(toward_deg)
+    speed = 0.0 if toward_deg is None else 0.01
+    water = {"fluid.current_x_mps": speed * math.cos(toward), "fluid.current_y_mps": speed * math.sin(toward)}
+    return run_follow(config.load(dotted={**STEER, "follow.path": path, "mocap.seed": seed, **water}))[0]
+
+
+def assert_current_targets(path: str, toward_deg: float, seed: int) -> None:
+    """The current target: after the first 10 s the cycle mean's RMS error is at most 3 cm and its largest at most
+    10 cm, corners included, and the end is reached within 1.5x the still-water time on the same seed."""
+    carried, still = current_run(path, toward_deg, seed), current_run(path, None, seed)
+    assert carried["reached_end"] and still["reached_end"]
+    assert carried["rms_cycle_mean_error_m"] <= 0.03, carried["rms_cycle_mean_error_m"]
+    assert carried["max_abs_cycle_mean_error_m"] <= 0.10, carried["max_abs_cycle_mean_error_m"]
+    assert carried["time_to_end_s"] <= 1.5 * still["time_to_end_s"], (carried["time_to_end_s"], still["time_to_end_s"])
+
+
+@pytest.mark.parametrize(
+    "path, toward_deg, seed",
+    [("straight", 90.0, 0), ("inclined", 225.0, 1), ("combined", 0.0, 2), ("combined", 135.0, 3)],
+)
+def test_in_a_current_steering_keeps_3_cm_rms_and_10_cm_and_ends_within_15x(path, toward_deg, seed):
+    """The current target on four of the 96 runs of scripts/follow_table.py's grid (three paths, eight directions,
+    seeds 0-3), chosen to include a head current on each leg of the combined path and a cross current on the
+    straight one. Measured over all 96: RMS 0.4-1.7 cm, the largest 7.7 cm, the end within 1.32x."""
+    assert_current_targets(path, toward_deg, seed)
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("toward_deg", [0.0, 45.0, 90.0, 135.0, 180.0, 225.0, 270.0, 315.0])
+@pytest.mark.parametrize("path", ["straight", "inclined", "combined"])
+def test_in_a_current_from_any_of_eight_directions_steering_meets_the_target(path, toward_deg):
+    """The current target on every path and direction of the grid, on seed 1."""
+    assert_current_targets(path, toward_deg, 1)
 
 
 def test_a_run_characterises_and_runs_its_primitives_at_its_corrections_period():
@@ -151,10 +230,10 @@ def test_with_a_late_lossy_motion_capture_no_rotation_is_decided_on_an_unobserve
 
 
 def test_the_current_is_measured_from_the_drift_on_a_straight_run(monkeypatch):
-    """A 1 cm/s current across the straight path: the estimator's drift, averaged over the run's second half,
-    differs from the same average in still water by the current, within 0.1 cm/s in each axis (measured: -0.01
-    and 0.96 cm/s for 0 and 1); in still water that average, the characterised motion's own error (its steady
-    profiles against the gaits chained), is within 0.4 cm/s (measured: 0.31 and -0.02 cm/s)."""
+    """The straight path with a 1 cm/s current across it: the estimator's drift, averaged over the run's second
+    half, is the current within 0.05 cm/s in each axis; in still water it is zero within 0.05 cm/s. Measured: 0.017
+    and 0.990 cm/s for 0 and 1; 0.019 and -0.006 cm/s. With the steady profiles and two half steps for the cycle
+    means, still water's own was 0.31 cm/s: the gaits, chained, do not move as they do repeated."""
     choose = follow_run.EventTriggeredFollower.steering_choice
 
     def second_half_drift(current: tuple[float, float]) -> np.ndarray:
@@ -170,10 +249,8 @@ def test_the_current_is_measured_from_the_drift_on_a_straight_run(monkeypatch):
         assert summary["reached_end"]
         return np.mean(seen[len(seen) // 2 :], axis=0)
 
-    current = (0.0, 0.01)
-    still = second_half_drift((0.0, 0.0))
-    np.testing.assert_allclose(second_half_drift(current) - still, current, atol=0.001)
-    assert np.all(np.abs(still) <= 0.004)
+    for current in ((0.0, 0.01), (0.0, 0.0)):
+        np.testing.assert_allclose(second_half_drift(current), current, atol=0.0005)
 
 
 def test_without_the_family_the_straight_gait_alone_does_not_keep_the_band(monkeypatch):

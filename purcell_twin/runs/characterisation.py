@@ -3,6 +3,7 @@ precise tracker would measure them), then given their roles by the controllers."
 
 from __future__ import annotations
 
+import dataclasses
 from collections.abc import Mapping
 
 import numpy as np
@@ -23,12 +24,14 @@ from twin.joint_motion import JointReference
 from twin.se2 import relative
 
 
-def characterise(plant, gait: JointReference) -> tuple[np.ndarray, np.ndarray]:
-    """Run a gait from rest on the plant; the body-frame profile of its last cycle (times, motions)."""
-    plant.reset(shape=gait.start)
-    for _ in range(CHARACTERISATION_CYCLES):
-        plant.set_reference(gait)
-        plant.advance(gait.period_s)
+def characterise(plant, gait: JointReference, before: JointReference | None = None) -> tuple[np.ndarray, np.ndarray]:
+    """Run a gait from rest on the plant, CHARACTERISATION_CYCLES times, or once after as many cycles of the gait
+    ``before``; the body-frame profile of its last cycle (times, motions)."""
+    lead_in = [gait] * (CHARACTERISATION_CYCLES - 1) if before is None else [before] * CHARACTERISATION_CYCLES
+    plant.reset(shape=lead_in[0].start if lead_in else gait.start)
+    for cycle in [*lead_in, gait]:
+        plant.set_reference(cycle)
+        plant.advance(cycle.period_s)
     traj = plant.trajectory()
     t0 = traj.t[-1] - gait.period_s
     last = traj.t >= t0 - 1e-9
@@ -38,6 +41,19 @@ def characterise(plant, gait: JointReference) -> tuple[np.ndarray, np.ndarray]:
 def measured(plant, gaits: Mapping[str, JointReference]) -> dict[str, Primitive]:
     """Each gait characterised on ``plant``, by name."""
     return {name: Primitive(name, gait, *characterise(plant, gait)) for name, gait in gaits.items()}
+
+
+def with_successions(plant, primitives: Mapping[str, Primitive]) -> dict[str, Primitive]:
+    """Each primitive with its profile after each of ``primitives`` (itself included), characterised on ``plant``
+    (Primitive.after)."""
+    gaits = {name: prim.gait for name, prim in primitives.items()}
+    return {
+        name: dataclasses.replace(
+            prim,
+            after_profiles={previous: characterise(plant, prim.gait, before) for previous, before in gaits.items()},
+        )
+        for name, prim in primitives.items()
+    }
 
 
 def library(
@@ -59,4 +75,4 @@ def library(
             "follow.turn_left_fourier and follow.turn_right_fourier must turn left and right on the plant, entered at "
             f"the steering anchor; they turn {turns['turn_left']:+.3f} and {turns['turn_right']:+.3f} rad per cycle"
         )
-    return family | assign_roles({**senses, **rotations}, ("a", "b"), ANCHOR_TURNS)
+    return with_successions(plant, family | assign_roles({**senses, **rotations}, ("a", "b"), ANCHOR_TURNS))
