@@ -188,7 +188,7 @@ def assert_current_targets(path: str, toward_deg: float, seed: int) -> None:
 def test_in_a_current_steering_keeps_3_cm_rms_and_10_cm_and_ends_within_15x(path, toward_deg, seed):
     """The current target on four of the 96 runs of scripts/follow_table.py's grid (three paths, eight directions,
     seeds 0-3), chosen to include a head current on each leg of the combined path and a cross current on the
-    straight one. Measured over all 96: RMS 0.4-1.7 cm, the largest 7.7 cm, the end within 1.32x."""
+    straight one. Measured over all 96: RMS 0.1-1.7 cm, the largest 7.7 cm, the end within 1.32x."""
     assert_current_targets(path, toward_deg, seed)
 
 
