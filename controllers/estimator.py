@@ -48,7 +48,8 @@ class Executed:
 
 class CycleMeanEstimator:
     """Cycle-mean poses of the primitives run so far: measured where enough samples have arrived, predicted
-    from the previous one by the primitives' half steps where not (a delayed or lossy motion capture)."""
+    from the previous one where not (a delayed or lossy motion capture), by the primitives' half steps or, with
+    ``exact_steps``, by the exact step between their cycle means."""
 
     def __init__(
         self, mocap: PoseMeasurements, translate: Primitive, start_pose, drift_pairs: int, exact_steps: bool = False
@@ -56,7 +57,7 @@ class CycleMeanEstimator:
         """``drift_pairs``: how many consecutive observed pairs of primitives the drift is averaged over;
         ``exact_steps``: whether one cycle mean moves to the next by :meth:`Primitive.mean_step_to` (steering,
         which changes gait every cycle) or by two half steps (rotate, the paper's, kept so that its runs stay the
-        same to the bit; the two agree while one gait repeats)."""
+        same to the bit; the two agree in yaw, and in position to about 0.1 cm for rotate's translation repeated)."""
         self.mocap, self.drift_pairs, self.exact_steps = mocap, drift_pairs, exact_steps
         # before any motion: the centre of the wobble a translation started at the start pose would have
         self.start_mean = compose(np.asarray(start_pose, dtype=float), translate.mean_pose)
@@ -100,7 +101,7 @@ class CycleMeanEstimator:
         self.means, self._settled = means, settled
 
     def _predict(self, previous_mean, previous: Executed | None, run: Executed) -> np.ndarray:
-        """The cycle mean of ``run`` from the one before it: half of each primitive's step, and the water's
+        """The cycle mean of ``run`` from the one before it: its still-water step (:meth:`_still`), and the water's
         drift over the time between their middles."""
         if previous is None or previous_mean is None:
             return self.start_mean.copy()
@@ -117,7 +118,7 @@ class CycleMeanEstimator:
     def measured_drift_mps(self, pairs: int) -> np.ndarray | None:
         """The water's drift (a current, and whatever else carries the swimmer off its characterised
         motion), m/s: how fast the measured cycle means moved off the still-water prediction from the one
-        before (the half steps), averaged over the last ``pairs`` consecutive observed pairs; rotations,
+        before (:meth:`_still`), averaged over the last ``pairs`` consecutive observed pairs; rotations,
         which hardly swim, measure it as well as translations. None until one pair is observed."""
         rates = []
         for k in range(len(self.history) - 1, 0, -1):

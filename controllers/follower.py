@@ -115,7 +115,7 @@ class EventTriggeredFollower:
         self.settings, self.path, self.primitives, self.mocap = settings, path, primitives, mocap
         self.observer = observer
         self.log = FollowLog()
-        self.estimator = CycleMeanEstimator(mocap, primitives["translate"], (0.0, 0.0, 0.0), settings.eval_every)
+        self.estimator = self._estimator((0.0, 0.0, 0.0))
 
     def run(self, plant: Actuation, start_pose) -> FollowLog:
         """The run; ``self.log`` holds it as far as it got if it is interrupted or diverges."""
@@ -123,9 +123,7 @@ class EventTriggeredFollower:
         log = self.log = FollowLog()
         start = np.asarray(start_pose, dtype=float)
         plant.reset(pose=start, shape=self.primitives["translate"].gait.start)
-        self.estimator = CycleMeanEstimator(
-            self.mocap, self.primitives["translate"], start, s.eval_every, exact_steps=s.correction == "steer"
-        )
+        self.estimator = self._estimator(start)
         self.segment, self.best_progress_m, self.since_progress = 0, 0.0, 0
         self.last_correction_s = plant.time_s()
         self._event(log, plant.time_s(), "segment")
@@ -190,8 +188,8 @@ class EventTriggeredFollower:
 
     def _rotation_unobserved(self) -> bool:
         """Whether a rotation on the spot has run whose motion-capture samples are still too few and still to come:
-        its turn is then only predicted, and a rotation after one that started from swimming turns far less than
-        characterised (the swimmer's momentum; docs/design.md §7.6), so another is not decided on that prediction."""
+        its turn is then only predicted, so another is not decided on that prediction (without this rule a late
+        motion capture starts with two rotations in a row, and two the other way; docs/design.md §7.6)."""
         return any(
             run.primitive.name.startswith(ROTATION_PREFIX) and not (run.observed or run.final)
             for run in self.estimator.history
@@ -270,6 +268,12 @@ class EventTriggeredFollower:
         return float(np.polyfit(t, self.path.cross_track(self.segment, poses[:, :2]), 1)[0])
 
     # -- internals ----------------------------------------------------------------------------------
+    def _estimator(self, start_pose) -> CycleMeanEstimator:
+        """A new belief from ``start_pose``; steering chains its cycle means by the exact step (docs/design.md §6.3)."""
+        s = self.settings
+        steer = s.correction == "steer"
+        return CycleMeanEstimator(self.mocap, self.primitives["translate"], start_pose, s.eval_every, exact_steps=steer)
+
     def _time_left(self, plant) -> bool:
         return plant.time_s() + self.primitives["translate"].period_s <= self.settings.time_limit_s + 1e-9
 

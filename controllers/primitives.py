@@ -28,8 +28,9 @@ class Primitive:
     gait: JointReference
     profile_t: np.ndarray  # (m,) s, 0 .. period
     profile: np.ndarray  # (m, 3) body-frame dx (m), dy (m), dtheta (rad) since the cycle's start
-    # (profile_t, profile) of a cycle run after CHARACTERISATION_CYCLES of another primitive, by that one's name
-    after_profiles: Mapping[str, tuple[np.ndarray, np.ndarray]] = field(default_factory=dict, repr=False)
+    # (profile_t, profile), as above (s; m, m, rad), of a cycle run after CHARACTERISATION_CYCLES of another primitive,
+    # by that one's name
+    after_profiles: Mapping[str, tuple[np.ndarray, np.ndarray]] = field(default_factory=dict, repr=False, compare=False)
 
     def after(self, previous: str | None) -> Primitive:
         """This primitive as it runs after the primitive named ``previous``: with the profile measured after that
@@ -38,7 +39,8 @@ class Primitive:
         measured = self.after_profiles.get(previous) if previous is not None else None
         if measured is None:
             return self
-        return dataclasses.replace(self, profile_t=measured[0], profile=measured[1], after_profiles={})
+        profile_t, profile = measured
+        return dataclasses.replace(self, profile_t=profile_t, profile=profile, after_profiles={})
 
     @property
     def period_s(self) -> float:

@@ -216,9 +216,9 @@ def test_a_run_characterises_and_runs_its_primitives_at_its_corrections_period()
 @pytest.mark.parametrize("path", ["straight", "combined"])
 def test_with_a_late_lossy_motion_capture_no_rotation_is_decided_on_an_unobserved_one(path):
     """The motion capture 2 s late and 30 % lost: steering reaches the end, and no rotation on the spot follows
-    another before that one has been observed, so no two run in a row and none is reversed at once (a rotation
-    after swimming turns a quarter of its characterised turn, so a second decided on its prediction overshoots:
-    without the rule, 20-112 such reversals a run). Measured: the end in 69-82 s, 18-25 rotations, RMS 2.0-3.1 cm."""
+    another before that one has been observed, so no two run in a row and none is reversed at once (without the
+    rule the start runs two in a row: R R on the straight path, L L R R on the combined one). Measured: the end in
+    39 and 45 s, 1 and 4 rotations, RMS 1.3 and 3.3 cm."""
     dotted = {**STEER, "follow.path": path, "mocap.delay_s": 2.0, "mocap.loss": 0.3}
     summary, series = run_follow(config.load(dotted=dotted))
     assert summary["reached_end"]

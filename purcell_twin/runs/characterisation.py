@@ -28,7 +28,7 @@ def characterise(plant, gait: JointReference, before: JointReference | None = No
     """Run a gait from rest on the plant, CHARACTERISATION_CYCLES times, or once after as many cycles of the gait
     ``before``; the body-frame profile of its last cycle (times, motions)."""
     lead_in = [gait] * (CHARACTERISATION_CYCLES - 1) if before is None else [before] * CHARACTERISATION_CYCLES
-    plant.reset(shape=lead_in[0].start if lead_in else gait.start)
+    plant.reset(shape=(gait if before is None else before).start)
     for cycle in [*lead_in, gait]:
         plant.set_reference(cycle)
         plant.advance(cycle.period_s)
