@@ -183,12 +183,14 @@ def assert_current_targets(path: str, toward_deg: float, seed: int) -> None:
 
 @pytest.mark.parametrize(
     "path, toward_deg, seed",
-    [("straight", 90.0, 0), ("inclined", 225.0, 1), ("combined", 0.0, 2), ("combined", 135.0, 3)],
+    [("straight", 90.0, 0), ("combined", 0.0, 2), ("combined", 135.0, 3)],
 )
 def test_in_a_current_steering_keeps_3_cm_rms_and_10_cm_and_ends_within_15x(path, toward_deg, seed):
-    """The current target on four of the 96 runs of scripts/follow_table.py's grid (three paths, eight directions,
-    seeds 0-3), chosen to include a head current on each leg of the combined path and a cross current on the
-    straight one. Measured over all 96: RMS 0.1-1.7 cm, the largest 7.7 cm, the end within 1.32x."""
+    """The current target on three of the 96 runs of scripts/follow_table.py's grid (three paths, eight directions,
+    seeds 0-3): a current across the straight path, one along the combined path's second leg (which heads 0 deg,
+    the first 45 deg), and one across its first leg and partly against its second, where the exact step between
+    cycle means matters most (3.6 cm RMS with two half steps). Measured over all 96: RMS 0.1-1.7 cm, the largest
+    7.7 cm, the end within 1.32x."""
     assert_current_targets(path, toward_deg, seed)
 
 
@@ -198,6 +200,34 @@ def test_in_a_current_steering_keeps_3_cm_rms_and_10_cm_and_ends_within_15x(path
 def test_in_a_current_from_any_of_eight_directions_steering_meets_the_target(path, toward_deg):
     """The current target on every path and direction of the grid, on seed 1."""
     assert_current_targets(path, toward_deg, 1)
+
+
+def test_runs_that_share_a_plant_share_one_characterisation(monkeypatch):
+    """A run whose plant and gaits are the last run's (another path, current or motion-capture seed) reuses its
+    library and gives what a library characterised anew gives, to the last bit; a plant parameter changed (the
+    motors' voltage) characterises anew."""
+    calls = []
+    real = follow_run.library
+
+    def counted(*args):
+        calls.append(args)
+        return real(*args)
+
+    monkeypatch.setattr(follow_run, "library", counted)
+    monkeypatch.setattr(follow_run, "_last_library", None)
+    short = {**STEER, "follow.time_limit_s": 6.0}
+    other = {**short, "follow.path": "inclined", "fluid.current_y_mps": 0.01, "mocap.seed": 3}
+    run_follow(config.load(dotted={**short, "follow.path": "straight"}))
+    reused, _ = run_follow(config.load(dotted=other))
+    assert len(calls) == 1
+    monkeypatch.setattr(follow_run, "_last_library", None)
+    fresh, _ = run_follow(config.load(dotted=other))
+    assert len(calls) == 2
+    assert {k: v for k, v in reused.items() if k != "wall_time_s"} == {
+        k: v for k, v in fresh.items() if k != "wall_time_s"
+    }
+    run_follow(config.load(dotted={**other, "motor.voltage_v": 5.0}))
+    assert len(calls) == 3
 
 
 def test_a_run_characterises_and_runs_its_primitives_at_its_corrections_period():
@@ -264,6 +294,7 @@ def test_without_the_family_the_straight_gait_alone_does_not_keep_the_band(monke
         return {"translate": real(*args)["translate"]}
 
     monkeypatch.setattr(follow_run, "library", straight_only)
+    monkeypatch.setattr(follow_run, "_last_library", None)  # characterised anew, with the straight gait alone
     unsteered, _ = run_follow(config.load(dotted=dotted))
     assert unsteered["n_steering_primitives"] == 0
     assert steered["max_abs_cycle_mean_error_m"] < 0.06

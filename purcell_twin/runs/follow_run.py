@@ -4,6 +4,7 @@ A recording stream and a progress bar may watch it; neither changes the result."
 
 from __future__ import annotations
 
+import dataclasses
 import time
 from typing import TypedDict
 
@@ -12,7 +13,7 @@ from tqdm import tqdm
 
 from controllers.follower import EvaluationRecord, EventRecord, EventTriggeredFollower, FollowLog
 from controllers.path import Path, load_path
-from controllers.primitives import ROTATION_PREFIX, STEERING_PREFIX, characterisation_time_s
+from controllers.primitives import ROTATION_PREFIX, STEERING_PREFIX, Primitive, characterisation_time_s
 from purcell_twin.runs.characterisation import library
 from purcell_twin.runs.follow_score import NO_SCORE, Score, alignment_end_s, measure_truth, score, true_errors
 from purcell_twin.runs.gait_runs import make_plant
@@ -33,6 +34,34 @@ def still_water_plant(params: Params, plant, stop: StopToken | None = None):
         return plant
     still = config.apply(params, dotted={"fluid.current_x_mps": 0.0, "fluid.current_y_mps": 0.0})
     return make_plant(still, params.follow.plant, stop)
+
+
+def characterisation_key(params: Params) -> tuple:
+    """What a run's library depends on: every parameter but the follower's and the motion capture's, in still water,
+    and the follower's plant, amplitude, period, correction and turn loops."""
+    f = params.follow
+    still = config.apply(params, dotted={"fluid.current_x_mps": 0.0, "fluid.current_y_mps": 0.0})
+    plant = tuple(getattr(still, s.name) for s in dataclasses.fields(still) if s.name not in ("follow", "mocap"))
+    gaits = (f.amplitude_rad, f.primitive_period_s, f.correction, f.turn_left_fourier, f.turn_right_fourier)
+    return plant, f.plant, gaits
+
+
+_last_library: tuple[tuple, dict[str, Primitive]] | None = None  # the key and the library last characterised
+
+
+def follower_library(params: Params, plant, stop: StopToken | None = None) -> dict[str, Primitive]:
+    """The run's library (purcell_twin.runs.characterisation.library), characterised on ``plant`` or, in a current,
+    a still-water plant of its kind. It depends only on :func:`characterisation_key`, not on the path, the current
+    or the motion capture, so the last one is kept and reused by the next run of the process that has the same key
+    (the runs of a sweep, say; steering's takes about 2.5 s on the twin)."""
+    global _last_library
+    key = characterisation_key(params)
+    if _last_library is None or _last_library[0] != key:
+        f = params.follow
+        loops = (f.turn_left_fourier, f.turn_right_fourier)
+        water = still_water_plant(params, plant, stop)
+        _last_library = key, library(water, f.amplitude_rad, f.primitive_period_s, f.correction, loops)
+    return dict(_last_library[1])
 
 
 def at_rest(pose) -> Trajectory:
@@ -156,9 +185,7 @@ def run_follow(
 
             recording = watcher.recording = RunRecording(stream, params, frame_xy=path.points)
             recording.path(path.points, None if f.open_loop else f.threshold_m)
-        loops = (f.turn_left_fourier, f.turn_right_fourier)
-        water = still_water_plant(params, plant, stop)
-        primitives = library(water, f.amplitude_rad, f.primitive_period_s, f.correction, loops)
+        primitives = follower_library(params, plant, stop)
         stage = "path"
         follower = EventTriggeredFollower(f, path, primitives, mocap, observer=watcher)
         follower.run(plant, (*path.points[0], 0.0))
