@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import atexit
 import shutil
+import sys
 import tempfile
 from dataclasses import dataclass
 
@@ -28,6 +29,15 @@ def _run_in_a_temporary_folder(tmp_path, monkeypatch):
     """Every test runs in a folder of its own, so that what it writes relative to the current folder (MuJoCo's
     MUJOCO_LOG.TXT, a run's default outputs) stays out of the checkout."""
     monkeypatch.chdir(tmp_path)
+
+
+@pytest.fixture(autouse=True)
+def _characterise_anew(monkeypatch):
+    """Every test starts with no library kept from another test's run (purcell_twin.runs.follow_run.follower_library),
+    so that what it characterises, or stops while characterising, does not depend on the tests before it."""
+    follow_run = sys.modules.get("purcell_twin.runs.follow_run")  # not imported here for a test that does not
+    if follow_run is not None:
+        monkeypatch.setattr(follow_run, "_last_library", None)
 
 
 @pytest.fixture(scope="session")

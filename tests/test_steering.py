@@ -214,7 +214,6 @@ def test_runs_that_share_a_plant_share_one_characterisation(monkeypatch):
         return real(*args)
 
     monkeypatch.setattr(follow_run, "library", counted)
-    monkeypatch.setattr(follow_run, "_last_library", None)
     short = {**STEER, "follow.time_limit_s": 6.0}
     other = {**short, "follow.path": "inclined", "fluid.current_y_mps": 0.01, "mocap.seed": 3}
     run_follow(config.load(dotted={**short, "follow.path": "straight"}))
