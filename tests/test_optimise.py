@@ -270,6 +270,7 @@ def _centred_square_distance(amplitude: float) -> float:
     return float(np.hypot(steady["dx_per_cycle_m"], steady["dy_per_cycle_m"]))
 
 
+@pytest.mark.slow  # a search of 150 evaluations, 20 s
 def test_the_square_with_the_longest_stride_at_a_fixed_period_is_found(tmp_path):
     """The distance per cycle of the square at T = 1 s on the analytic model of the symmetric swimmer peaks
     inside the range (about 1.1 rad); 150 evaluations of the search find it: its amplitude within 0.03 rad of
@@ -400,7 +401,11 @@ def _pool_started(pid: int) -> bool:
 
 @pytest.mark.parametrize(
     "family, sig, code",
-    [("square", signal.SIGINT, 130), ("square", signal.SIGTERM, 143), ("fourier", signal.SIGTERM, 143)],
+    [
+        pytest.param("square", signal.SIGINT, 130, marks=pytest.mark.slow),  # as SIGTERM's but for the exit code
+        ("square", signal.SIGTERM, 143),
+        ("fourier", signal.SIGTERM, 143),
+    ],
 )
 def test_a_stopped_optimisation_reports_its_best_point(tmp_path, family, sig, code):
     """Ctrl-C or SIGTERM mid-search: the exit code says which, and the outputs hold the best point reached

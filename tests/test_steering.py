@@ -34,6 +34,7 @@ def family():
     return library(make_plant(config.load(), "twin"), f.amplitude_rad, f.primitive_period_s, "steer", loops)
 
 
+@pytest.mark.xdist_group("steering-family")  # one worker characterises the family for all three
 def test_the_family_chains_through_one_shape_and_turns_both_ways_without_swimming_sideways(family):
     """Every member starts at the steering anchor (-A, 0); on the twin at follow.steer_period_s the family turns
     from below -0.15 to above +0.15 rad per cycle (measured: -0.18 to +0.22); the members turning at most 0.1 rad per
@@ -56,6 +57,7 @@ def test_the_family_chains_through_one_shape_and_turns_both_ways_without_swimmin
         assert abs(math.degrees(off)) < 10.0, name
 
 
+@pytest.mark.xdist_group("steering-family")  # one worker characterises the family for all three
 def test_steerings_rotations_turn_twice_as_fast_as_the_bisquare_nearly_on_the_spot(family):
     """The rotations on the spot (follow.turn_left_fourier and turn_right_fourier, entered at the anchor) turn each
     way at least twice as much per cycle as the bi-square entered there at the same period, and move at most 2.5 cm
@@ -77,6 +79,7 @@ def test_steerings_rotations_turn_twice_as_fast_as_the_bisquare_nearly_on_the_sp
         assert moved <= 0.025 and moved < 0.5 * step, (name, moved)
 
 
+@pytest.mark.xdist_group("steering-family")  # one worker characterises the family for all three
 def test_each_cycle_is_predicted_from_the_gait_before_it(family):
     """A sequence of the straight gait, the family and both rotations on the twin: each cycle's net motion is its
     profile after the gait before it (Primitive.after) within 2.5 cm and 0.08 rad, under a third of what the steady
@@ -138,7 +141,7 @@ def test_the_default_rotations_are_the_ones_gait_design_found():
         np.testing.assert_array_equal(np.array(getattr(f, name)), np.array(shipped[name]), err_msg=name)
 
 
-@pytest.mark.parametrize("seed", [0, 1])
+@pytest.mark.parametrize("seed", [0, pytest.param(1, marks=pytest.mark.slow)])
 @pytest.mark.parametrize("path", ["straight", "inclined", "combined"])
 def test_in_still_water_steering_keeps_1_cm_with_under_07x_rotates_mse_and_is_no_slower(path, seed):
     """The still-water target on two motion-capture seeds: steering reaches the end with a cycle-mean RMS error
@@ -171,10 +174,10 @@ def current_run(path: str, toward_deg: float | None, seed: int) -> dict:
     return run_follow(config.load(dotted={**STEER, "follow.path": path, "mocap.seed": seed, **water}))[0]
 
 
-def assert_current_targets(path: str, toward_deg: float, seed: int) -> None:
-    """The current target: after the first 10 s the cycle mean's RMS error is at most 3 cm and its largest at most
-    10 cm, corners included, and the end is reached within 1.5x the still-water time on the same seed."""
-    carried, still = current_run(path, toward_deg, seed), current_run(path, None, seed)
+def assert_current_targets(carried: dict, still: dict) -> None:
+    """The current target on a run in a current and the same run in still water: after the first 10 s the cycle
+    mean's RMS error is at most 3 cm and its largest at most 10 cm, corners included, and the end is reached within
+    1.5x the still-water time."""
     assert carried["reached_end"] and still["reached_end"]
     assert carried["rms_cycle_mean_error_m"] <= 0.03, carried["rms_cycle_mean_error_m"]
     assert carried["max_abs_cycle_mean_error_m"] <= 0.10, carried["max_abs_cycle_mean_error_m"]
@@ -183,15 +186,15 @@ def assert_current_targets(path: str, toward_deg: float, seed: int) -> None:
 
 @pytest.mark.parametrize(
     "path, toward_deg, seed",
-    [("straight", 90.0, 0), ("combined", 0.0, 2), ("combined", 135.0, 3)],
+    [("combined", 135.0, 3), pytest.param("combined", 0.0, 2, marks=pytest.mark.slow)],
 )
 def test_in_a_current_steering_keeps_3_cm_rms_and_10_cm_and_ends_within_15x(path, toward_deg, seed):
-    """The current target on three of the 96 runs of scripts/follow_table.py's grid (three paths, eight directions,
-    seeds 0-3): a current across the straight path, one along the combined path's second leg (which heads 0 deg,
-    the first 45 deg), and one across its first leg and partly against its second, where the exact step between
-    cycle means matters most (3.6 cm RMS with two half steps). Measured over all 96: RMS 0.1-1.7 cm, the largest
-    7.7 cm, the end within 1.32x."""
-    assert_current_targets(path, toward_deg, seed)
+    """The current target on runs of scripts/follow_table.py's grid (three paths, eight directions, seeds 0-3): one
+    across the combined path's first leg (which heads 45 deg, the second 0 deg) and partly against its second, where
+    the exact step between cycle means matters most (3.6 cm RMS with two half steps); in the slow set, one along its
+    second leg (and the straight path across, in the drift's test). Measured over all 96: RMS 0.1-1.7 cm, the
+    largest 7.7 cm, the end within 1.32x."""
+    assert_current_targets(current_run(path, toward_deg, seed), current_run(path, None, seed))
 
 
 @pytest.mark.slow
@@ -199,13 +202,13 @@ def test_in_a_current_steering_keeps_3_cm_rms_and_10_cm_and_ends_within_15x(path
 @pytest.mark.parametrize("path", ["straight", "inclined", "combined"])
 def test_in_a_current_from_any_of_eight_directions_steering_meets_the_target(path, toward_deg):
     """The current target on every path and direction of the grid, on seed 1."""
-    assert_current_targets(path, toward_deg, 1)
+    assert_current_targets(current_run(path, toward_deg, 1), current_run(path, None, 1))
 
 
 def test_runs_that_share_a_plant_share_one_characterisation(monkeypatch):
     """A run whose plant and gaits are the last run's (another path, current or motion-capture seed) reuses its
     library and gives what a library characterised anew gives, to the last bit; a plant parameter changed (the
-    motors' voltage) characterises anew."""
+    motors' voltage) characterises anew. On rotate's library, which takes a tenth of steering's time to make."""
     calls = []
     real = follow_run.library
 
@@ -214,7 +217,7 @@ def test_runs_that_share_a_plant_share_one_characterisation(monkeypatch):
         return real(*args)
 
     monkeypatch.setattr(follow_run, "library", counted)
-    short = {**STEER, "follow.time_limit_s": 6.0}
+    short = {"follow.time_limit_s": 6.0}
     other = {**short, "follow.path": "inclined", "fluid.current_y_mps": 0.01, "mocap.seed": 3}
     run_follow(config.load(dotted={**short, "follow.path": "straight"}))
     reused, _ = run_follow(config.load(dotted=other))
@@ -262,8 +265,11 @@ def test_the_current_is_measured_from_the_drift_on_a_straight_run(monkeypatch):
     """The straight path with a 1 cm/s current across it: the estimator's drift, averaged over the run's second
     half, is the current within 0.05 cm/s in each axis; in still water it is zero within 0.05 cm/s. Measured: 0.017
     and 0.990 cm/s for 0 and 1; 0.019 and -0.006 cm/s. With the steady profiles and two half steps for the cycle
-    means, still water's own was 0.31 cm/s: the gaits, chained, do not move as they do repeated."""
+    means, still water's own was 0.31 cm/s: the gaits, chained, do not move as they do repeated. The run in the
+    current also meets the current target (assert_current_targets; measured: RMS 0.7 cm, the largest 2.1 cm)."""
     choose = follow_run.EventTriggeredFollower.steering_choice
+
+    runs = {}
 
     def second_half_drift(current: tuple[float, float]) -> np.ndarray:
         seen = []
@@ -274,18 +280,18 @@ def test_the_current_is_measured_from_the_drift_on_a_straight_run(monkeypatch):
 
         monkeypatch.setattr(follow_run.EventTriggeredFollower, "steering_choice", watched)
         water = {"fluid.current_x_mps": current[0], "fluid.current_y_mps": current[1]}
-        summary, _ = run_follow(config.load(dotted={**STEER, "follow.path": "straight", **water}))
-        assert summary["reached_end"]
+        runs[current], _ = run_follow(config.load(dotted={**STEER, "follow.path": "straight", **water}))
         return np.mean(seen[len(seen) // 2 :], axis=0)
 
     for current in ((0.0, 0.01), (0.0, 0.0)):
         np.testing.assert_allclose(second_half_drift(current), current, atol=0.0005)
+    assert_current_targets(runs[(0.0, 0.01)], runs[(0.0, 0.0)])
 
 
 def test_without_the_family_the_straight_gait_alone_does_not_keep_the_band(monkeypatch):
     """A 1 cm/s current across the straight path: with the family (and the rotations on the spot) the cycle mean
-    keeps within 6 cm (measured 1.9 cm); with the straight gait alone it is carried off (measured 3.1 m)."""
-    dotted = {**STEER, "follow.path": "straight", "fluid.current_y_mps": -0.01, "follow.time_limit_s": 120.0}
+    keeps within 6 cm (measured 1.4 cm); with the straight gait alone it is carried off (measured 1.5 m in 60 s)."""
+    dotted = {**STEER, "follow.path": "straight", "fluid.current_y_mps": -0.01, "follow.time_limit_s": 60.0}
     steered, _ = run_follow(config.load(dotted=dotted))
     real = follow_run.library
 
