@@ -80,6 +80,32 @@ def test_a_grid_sweep_writes_a_row_per_run_and_a_rerun_skips_them(tmp_path, caps
     assert rows(tmp_path / "out") == pq.read_table(pa.BufferReader(before)).to_pylist()
 
 
+def test_the_tables_rows_are_in_the_sweeps_order_whatever_order_its_runs_finish_in(tmp_path, monkeypatch):
+    """The grid's runs delivered first to last, then last to first: both tables list them in the sweep's order
+    (amplitude, then C_D, as the grid spans them), with the same columns and, but for the wall time, the same
+    values."""
+    real = sweep.run_pool
+
+    def delivered(order):
+        def pool(jobs, workers, on_result, stop=None):
+            finished = {}
+            real(jobs, workers, on_result=lambda key, row: finished.__setitem__(key, row), stop=stop)
+            for key in order(list(jobs)):
+                on_result(key, finished[key])
+
+        return pool
+
+    spec = write(tmp_path, GRID)
+    tables = []
+    for name, order in (("forward", list), ("backward", lambda keys: keys[::-1])):
+        monkeypatch.setattr(sweep, "run_pool", delivered(order))
+        assert cli.main(["sweep", str(spec), "--out", str(tmp_path / name)]) == 0
+        tables.append([{k: v for k, v in r.items() if k != "wall_time_s"} for r in rows(tmp_path / name)])
+    assert tables[0] == tables[1]
+    grid = [(r["param.gait.amplitude_rad"], r["param.hydro.C_D"]) for r in tables[0]]
+    assert grid == [(0.6, 1.0), (0.6, 2.0), (0.8, 1.0), (0.8, 2.0)]
+
+
 @pytest.mark.parametrize("kind", ["random", "lhs"])
 def test_sampled_designs_are_seeded_and_stay_in_their_ranges(tmp_path, kind):
     text = f"""command = "follow"

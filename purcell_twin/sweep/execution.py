@@ -34,10 +34,12 @@ def execute(command: str, preset: str, dotted: dict) -> dict:
 
 
 class Table:
-    """The sweep's rows by run id, saved whole (temporary name, then rename) as Parquet into the run folder."""
+    """The sweep's rows by run id, saved whole (temporary name, then rename) as Parquet into the run folder, in the
+    sweep's order of its runs (``order``, their ids), whatever order they finish in."""
 
-    def __init__(self, folder: outputs.RunFolder):
+    def __init__(self, folder: outputs.RunFolder, order: list[str]):
         self.folder, self.path = folder, folder.path / TABLE
+        self.rank = {key: k for k, key in enumerate(order)}
         self.rows, self.saved = {}, time.perf_counter()
         if self.path.exists():
             self.rows = {row["run_id"]: row for row in pq.read_table(self.path).to_pylist()}
@@ -48,10 +50,13 @@ class Table:
             self.save()
 
     def save(self) -> None:
+        ordered = sorted(
+            self.rows.values(), key=lambda row: (self.rank.get(row["run_id"], len(self.rank)), row["run_id"])
+        )
         columns: dict = {}
-        for row in self.rows.values():
+        for row in ordered:
             columns.update(dict.fromkeys(row))
-        rows = [{name: row.get(name) for name in columns} for row in self.rows.values()]
+        rows = [{name: row.get(name) for name in columns} for row in ordered]
         table = pa.Table.from_pylist(rows) if rows else pa.table({"run_id": pa.array([], pa.string())})
         self.folder.write_whole(TABLE, lambda fh: pq.write_table(table, fh))
         self.saved = time.perf_counter()
@@ -114,8 +119,8 @@ def run_sweep(
     """Every run not in the folder's table yet, on a local pool of ``workers`` or on the dask ``client``'s
     cluster; the counts and the status of the sweep."""
     folder.write_text(SPEC, spec.source)
-    table = Table(folder)
     runs = {run.run_id: run for run in spec.runs()}
+    table = Table(folder, list(runs))
     pending = {key: run for key, run in runs.items() if key not in table.rows}
     status = "completed"
     try:
