@@ -166,12 +166,13 @@ def test_in_still_water_steering_keeps_1_cm_with_under_07x_rotates_mse_and_is_no
         assert steer["mse_m2"] <= 0.7 * alike["mse_m2"], threshold
 
 
-def current_run(path: str, toward_deg: float | None, seed: int) -> dict:
-    """Steering on ``path`` in a 1 cm/s current toward ``toward_deg`` from world x (still water for None)."""
+def current_run(path: str, toward_deg: float | None, seed: int, **dotted) -> dict:
+    """Steering on ``path`` in a 1 cm/s current toward ``toward_deg`` from world x (still water for None), with
+    further ``dotted`` overrides."""
     toward = 0.0 if toward_deg is None else math.radians(toward_deg)
     speed = 0.0 if toward_deg is None else 0.01
     water = {"fluid.current_x_mps": speed * math.cos(toward), "fluid.current_y_mps": speed * math.sin(toward)}
-    return run_follow(config.load(dotted={**STEER, "follow.path": path, "mocap.seed": seed, **water}))[0]
+    return run_follow(config.load(dotted={**STEER, "follow.path": path, "mocap.seed": seed, **water, **dotted}))[0]
 
 
 def assert_current_targets(carried: dict, still: dict) -> None:
@@ -193,8 +194,14 @@ def test_in_a_current_steering_keeps_3_cm_rms_and_10_cm_and_ends_within_15x(path
     across the combined path's first leg (which heads 45 deg, the second 0 deg) and partly against its second, where
     the exact step between cycle means matters most (3.6 cm RMS with two half steps); in the slow set, one along its
     second leg (and the straight path across, in the drift's test). Measured over all 96: RMS 0.1-1.7 cm, the
-    largest 7.7 cm, the end within 1.32x."""
+    largest 7.7 cm, the end within 1.32x. Events are still logged where the paper's condition holds: at a 3 cm
+    threshold the same run logs deviation events, and the audit against the truth finds none missed or spurious
+    (measured on combined, 135 deg, seed 3: 2 events, 4 evaluations judged)."""
     assert_current_targets(current_run(path, toward_deg, seed), current_run(path, None, seed))
+    logged = current_run(path, toward_deg, seed, **{"follow.threshold_m": 0.03})
+    audit = logged["trigger_audit"]
+    assert logged["events_by_kind"]["deviation"] >= 1 and audit["judged"] >= 1, audit
+    assert audit["missed_t_s"] == [] and audit["spurious_t_s"] == [], audit
 
 
 @pytest.mark.slow
