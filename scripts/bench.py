@@ -179,16 +179,21 @@ def follow_rows(repeats: int) -> list[tuple]:
     recorded to an .rrd file (the cost of rerun logging)."""
     import rerun as rr
 
-    from purcell_twin.runs.follow_run import run_follow
+    from purcell_twin.runs.follow_run import forget_library, run_follow
 
     params = config.load()
-    headless = [run_follow(params)[0] for _ in range(repeats)]
+
+    def anew(**kwargs) -> dict:  # characterisation included, as in a new process (a process keeps its last library)
+        forget_library()
+        return run_follow(params, **kwargs)[0]
+
+    headless = [anew() for _ in range(repeats)]
     recorded = []
     with tempfile.TemporaryDirectory() as tmp:
         for k in range(repeats):
             stream = rr.RecordingStream("purcell-twin", recording_id=f"bench-{k}")
             stream.set_sinks(rr.FileSink(f"{tmp}/run{k}.rrd"))
-            recorded.append(run_follow(params, stream=stream)[0])
+            recorded.append(anew(stream=stream))
     sim = headless[0]["sim_time_s"] + headless[0]["characterisation_sim_time_s"]
     step = params.sim.timestep_s
     return [

@@ -229,7 +229,7 @@ def test_runs_that_share_a_plant_share_one_characterisation(monkeypatch):
     run_follow(config.load(dotted={**short, "follow.path": "straight"}))
     reused, _ = run_follow(config.load(dotted=other))
     assert len(calls) == 1
-    monkeypatch.setattr(follow_run, "_last_library", None)
+    follow_run.forget_library()
     fresh, _ = run_follow(config.load(dotted=other))
     assert len(calls) == 2
     assert {k: v for k, v in reused.items() if k != "wall_time_s"} == {

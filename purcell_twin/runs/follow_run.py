@@ -49,6 +49,12 @@ def characterisation_key(params: Params) -> tuple:
 _last_library: tuple[tuple, dict[str, Primitive]] | None = None  # the key and the library last characterised
 
 
+def forget_library() -> None:
+    """Drop the kept library (:func:`follower_library`): the next run characterises anew, as in a new process."""
+    global _last_library
+    _last_library = None
+
+
 def follower_library(params: Params, plant, stop: StopToken | None = None) -> dict[str, Primitive]:
     """The run's library (purcell_twin.runs.characterisation.library), characterised on ``plant`` or, in a current,
     a still-water plant of its kind. It depends only on :func:`characterisation_key`, not on the path, the current
