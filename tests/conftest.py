@@ -32,12 +32,12 @@ def _run_in_a_temporary_folder(tmp_path, monkeypatch):
 
 
 @pytest.fixture(autouse=True)
-def _characterise_anew(monkeypatch):
+def _characterise_anew():
     """Every test starts with no library kept from another test's run (purcell_twin.runs.follow_run.follower_library),
     so that what it characterises, or stops while characterising, does not depend on the tests before it."""
     follow_run = sys.modules.get("purcell_twin.runs.follow_run")  # not imported here for a test that does not
     if follow_run is not None:
-        monkeypatch.setattr(follow_run, "_last_library", None)
+        follow_run.forget_library()
 
 
 @pytest.fixture(scope="session")

@@ -306,7 +306,7 @@ def test_without_the_family_the_straight_gait_alone_does_not_keep_the_band(monke
         return {"translate": real(*args)["translate"]}
 
     monkeypatch.setattr(follow_run, "library", straight_only)
-    monkeypatch.setattr(follow_run, "_last_library", None)  # characterised anew, with the straight gait alone
+    follow_run.forget_library()  # characterised anew, with the straight gait alone
     unsteered, _ = run_follow(config.load(dotted=dotted))
     assert unsteered["n_steering_primitives"] == 0
     assert steered["max_abs_cycle_mean_error_m"] < 0.06

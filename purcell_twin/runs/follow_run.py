@@ -26,21 +26,25 @@ from twin.stop import StopToken
 from twin.trajectory import Trajectory
 
 
+def still_water(params: Params) -> Params:
+    """``params`` with the current off: the water the primitives are characterised in."""
+    return config.apply(params, dotted={"fluid.current_x_mps": 0.0, "fluid.current_y_mps": 0.0})
+
+
 def still_water_plant(params: Params, plant, stop: StopToken | None = None):
     """The plant the primitives are characterised on: in still water, as in a tank before the flow is on
     (a current is a disturbance the follower measures, not part of the primitives); ``plant`` itself when
     there is no current."""
     if params.fluid.current_x_mps == params.fluid.current_y_mps == 0.0:
         return plant
-    still = config.apply(params, dotted={"fluid.current_x_mps": 0.0, "fluid.current_y_mps": 0.0})
-    return make_plant(still, params.follow.plant, stop)
+    return make_plant(still_water(params), params.follow.plant, stop)
 
 
 def characterisation_key(params: Params) -> tuple:
     """What a run's library depends on: every parameter but the follower's and the motion capture's, in still water,
     and the follower's plant, amplitude, period, correction and turn loops."""
     f = params.follow
-    still = config.apply(params, dotted={"fluid.current_x_mps": 0.0, "fluid.current_y_mps": 0.0})
+    still = still_water(params)
     plant = tuple(getattr(still, s.name) for s in dataclasses.fields(still) if s.name not in ("follow", "mocap"))
     gaits = (f.amplitude_rad, f.primitive_period_s, f.correction, f.turn_left_fourier, f.turn_right_fourier)
     return plant, f.plant, gaits
